@@ -21,9 +21,13 @@
     limits:
       torque: 60.0
       deflection: 0.05
-      velocity: 2.0
+      velocity: 0.9  # below the +-1 m/s an AK80-9 reply reports at 0.02 m/rad (configure refuses more)
     can:
       # backend sim: the twin on a virtual bus of this process; backend can: this bus.
+      # The drive's own CAN timeout (5 ticks above watchdog_timeout): if the driver dies or
+      # freezes, the drive zeroes its torque by itself. Set it in the drive (docs/safety.md);
+      # the MIT protocol cannot read it back, so this line states it (the sim twin runs it).
+      drive_can_timeout_s: 0.025
       interface: socketcan
       channel: can0
       bitrate: 1000000

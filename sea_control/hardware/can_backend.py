@@ -189,6 +189,8 @@ class CanBackend(Backend):
         self._applied = 0.0
         self._theta_a = 0.0
         self._omega_a = 0.0
+        self.velocity_pinned = False
+        """The last drive reply's velocity sat at the MIT range edge: the true speed is unknown (at or beyond it)."""
         self._last_wrapped: float | None = None
         self._turns = 0
         self._enc_pos = 0.0
@@ -551,7 +553,8 @@ class CanBackend(Backend):
         ratio = self.config.transmission
         self._theta_a = ratio * (p + self._turns * self._span)
         self._omega_a = ratio * reply.velocity
-        if reply.velocity <= lim.v_min or reply.velocity >= lim.v_max:
+        self.velocity_pinned = reply.velocity <= lim.v_min or reply.velocity >= lim.v_max
+        if self.velocity_pinned:
             self._counts["saturated.velocity"] += 1
         if reply.torque <= lim.t_min or reply.torque >= lim.t_max:
             self._counts["saturated.torque"] += 1

@@ -104,6 +104,13 @@ class CanBackendConfig:
         Read python-can's ``bus.state`` every this many ticks (0: never).
     budget_warn_percent
         Bus load above which the budget is logged as a warning.
+    drive_can_timeout_s
+        The CAN timeout set in the drive's firmware [s]: in motor mode the drive
+        zeroes its command when no frame arrived for this long (the reference
+        firmware's ``CAN_TIMEOUT``). The MIT protocol can neither set nor read it
+        back, so on hardware this states what the drive was set to (docs/safety.md);
+        the twin runs it. 0: not set, the drive holds its last torque when the
+        driver dies (the driver warns at configure).
     """
 
     stiffness: float
@@ -129,6 +136,7 @@ class CanBackendConfig:
     restart_timeout_s: float = 0.2
     state_poll_ticks: int = 100
     budget_warn_percent: float = 80.0
+    drive_can_timeout_s: float = 0.0
 
     def __post_init__(self) -> None:
         require_finite(self.stiffness, "stiffness", positive=True)
@@ -164,6 +172,7 @@ class CanBackendConfig:
             f"must be one of {', '.join(BUS_OFF_POLICIES)}, got {self.bus_off_policy!r}",
         )
         require_finite(self.budget_warn_percent, "budget_warn_percent", positive=True)
+        require_finite(self.drive_can_timeout_s, "drive_can_timeout_s", nonneg=True)
         self._check_ids()
 
     def _check_ids(self) -> None:
@@ -185,6 +194,12 @@ class CanBackendConfig:
     def limits(self) -> MitLimits:
         """The MIT drive's fixed-point ranges."""
         return MitLimits.for_model(self.mit_model)
+
+    @property
+    def measurable_speed(self) -> float:
+        """Largest actuator speed the drive's reply can report [rad/s or m/s]; beyond it the reading pins at the edge."""
+        lim = self.limits
+        return min(-lim.v_min, lim.v_max) * self.transmission
 
     @property
     def tpdo_id(self) -> int:

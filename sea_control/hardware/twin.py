@@ -152,7 +152,8 @@ class SeaTwin:
     drive_can_timeout_s
         The drive's CAN watchdog [s]: in motor mode, a command older than this
         is replaced by zero torque (kp = kd = 0), as the reference firmware's
-        ``CAN_TIMEOUT`` does. 0 (the firmware default) turns it off.
+        ``CAN_TIMEOUT`` does. 0 (the firmware default) turns it off; None
+        (default) takes ``config.drive_can_timeout_s``, what the driver states.
     synchronous
         Answer in the sender's thread (``virtual`` interface only; see the
         module docstring) rather than from a receiving thread.
@@ -168,9 +169,11 @@ class SeaTwin:
         plant: SeaPlant,
         config: CanBackendConfig,
         faults: TwinFaults | None = None,
-        drive_can_timeout_s: float = 0.0,
+        drive_can_timeout_s: float | None = None,
         synchronous: bool = True,
     ) -> None:
+        if drive_can_timeout_s is None:
+            drive_can_timeout_s = config.drive_can_timeout_s
         require_finite(drive_can_timeout_s, "drive_can_timeout_s", nonneg=True)
         require(
             not synchronous or config.interface == "virtual",

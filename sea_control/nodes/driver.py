@@ -27,11 +27,19 @@ States (rclpy.lifecycle):
 Safety that holds whatever the controller sends: the motor torque is clamped
 to ``limits.torque`` (counted); a spring deflection beyond
 ``limits.deflection`` or a velocity beyond ``limits.velocity`` latches a
-*fault* (zero torque); a command older than ``watchdog_timeout`` (aged by the
-stamp of the state it answers) gives zero torque; ``~/estop`` latches zero
-torque until ``~/clear_estop``, which also clears a fault once the state is
-back within the limits. Invalid commands (NaN/inf, wrong layout, stamp in the
-future) are rejected and counted, never applied.
+*fault* (zero torque), as does a speed reading pinned at the drive's range
+edge (configure refuses a ``limits.velocity`` the drive cannot report); a
+command older than ``watchdog_timeout`` gives zero torque, aged on the
+monotonic clock from the sampling of the state it answers (found by its
+stamp: a stamp of no recent state is never applied, and an answer to an older
+state never replaces the command in force); only ``command_source`` may
+publish ``motor_command`` (another publisher is a latched fault); ``~/estop``
+latches zero torque until ``~/clear_estop``, which also clears a fault once
+the state is back within the limits. Invalid commands (NaN/inf, wrong layout)
+are rejected and counted, never applied. A lifecycle request the current
+state does not allow is refused; whatever ends the process's spinning, the
+backend gets zero torque before it is released. docs/safety.md is the
+reference (including the drive's own CAN timeout, ``can.drive_can_timeout_s``).
 
 Everything is traced and reported on ``/diagnostics`` at ~2 Hz: loop period
 error and wake-up lateness, state->command latency (command arrival minus the
@@ -39,7 +47,7 @@ stamp it answers), sample->apply latency, on-time/late/missing/invalid
 command counts, overruns, clamps, watchdog trips.
 
 ``motor_command`` is taken by the loop thread itself, at each tick, from a
-subscription of a hidden helper node (``_sea_driver_commands``) that no
+subscription of a hidden helper node (``_<driver name>_commands``) that no
 executor spins; the arrival time is the DDS reception stamp. Through the
 executor, every command cost a thread hand-off and the GIL at 1 kHz in the
 process that owns the clock (README, "Speed of the live suite"). Commands are
@@ -48,6 +56,7 @@ taken while the loop runs (configured); before that, none are read.
 
 from __future__ import annotations
 
+import collections
 import gc
 import os
 import sys
@@ -130,10 +139,16 @@ _CAN_DESCRIPTIONS = {
     "restart_timeout_s": "How long one bus restart waits for the devices [s]",
     "state_poll_ticks": "Read python-can's bus.state every this many ticks (0: never)",
     "budget_warn_percent": "Bus load [%] above which the budget is a warning",
+    "drive_can_timeout_s": "CAN timeout set in the drive's firmware [s] (AK: 'CAN Timeout' setting, docs/safety.md); "
+                           "the MIT protocol cannot read it back, so this states it; the sim twin runs it. "
+                           "0: not set (warned at configure)",
 }
 _TWIN_REPLY_TIMEOUT_S = 0.005
-_MAX_CATCH_UP = 200
-"""Most ticks the ``sim`` twin is advanced by after one overrun (bounded catch-up work)."""
+_COMMANDER_CHECK_S = 0.1
+"""Period of the graph check of ``motor_command``'s publishers [s]."""
+_UNKNOWN_NODE_GRACE_S = 1.0
+"""How long a publisher may show without its node's name (discovery still under way) before it is a stranger [s]."""
+_UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 
 _PLANT_DESCRIPTIONS = {
     "inertia": "Actuator inertia J_A [kg m^2] or mass M_A [kg] of the simulated twin",
@@ -163,6 +178,9 @@ class DriverStats:
     missing: int = 0
     invalid: int = 0
     stale_ticks: int = 0
+    unmatched: int = 0
+    unvetted: int = 0
+    out_of_order: int = 0
     watchdog_trips: int = 0
     overruns: int = 0
     skipped_ticks: int = 0
@@ -175,6 +193,36 @@ class DriverStats:
         self.lateness = Histogram(bin_ns=1_000)
         self.command_latency = Histogram(bin_ns=2_000)
         self.apply_latency = Histogram(bin_ns=2_000)
+
+
+class StateTimes:
+    """Monotonic sampling time of each recently published state, by its ROS stamp.
+
+    A command carries the stamp of the state it answers; the watchdog ages it
+    by the monotonic time at which that state was sampled, found by the exact
+    stamp. A step of the wall clock (which the stamps come from) can then
+    neither make a stale command look fresh nor a fresh one stale, and a stamp
+    that matches no state published within ``window_ns`` is never applied.
+    """
+
+    def __init__(self, window_ns: int) -> None:
+        self._window = window_ns
+        self._by_stamp: dict[int, int] = {}
+        self._order: collections.deque[tuple[int, int]] = collections.deque()
+
+    def add(self, stamp_ns: int, mono_ns: int) -> None:
+        """Record a published state; forget those sampled more than the window before it."""
+        self._by_stamp[stamp_ns] = mono_ns
+        self._order.append((stamp_ns, mono_ns))
+        horizon = mono_ns - self._window
+        while self._order[0][1] < horizon:
+            old, _ = self._order.popleft()
+            if self._by_stamp.get(old, horizon) < horizon:
+                del self._by_stamp[old]
+
+    def sampled_at(self, stamp_ns: int) -> int | None:
+        """Monotonic sampling time of the state stamped ``stamp_ns`` (None: no such state in the window)."""
+        return self._by_stamp.get(stamp_ns)
 
 
 _LOAD_KEYS = {"fixed": {"position"}, "motion": {"motion"}, "human": {"mass", "damping", "stiffness", "force"}}
@@ -208,7 +256,8 @@ class SeaDriver(LifecycleNode):
         self._active = False
         self._estop = False
         self._fault: str | None = None
-        self._command: tuple[float, int, int] | None = None  # (tau, stamp_ns, seq), replaced atomically
+        self._command: tuple[float, int, int, int] | None = None  # (tau, stamp_ns, seq, state_mono_ns), replaced atomically
+        self._state_times = StateTimes(0)
         self._command_seq = 0
         self._last_invalid = ""
         self._watchdog_tripped = False
@@ -217,16 +266,32 @@ class SeaDriver(LifecycleNode):
         self._rt_note = "not requested"
         self._state_pub = self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
-        # No executor spins this node: the loop thread takes its commands (module docstring).
-        self._command_node = rclpy.create_node(f"_{contract.DRIVER_NODE}_commands", namespace=self.get_namespace(),
-                                               context=self.context, start_parameter_services=False, enable_rosout=False)
+        # No executor spins this node: the loop thread takes its commands (module docstring). It
+        # ignores the process-wide arguments: launch_ros's Node(name=...) and `ros2 run -r __node:=X`
+        # remap __node for the whole process, which would give the helper the driver's name. Its
+        # topic is the one the driver's own remappings resolve motor_command to.
+        self._command_topic = self.resolve_topic_name(contract.MOTOR_COMMAND)
+        self._command_node = rclpy.create_node(f"_{self.get_name()}_commands", namespace=self.get_namespace(),
+                                               context=self.context, start_parameter_services=False, enable_rosout=False,
+                                               use_global_arguments=False)
         self._command_sub = self._command_node.create_subscription(
-            JointState, contract.MOTOR_COMMAND, lambda _msg: None, contract.COMMAND_QOS)  # never called: taken in _take_commands
+            JointState, self._command_topic, lambda _msg: None, contract.COMMAND_QOS)  # never called: taken in _take_commands
+        source = str(self.get_parameter("command_source").value)
+        self._command_source = source if source.startswith("/") else f"{self.get_namespace().rstrip('/')}/{source}"
+        self._commanders: list[str] = []
+        self._unnamed_since: dict[bytes, float] = {}
+        self._vetted_publishers = 0  # publishers the last graph check found to be command_source
+        self._commander_problem: str | None = None
+        # rclpy 7.1.6 raises out of the executor on a transition id the current state does not
+        # have, which ended the process without its zero-torque step (ros2/rclpy#1209, fixed
+        # upstream after 7.1.6): such a request is refused here and the node stays in its state.
+        self._service_change_state.callback = self._refuse_unavailable(self._service_change_state.callback)
         self.create_service(Trigger, contract.ESTOP_SERVICE, self._on_estop)
         self.create_service(Trigger, contract.CLEAR_ESTOP_SERVICE, self._on_clear_estop)
         period = float(self.get_parameter("diagnostics_period").value)
         self.create_timer(period, self._publish_diagnostics)
         self.create_timer(0.02, self._check_backend_fault)
+        self.create_timer(_COMMANDER_CHECK_S, self._check_commanders)
 
     # ------------------------------------------------------------------ parameters
     def _declare(self, name: str, default: Any, text: str, lo: float | None = None, hi: float | None = None) -> None:
@@ -241,7 +306,11 @@ class SeaDriver(LifecycleNode):
         self._declare("limits.torque", 50.0, "Motor torque clamp |tau_A| <= limit (counted)", 0.0, 1e6)
         self._declare("limits.deflection", 0.05, "Spring deflection |theta_A - theta_L| beyond which the drive faults", 0.0, 1e6)
         self._declare("limits.velocity", 2.0, "Actuator/load speed beyond which the drive faults", 0.0, 1e6)
-        self._declare("watchdog_timeout", 0.02, "Command age [s] (from the stamp it answers) beyond which torque is zero", 0.0005, 10.0)
+        self._declare("watchdog_timeout", 0.02, "Command age [s] (monotonic time since the state it answers was sampled) "
+                      "beyond which torque is zero", 0.0005, 10.0)
+        self._declare("command_source", contract.TORQUE_CONTROLLER_NODE, "The one node allowed to publish motor_command "
+                      "(relative to the driver's namespace, or fully qualified); any other publisher on the topic is a "
+                      "latched fault (docs/safety.md); read at start")
         self._declare("diagnostics_period", 0.5, "Period of /diagnostics reports [s]", 0.05, 60.0)
         self._declare("spin_wait_us", 0, "Busy-wait this long before each deadline for precision [us] (0: sleep only)", 0, 1000)
         self._declare("realtime.priority", 0, "SCHED_FIFO priority of the loop thread (0: off; refused -> warning)", 0, 99)
@@ -279,7 +348,7 @@ class SeaDriver(LifecycleNode):
         twin = None
         if kind == "sim":
             faults = TwinFaults(**config_values(self, "twin", self._twin_fields))
-            twin = SeaTwin(plant, config, faults, synchronous=True).start()
+            twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True).start()
         return CanBackend(config), twin
 
     # ------------------------------------------------------------------ lifecycle
@@ -295,6 +364,7 @@ class SeaDriver(LifecycleNode):
             params = PlantParams(**config_values(self, "plant", self._plant_fields))
             load = make_load(_load_spec(nested_by_prefix(self, "load")))
             plant = SeaPlant(params, load, 1.0 / rate, int(self.get_parameter("substeps").value))
+            self._check_velocity_limit(kind, plant.params.stiffness, rate)
             backend, twin = self._build_backend(kind, plant, rate)
         except (ConfigError, TypeError, ValueError) as err:
             self.get_logger().error(f"configure refused: {err}")
@@ -319,6 +389,7 @@ class SeaDriver(LifecycleNode):
             )
             if b.warning:
                 self.get_logger().warning(b.warning)
+            self._report_drive_timeout(backend.config, twin)
         self._plant = plant if kind != "can" else None
         self._period_ns = int(round(1e9 / rate))
         self._torque_limit = float(self.get_parameter("limits.torque").value)
@@ -329,6 +400,8 @@ class SeaDriver(LifecycleNode):
         # it): the watchdog must stop it one period earlier to keep the command's age at the
         # end of its application within watchdog_timeout. The plant backend applies at once.
         self._watchdog_ns = max(self._timeout_ns - (self._period_ns if kind != "plant" else 0), 0)
+        self._state_times = StateTimes(self._timeout_ns + self._period_ns)
+        self._speed_edge = backend.config.measurable_speed if isinstance(backend, CanBackend) else float("inf")
         self._spin_ns = int(self.get_parameter("spin_wait_us").value) * 1000
         self._active = False
         self._command = None
@@ -341,6 +414,32 @@ class SeaDriver(LifecycleNode):
         self.get_logger().info(f"configured: {kind} backend at {rate:g} Hz, {where}")
         return TransitionCallbackReturn.SUCCESS
 
+    def _check_velocity_limit(self, kind: str, stiffness: float, rate: float) -> None:
+        """Refuse a ``limits.velocity`` the drive's reply cannot report: such a limit could never trip."""
+        if kind == "plant":
+            return
+        limit = float(self.get_parameter("limits.velocity").value)
+        edge = self._can_config(kind, stiffness, rate).measurable_speed
+        if limit >= edge:
+            model = self.get_parameter("can.mit_model").value
+            ratio = self.get_parameter("can.transmission").value
+            raise ConfigError("limits.velocity", f"{limit:g} is not below {edge:g}, the largest speed the {model} reply "
+                              f"reports at can.transmission {ratio:g}: the limit could never trip; set it below {edge:g}")
+
+    def _report_drive_timeout(self, config: CanBackendConfig, twin: SeaTwin | None) -> None:
+        """Say whether the drive's own CAN timeout is set; warn loudly when not (a dead driver leaves torque on)."""
+        timeout = self._drive_timeout = config.drive_can_timeout_s
+        if timeout > 0:
+            where = "run by the twin" if twin is not None else "as stated by can.drive_can_timeout_s; the MIT protocol cannot read it back"
+            self.get_logger().info(f"drive CAN timeout {timeout * 1e3:g} ms ({where})")
+            if timeout < float(self.get_parameter("watchdog_timeout").value):
+                self.get_logger().warning(f"drive CAN timeout {timeout * 1e3:g} ms is shorter than watchdog_timeout: "
+                                          "set it a few ticks above it (docs/safety.md)")
+        else:
+            self.get_logger().warning("DRIVE CAN TIMEOUT NOT SET (can.drive_can_timeout_s = 0): if this process dies or "
+                                      "freezes, the drive keeps applying the last torque. Set the drive's CAN timeout a "
+                                      "few ticks above watchdog_timeout and state it in can.drive_can_timeout_s (docs/safety.md)")
+
     def _backend_failed(self, what: str, err: BackendError) -> TransitionCallbackReturn:
         """A backend call of a transition failed: record the fault, take the error path."""
         self._fault = f"backend fault ({type(err).__name__}) at {what}: {err.message}"
@@ -349,7 +448,7 @@ class SeaDriver(LifecycleNode):
         return TransitionCallbackReturn.ERROR
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        reason = self._limit_violation()
+        reason = self._limit_violation() or self._commander_problem
         if reason:
             self.get_logger().error(f"activate refused: {reason}")
             return TransitionCallbackReturn.FAILURE
@@ -422,6 +521,60 @@ class SeaDriver(LifecycleNode):
         self._command_node.destroy_node()
         super().destroy_node()
 
+    def _refuse_unavailable(self, change_state: Any) -> Any:
+        """Wrap rclpy's ``change_state`` service callback: a transition id not available now is refused."""
+        def guarded(request: Any, response: Any) -> Any:
+            if not request.transition.label:  # a label rclpy resolves itself, refusing an unknown one
+                available = {t[0]: t[1] for t in self._state_machine.available_transitions}
+                if request.transition.id not in available:
+                    self.get_logger().error(
+                        f"transition {request.transition.id} refused: not available from "
+                        f"'{self._state_machine.current_state[1]}' (available: "
+                        f"{', '.join(f'{i} {label}' for i, label in available.items()) or 'none'})")
+                    response.success = False
+                    return response
+            return change_state(request, response)
+        return guarded
+
+    def _check_commanders(self) -> None:
+        """Graph check: ``motor_command`` may only be published by the node ``command_source``; else latch a fault.
+
+        rclpy 7.1.6 does not give a taken message's publisher, so a stranger's
+        commands cannot be told apart and dropped: any publisher of another
+        node zeroes the torque until it is gone and ``~/clear_estop`` is called.
+        Until this check has vetted a newly matched publisher, the loop takes no
+        commands (:meth:`_take_commands`). Several publishers under the
+        controller's name (a restarted controller whose killed instance DDS has
+        not yet timed out, ~20 s; or an impostor) are reported, not faulted
+        (docs/safety.md).
+        """
+        infos = self.get_publishers_info_by_topic(self._command_topic)
+        now = time.monotonic()
+        names, unnamed = [], {}
+        for i in infos:
+            if i.node_name != _UNKNOWN_NODE:
+                names.append(f"{i.node_namespace.rstrip('/')}/{i.node_name}")
+                continue
+            # The rmw learns an endpoint's node a little after the endpoint: wait for it a while.
+            # One that never names its node (a plain DDS writer) is a stranger.
+            gid = bytes(i.endpoint_gid)
+            unnamed[gid] = self._unnamed_since.get(gid, now)
+            if now - unnamed[gid] > _UNKNOWN_NODE_GRACE_S:
+                names.append(f"(a writer of no ROS node, gid {gid.hex()})")
+        self._unnamed_since = unnamed
+        self._commanders = names
+        strangers = sorted(n for n in names if n != self._command_source)
+        ours = len(names) - len(strangers)
+        self._vetted_publishers = ours
+        self._duplicates = ours if ours > 1 else 0
+        problem = None
+        if strangers:
+            problem = f"{self._command_topic} has publishers besides {self._command_source}: {', '.join(strangers)}"
+        self._commander_problem = problem
+        if problem and self._backend is not None and self._fault is None:
+            self._fault = f"second commander: {problem}"
+            self.get_logger().error(f"FAULT: {self._fault}: zero torque until it is gone and ~/clear_estop")
+
     def _check_backend_fault(self) -> None:
         """Executor side of a fault the loop caught: leave active/inactive through the error path."""
         if self._backend_fault is None or self._backend is None:
@@ -437,27 +590,40 @@ class SeaDriver(LifecycleNode):
         """Take what ``motor_command`` delivered since the last tick (keep-last-1: the newest)."""
         sub = self._command_sub
         with sub.handle:
+            # A publisher matched since the last graph check may be a stranger: take nothing from
+            # the topic until the check has vetted it (at most one check period, plus discovery).
+            unvetted = sub.handle.get_publisher_count() > self._vetted_publishers
             while (taken := sub.handle.take_message(JointState, False)) is not None:
+                if unvetted:
+                    self._stats.unvetted += 1
+                    continue
                 msg, info = taken
-                now = time.time_ns()
-                received = int(info.get("received_timestamp") or 0)
-                # An rmw that leaves the reception stamp unset (0) or off must not make every
-                # command look "from the future": then the arrival is the time of the take.
-                self._on_command(msg, received if 0 < received <= now else now)
+                self._on_command(msg, int(info.get("received_timestamp") or 0))
 
     def _on_command(self, msg: JointState, arrival: int) -> None:
-        """Validate one command (``arrival``: its DDS reception time, ns since the epoch) and make it the newest."""
+        """Validate one command and make it the newest unless it answers an older state than the current one.
+
+        ``arrival`` (the DDS reception stamp, wall clock; 0 if the rmw leaves it
+        unset) only traces the latency: the age is monotonic (:class:`StateTimes`).
+        """
         try:
             tau, stamp_ns = contract.msg_to_command(msg)
-            if stamp_ns > arrival + 1_000_000:
-                raise contract.InvalidMessage("stamp is in the future; a command must carry the stamp of the state it answers")
         except contract.InvalidMessage as err:
             self._stats.invalid += 1
             self._last_invalid = str(err)
             return
-        self._stats.command_latency.add(arrival - stamp_ns)
+        sampled = self._state_times.sampled_at(stamp_ns)
+        if sampled is None:  # too old to be applied, or not a stamp this driver published: never applied
+            self._stats.unmatched += 1
+            return
+        current = self._command
+        if current is not None and sampled < current[3]:  # an older answer never replaces a newer one
+            self._stats.out_of_order += 1
+            return
+        if arrival:
+            self._stats.command_latency.add(arrival - stamp_ns)
         self._command_seq += 1
-        self._command = (tau, stamp_ns, self._command_seq)
+        self._command = (tau, stamp_ns, self._command_seq, sampled)
 
     def _on_estop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self._estop = True
@@ -481,6 +647,10 @@ class SeaDriver(LifecycleNode):
         if self._backend_fault is not None:
             response.success = False
             response.message = f"not cleared: {self._fault}; the driver takes the error path, configure again"
+            return response
+        if self._commander_problem:
+            response.success = False
+            response.message = f"not cleared: {self._commander_problem}"
             return response
         backend = self._backend
         if self._active and backend is not None and backend.lifecycle is Lifecycle.OPEN:
@@ -508,6 +678,9 @@ class SeaDriver(LifecycleNode):
         speed = max(abs(s.omega_a), abs(s.omega_l))
         if speed > self._velocity_limit:
             return f"speed {speed:.4g} beyond limit {self._velocity_limit:g}"
+        if getattr(self._backend, "velocity_pinned", False):
+            return (f"actuator speed reading {s.omega_a:.4g} pinned at the drive's range edge "
+                    f"+-{self._speed_edge:g}: the true speed is at or beyond it")
         return None
 
     # ------------------------------------------------------------------ the loop
@@ -541,36 +714,13 @@ class SeaDriver(LifecycleNode):
             deadline += period
             now = mono()
             if now >= deadline:
+                # Late (a stall, SIGSTOP): resume at the current tick. No catch-up exchanges: a burst
+                # of frames would apply the held torque again after the stall. The lockstep twin and
+                # the plant backend pause meanwhile (their time falls behind the stamps by the stall).
                 st.overruns += 1
                 missed = (now - deadline) // period + 1
                 st.skipped_ticks += missed
                 deadline += missed * period
-                self._advance_twin(missed)
-
-    def _advance_twin(self, ticks: int) -> None:
-        """Skipped ticks: the simulated twin keeps real time, with the torque last applied held.
-
-        Real hardware moves on while the loop is late; so must the twin, or its
-        time (and the load's prescribed motion) would fall behind the stamps.
-        The ``sim`` twin is advanced by full exchanges (SYNC, held command,
-        replies; samples discarded), so that the backend's tick count and its
-        differentiated encoder velocity stay consistent with the plant: stepping
-        the plant behind the backend's back turned a long stall into a
-        deflection jump within one tick, i.e. a velocity spike that tripped
-        ``limits.velocity``. At most :data:`_MAX_CATCH_UP` ticks per overrun.
-        """
-        backend = self._backend
-        if backend is None or self._backend_fault is not None:
-            return
-        if self._twin is not None:
-            try:
-                for _ in range(min(ticks, _MAX_CATCH_UP)):
-                    backend.exchange(self._last_tau if self._active else 0.0)
-            except BackendError as err:
-                self._backend_fault_in_loop(err)
-        elif self._plant is not None and self._backend_kind == "plant":
-            for _ in range(ticks):
-                self._plant.step(self._last_tau)
 
     def _backend_fault_in_loop(self, err: BackendError) -> None:
         """The backend faulted in a tick (it already commanded zero torque): latch, report, error path."""
@@ -586,24 +736,25 @@ class SeaDriver(LifecycleNode):
             return
         st = self._stats
         self._take_commands()
-        now = time.time_ns()
+        now = time.time_ns()  # the stamp of this tick's state (ROS time, for tracing and matching)
+        mono = time.monotonic_ns()  # what ages commands (StateTimes)
         tau = 0.0
         if self._active and not self._estop and self._fault is None:
             st.active_ticks += 1
             cmd = self._command
-            if cmd is None or now - cmd[1] > self._watchdog_ns:
+            if cmd is None or mono - cmd[3] > self._watchdog_ns:
                 st.stale_ticks += 1
                 if not self._watchdog_tripped:
                     self._watchdog_tripped = True
                     st.watchdog_trips += 1
-                    age = "no command yet" if cmd is None else f"last command answers a state {(now - cmd[1]) / 1e6:.1f} ms old"
+                    age = "no command yet" if cmd is None else f"last command answers a state {(mono - cmd[3]) / 1e6:.1f} ms old"
                     self.get_logger().warning(f"watchdog: {age} (timeout {self._timeout_ns / 1e6:g} ms): zero torque")
             else:
                 self._watchdog_tripped = False
                 tau = cmd[0]
                 if cmd[2] != self._applied_seq:
                     self._applied_seq = cmd[2]
-                    st.apply_latency.add(now - cmd[1])
+                    st.apply_latency.add(mono - cmd[3])
                     if cmd[1] == self._previous_stamp:
                         st.on_time += 1
                     else:
@@ -623,6 +774,7 @@ class SeaDriver(LifecycleNode):
         self._last_state = state
         stamp = now  # the sampling instant: the CAN backend's SYNC goes out at the start of exchange()
         self._msg = contract.state_to_msg(state, stamp, self._msg)
+        self._state_times.add(stamp, mono)
         self._state_pub.publish(self._msg)
         self._previous_stamp = stamp
         st.ticks += 1
@@ -634,6 +786,9 @@ class SeaDriver(LifecycleNode):
                 self.get_logger().error(f"FAULT: {reason}: zero torque until ~/clear_estop")
 
     _msg: JointState | None = None
+    _drive_timeout = 0.0
+    _duplicates = 0
+    _speed_edge = float("inf")
     _last_tau = 0.0
     _previous_stamp = 0
     _applied_seq = 0
@@ -667,6 +822,11 @@ class SeaDriver(LifecycleNode):
             missing=st.missing,
             invalid=st.invalid,
             last_invalid_reason=self._last_invalid,
+            unmatched=st.unmatched,
+            unvetted=st.unvetted,
+            out_of_order=st.out_of_order,
+            command_source=self._command_source,
+            commanders=", ".join(self._commanders),
             stale_ticks=st.stale_ticks,
             watchdog_trips=st.watchdog_trips,
             watchdog_tripped=self._watchdog_tripped,
@@ -675,7 +835,13 @@ class SeaDriver(LifecycleNode):
             **prefixed("command_latency_us", st.command_latency.summary_us()),
             **prefixed("apply_latency_us", st.apply_latency.summary_us()),
         )
-        if self._active and self._watchdog_tripped:
+        if self._commander_problem:
+            cmd.level, cmd.message = DiagnosticStatus.ERROR, f"second commander: {self._commander_problem}"
+        elif self._duplicates:
+            cmd.level = DiagnosticStatus.WARN
+            cmd.message = (f"{self._duplicates} publishers named {self._command_source} on {self._command_topic}: "
+                           "a restarted controller (the old one times out in DDS) or an impostor")
+        elif self._active and self._watchdog_tripped:
             cmd.level = DiagnosticStatus.WARN
             cmd.message = f"watchdog: no fresh command within {self._timeout_ns / 1e6:g} ms: zero torque"
         elif st.invalid:
@@ -695,9 +861,10 @@ class SeaDriver(LifecycleNode):
             self._health = backend.health()
         health = self._health
         if self._twin is not None:  # the simulated devices' share of this process's CPU
-            health = {**health, "twin_cpu_s": round(self._twin.cpu_seconds, 3)}
+            health = {**health, "twin_cpu_s": round(self._twin.cpu_seconds, 3), "twin_can_timeouts": self._twin.counts["can_timeouts"]}
         hw = DiagnosticStatus(name="sea_driver: backend", hardware_id=self._backend_kind)
-        hw.values = key_values(kind=self._backend_kind, **health)
+        drive_timeout = self._drive_timeout
+        hw.values = key_values(kind=self._backend_kind, drive_can_timeout_s=drive_timeout, **health)
         status = str(health.get("status", "ok"))
         if self._backend_fault is not None:
             err = self._backend_fault
@@ -710,6 +877,8 @@ class SeaDriver(LifecycleNode):
             hw.level, hw.message = DiagnosticStatus.WARN, f"CAN bus load {health['budget.load_percent']} % per tick"
         elif not health:
             hw.level, hw.message = DiagnosticStatus.OK, "no backend (unconfigured)"
+        elif self._backend_kind != "plant" and drive_timeout <= 0:
+            hw.level, hw.message = DiagnosticStatus.WARN, "drive CAN timeout not set: a dead driver leaves the torque on"
         else:
             hw.level, hw.message = DiagnosticStatus.OK, f"{self._backend_kind}: {health.get('lifecycle', '?')}"
         publish_statuses(self, self._diag_pub, loop, cmd, safety, hw)

@@ -5,9 +5,14 @@ Usage::
     sea_lifecycle [--node /sea/sea_driver] [--timeout 30] configure activate
     sea_lifecycle --node /sea/sea_driver get
 
-Each transition is requested through ``<node>/change_state`` after the
-service appears (waited for by discovery, up to ``--timeout``); the exit
-status is non-zero if a service never appears or a transition is refused.
+Each step is resolved as ``ros2 lifecycle set`` does: the node's
+``get_available_transitions`` lists what its current state allows, the step
+matches a label (or an id given as a number), and that transition (id and
+label) goes to ``<node>/change_state``. So ``shutdown`` works from every
+state, and a step the state does not allow is refused here with the list of
+available ones, never sent. Services are waited for by discovery, up to
+``--timeout``; the exit status is 1 if a step is unavailable or refused, 2 if
+a service never appears.
 """
 
 from __future__ import annotations
@@ -17,10 +22,14 @@ import sys
 
 import rclpy
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from rclpy.node import Node
 
-__all__ = ["TRANSITIONS", "LifecycleClient", "main"]
+__all__ = ["TRANSITIONS", "LifecycleClient", "Unavailable", "main"]
+
+class Unavailable(Exception):
+    """The requested transition is not available from the node's current state."""
+
 
 TRANSITIONS: dict[str, int] = {
     "configure": Transition.TRANSITION_CONFIGURE,
@@ -29,6 +38,9 @@ TRANSITIONS: dict[str, int] = {
     "cleanup": Transition.TRANSITION_CLEANUP,
     "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
 }
+"""Transition ids by label from *the* state they start from (shutdown: from unconfigured only).
+
+:meth:`LifecycleClient.change` does not use them: it asks the node."""
 
 
 class LifecycleClient:
@@ -39,6 +51,7 @@ class LifecycleClient:
         self.target = target.rstrip("/")
         self._change = node.create_client(ChangeState, f"{self.target}/change_state")
         self._get = node.create_client(GetState, f"{self.target}/get_state")
+        self._available = node.create_client(GetAvailableTransitions, f"{self.target}/get_available_transitions")
 
     def _call(self, client, request, timeout: float):
         if not client.wait_for_service(timeout_sec=timeout):
@@ -53,12 +66,24 @@ class LifecycleClient:
         """Label of the current state, e.g. ``"active"``."""
         return self._call(self._get, GetState.Request(), timeout).current_state.label
 
+    def available(self, timeout: float = 10.0) -> list[Transition]:
+        """The transitions the node's current state allows (id and label each)."""
+        answer = self._call(self._available, GetAvailableTransitions.Request(), timeout)
+        return [t.transition for t in answer.available_transitions]
+
     def change(self, transition: str, timeout: float = 10.0) -> bool:
-        """Request ``transition`` (a key of :data:`TRANSITIONS`); True if it succeeded."""
-        if transition not in TRANSITIONS:
-            raise ValueError(f"unknown transition {transition!r} (choose from {', '.join(TRANSITIONS)})")
+        """Request ``transition`` (a label, or an id as digits) if the current state allows it; True if it succeeded.
+
+        Raises :class:`Unavailable`, listing what is available, if the state does not allow it.
+        """
+        choices = self.available(timeout)
+        match = next((t for t in choices if t.label == transition), None) or next(
+            (t for t in choices if str(t.id) == transition), None)
+        if match is None:
+            offered = ", ".join(f"{t.label} [{t.id}]" for t in choices) or "none"
+            raise Unavailable(f"{self.target}: transition {transition!r} is not available now (available: {offered})")
         request = ChangeState.Request()
-        request.transition.id = TRANSITIONS[transition]
+        request.transition = match
         return bool(self._call(self._change, request, timeout).success)
 
 
@@ -86,7 +111,10 @@ def main(argv: list[str] | None = None) -> int:
             if not ok:
                 status = 1
                 break
-    except (TimeoutError, ValueError) as err:
+    except Unavailable as err:
+        print(f"sea_lifecycle: {err}", file=sys.stderr)
+        status = 1
+    except TimeoutError as err:
         print(f"sea_lifecycle: {err}", file=sys.stderr)
         status = 2
     finally:

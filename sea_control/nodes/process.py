@@ -106,7 +106,8 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
     """Create a node, put the executor thread under the ``priority``/``cpu`` parameters, spin until SIGINT/SIGTERM.
 
     ``on_stop(node)`` runs after spinning, before the node is destroyed (the
-    driver applies zero torque there). An invalid ``$SEA_EXECUTOR`` or invalid
+    driver applies zero torque there), also when an exception ends the
+    spinning (which then propagates: the process exits non-zero). An invalid ``$SEA_EXECUTOR`` or invalid
     parameters at start-up print one line naming them and exit with status 2.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -117,10 +118,14 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
         print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         raise SystemExit(2) from None
-    realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
-    with stop_on_signals() as stopping:
-        spin_until(node, executor, stopping)
-        if on_stop is not None:
-            on_stop(node)
-    node.destroy_node()
-    rclpy.try_shutdown()
+    try:
+        realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
+        with stop_on_signals() as stopping:
+            spin_until(node, executor, stopping)
+    finally:  # whatever ended the spinning (a signal, or an exception out of the executor)
+        try:
+            if on_stop is not None:
+                on_stop(node)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()

@@ -44,17 +44,19 @@ def build_rig(
 ) -> Rig:
     """A twin (started unless ``start=False``) and a closed backend; ``config`` sets CanBackendConfig fields.
 
-    ``drive_can_timeout_s`` is the twin drive's CAN watchdog (0: off);
+    ``drive_can_timeout_s`` is the drive's CAN watchdog (0: off), set in the
+    config as the driver states it; the twin runs what the config says;
     ``synchronous=False`` makes the twin answer from its own receiving thread.
 
     Defaults differ from the driver's: a 0.5 s reply timeout, so that thread
     scheduling on a loaded test machine never looks like a lost reply (a
     timely answer does not wait for it).
     """
-    values: dict[str, Any] = {"stiffness": params.stiffness, "reply_timeout_s": 0.5, "open_timeout_s": 0.5}
+    values: dict[str, Any] = {"stiffness": params.stiffness, "reply_timeout_s": 0.5, "open_timeout_s": 0.5,
+                              "drive_can_timeout_s": drive_can_timeout_s}
     values.update(config)
     cfg = CanBackendConfig(channel=f"test-{uuid.uuid4().hex}", **values)
-    twin = SeaTwin(SeaPlant(params, load, cfg.period), cfg, faults, drive_can_timeout_s, synchronous)
+    twin = SeaTwin(SeaPlant(params, load, cfg.period), cfg, faults, synchronous=synchronous)
     if start:
         twin.start()
     return Rig(twin, CanBackend(cfg), cfg)

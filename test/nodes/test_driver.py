@@ -50,7 +50,8 @@ class Commander:
 @pytest.fixture(scope="module")
 def driver(probe, ros_env):
     suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver",),
-                  overrides={"driver": {"watchdog_timeout": 2.0, "load.type": "fixed", "limits.torque": TORQUE_LIMIT}})
+                  overrides={"driver": {"watchdog_timeout": 2.0, "load.type": "fixed", "limits.torque": TORQUE_LIMIT,
+                                         "command_source": "sea_test_probe"}})
     states = probe.record(contract.JOINT_STATES)
     commander = Commander(probe, states)
     yield suite, states, commander
@@ -151,14 +152,15 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     two_efforts.effort = [5.0, 5.0]
     with_position = contract.command_to_msg(5.0, stamp)
     with_position.position = [0.1]
+    bad += [wrong_name, two_efforts, with_position]
+    # Well-formed, but answering no state the driver published: counted as unmatched, never applied.
     future = contract.command_to_msg(5.0, contract.ns_to_stamp(time.time_ns() + 10_000_000_000))
-    bad += [wrong_name, two_efforts, with_position, future]
     start = time.monotonic()
-    for msg in bad:
+    for msg in [*bad, future]:
         commander.publish_raw(msg)
         time.sleep(0.03)
-    diag = wait_for(lambda: (lambda d: d if int(d["invalid"]) >= before + len(bad) else None)(
-        probe.diag("sea_driver: commands", after=time.monotonic() - 0.01)), 10.0, "invalid commands counted")
+    diag = wait_for(lambda: (lambda d: d if int(d["invalid"]) >= before + len(bad) and int(d["unmatched"]) >= 1 else None)(
+        probe.diag("sea_driver: commands", after=time.monotonic() - 0.01)), 10.0, "invalid and unmatched commands counted")
     assert int(diag["invalid"]) == before + len(bad)
     assert diag["last_invalid_reason"] and diag["level"] == 1
     seen = [m.effort[0] for m in states.since(start)]
