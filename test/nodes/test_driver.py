@@ -167,18 +167,38 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     assert seen and all(v == 1.0 for v in seen), "an invalid command reached the motor"
 
 
-def test_torque_clamp_and_deflection_fault(driver, probe) -> None:
+def clear_fault_and_resume(probe, states, commander) -> None:
+    commander.tau = 1.0
+    wait_for(lambda: probe.trigger(contract.CLEAR_ESTOP_SERVICE).success, 10.0, "fault to clear once within limits", period=0.2)
+    wait_applied(states, 1.0, "commands applied after clearing the fault")
+
+
+def test_torque_clamp_and_speed_fault(driver, probe) -> None:
     _, states, commander = driver
     commander.tau = 1000.0
     start = time.monotonic()
-    # 60 N on a 1075 N/m spring against a fixed load deflects it 56 mm > 50 mm: the drive faults.
+    # 60 N steps the 0.5 kg actuator against the 1075 N/m spring: it passes limits.velocity
+    # (0.9 m/s) within a few ms, long before the spring deflects 50 mm. (With the old 2 m/s
+    # limit, above the 1 m/s the AK80-9 reply can report, this never tripped.)
     safety = wait_for(lambda: (lambda d: d if d["fault"] else None)(probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)),
-                      10.0, "deflection fault")
-    assert "deflection" in safety["fault"] and safety["level"] == 2
+                      10.0, "speed fault")
+    assert "speed" in safety["fault"] and safety["level"] == 2, safety
     seen = [m.effort[0] for m in states.since(start)]
     assert max(seen) == TORQUE_LIMIT, "the clamp must hold whatever the controller sends"
     assert int(probe.diag("sea_driver: commands", after=time.monotonic())["clamped"]) > 0
     wait_applied(states, 0.0, "fault to zero the torque")
-    commander.tau = 1.0
-    wait_for(lambda: probe.trigger(contract.CLEAR_ESTOP_SERVICE).success, 10.0, "fault to clear once within limits", period=0.2)
-    wait_applied(states, 1.0, "commands applied after clearing the fault")
+    clear_fault_and_resume(probe, states, commander)
+
+
+def test_deflection_fault_on_a_slow_ramp(driver, probe) -> None:
+    _, states, commander = driver
+    # From 1 N up by 1 N every 20 ms (50 N/s): the spring follows at ~0.05 m/s, far below
+    # limits.velocity, and deflects past 50 mm once the force passes 0.05 m * 1075 N/m = 53.75 N.
+    for step in range(2, 59):
+        commander.tau = float(step)
+        time.sleep(0.02)
+    safety = wait_for(lambda: (lambda d: d if d["fault"] else None)(probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)),
+                      10.0, "deflection fault")
+    assert "deflection" in safety["fault"] and safety["level"] == 2, safety
+    wait_applied(states, 0.0, "fault to zero the torque")
+    clear_fault_and_resume(probe, states, commander)
