@@ -26,7 +26,8 @@ def test_the_drive_zeroes_its_torque_when_the_driver_frames_stop_mid_run(make_ri
     zero_after = time.perf_counter() - cut
     assert rig.twin.motor_torque == 0.0, "the drive kept the torque on after the frames stopped"
     assert rig.twin.counts["can_timeouts"] == 1
-    assert zero_after >= 0.025, f"zeroed {zero_after * 1e3:.1f} ms after the cut, before its timeout"
+    # Not before its timeout (the last frame left within the last exchange, up to a tick before the cut).
+    assert zero_after >= 0.025 - 0.005, f"zeroed {zero_after * 1e3:.1f} ms after the cut, before its timeout"
     assert rig.twin.motor_mode, "the timeout zeroes the command; the drive stays in motor mode (as the firmware does)"
 
 
