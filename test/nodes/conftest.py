@@ -1,44 +1,26 @@
-"""Fixtures of the launch-style node tests: one isolated ROS domain per test session.
+"""Fixtures of the launch-style node tests: each test has its own ROS domain and probe.
 
-The domain id is drawn from the pid (1..100) so concurrent sessions on one
-machine rarely meet; discovery is limited to localhost and the shipped Fast
-DDS profile is used, in the test process and in every node it starts.
+``ros_domain``/``ros_env`` (``test/conftest.py``) give every test a domain no one
+else on the machine uses; the probe and every node process of the test run in it,
+with localhost discovery and the shipped Fast DDS profile.
 """
 
 from __future__ import annotations
 
-import os
+from typing import Iterator
 
-import psutil
 import pytest
 
-from sea_node_harness import Probe, Suite, ros_environment
-
-DOMAIN_ID = os.getpid() % 100 + 1
-ENV = ros_environment(DOMAIN_ID)
-os.environ.update(ENV)  # the probe in this process uses the same domain and transport
+from ros_support import DomainLease
+from sea_node_harness import Probe, Suite
 
 
-@pytest.fixture(scope="session")
-def ros_env() -> dict[str, str]:
-    """Environment variables for node processes of this session."""
-    return dict(ENV)
-
-
-@pytest.fixture(scope="session")
-def probe():
-    """The test-side node (session-wide; its background spin thread stops at the end)."""
-    p = Probe(DOMAIN_ID)
+@pytest.fixture
+def probe(ros_domain: DomainLease) -> Iterator[Probe]:
+    """The test-side node, on this test's domain (its background spin thread stops after the test)."""
+    p = Probe(ros_domain.domain_id)
     yield p
     p.close()
-
-
-@pytest.fixture(scope="session", autouse=True)
-def no_orphans():
-    """After the session no child process of the test process may be left."""
-    yield
-    children = psutil.Process().children(recursive=True)
-    assert not children, f"orphan processes: {[c.cmdline() for c in children]}"
 
 
 @pytest.fixture

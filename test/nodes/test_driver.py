@@ -47,7 +47,7 @@ class Commander:
         self._thread.join()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def driver(probe, ros_env):
     suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver",),
                   overrides={"driver": {"watchdog_timeout": 2.0, "load.type": "fixed", "limits.torque": TORQUE_LIMIT}})

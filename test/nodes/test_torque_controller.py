@@ -150,7 +150,7 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
         internals.close()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def mrac(probe, ros_env):
     suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
                   overrides={"driver": {"load.type": "fixed"}, "controller": {"setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5}})

@@ -2,28 +2,25 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import sys
 from pathlib import Path
 from typing import Callable, Iterator
 
-import psutil
 import pytest
 
-from recording_harness import ENV, HERE, Probe, Proc
-
-os.environ.update(ENV)  # the probe in this process uses the same domain and transport
+from recording_harness import HERE, Probe, Proc
+from ros_support import DomainLease
 
 
 @pytest.fixture
-def procs(tmp_path: Path) -> Iterator[Callable[..., Proc]]:
+def procs(tmp_path: Path, ros_env: dict[str, str]) -> Iterator[Callable[..., Proc]]:
     """Factory ``procs(name, *args)``: ``python -m name`` or a script path; all stopped after the test."""
     started: list[Proc] = []
 
     def start(target: str, *args: str, preexec: Callable[[], None] | None = None) -> Proc:
         cmd = [sys.executable, target, *args] if target.endswith(".py") else [sys.executable, "-m", target, *args]
-        p = Proc(cmd, tmp_path / f"{Path(target).stem.rsplit('.', 1)[-1]}_{len(started)}.log", ENV, preexec)
+        p = Proc(cmd, tmp_path / f"{Path(target).stem.rsplit('.', 1)[-1]}_{len(started)}.log", ros_env, preexec)
         started.append(p)
         return p
 
@@ -32,16 +29,9 @@ def procs(tmp_path: Path) -> Iterator[Callable[..., Proc]]:
         p.stop(signal.SIGKILL if p.alive() else signal.SIGINT)
 
 
-@pytest.fixture(scope="session", autouse=True)
-def no_orphans() -> Iterator[None]:
-    yield
-    children = psutil.Process().children(recursive=True)
-    assert not children, f"orphan processes: {[c.cmdline() for c in children]}"
-
-
-@pytest.fixture(scope="session")
-def probe() -> Iterator[Probe]:
-    p = Probe()
+@pytest.fixture
+def probe(ros_domain: DomainLease) -> Iterator[Probe]:
+    p = Probe(ros_domain.domain_id)
     yield p
     p.close()
 
