@@ -5,61 +5,124 @@ Usage::
     sea_lifecycle [--node /sea/sea_driver] [--timeout 30] configure activate
     sea_lifecycle --node /sea/sea_driver get
 
-Each transition is requested through ``<node>/change_state`` after the
-service appears (waited for by discovery, up to ``--timeout``); the exit
-status is non-zero if a service never appears or a transition is refused.
+As ``ros2 lifecycle set`` does, a label is resolved through the node's
+``get_available_transitions`` service, so ``shutdown`` works from every
+primary state and a transition that is not available from the current state
+is refused here, naming the ones that are, without being sent.
+
+A service answer can be lost: Fast DDS drops a response when the server has
+not yet matched the client's fresh response reader within 100 ms
+(ros2/rmw_fastrtps#467), which on a loaded machine happens to the first call
+of a new client. Each call is therefore attempted with a short per-attempt
+timeout; a lost ``change_state`` answer is recovered by reading the state
+(the transition is not sent twice once the node has moved), so the exit
+status is exact. Non-zero if a service never appears (2) or a transition is
+refused (1).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import time
+from typing import Any, Callable
 
 import rclpy
-from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from rclpy.node import Node
+from rclpy.task import Future
 
-__all__ = ["TRANSITIONS", "LifecycleClient", "main"]
+__all__ = ["GOAL_STATES", "LifecycleClient", "main"]
 
-TRANSITIONS: dict[str, int] = {
-    "configure": Transition.TRANSITION_CONFIGURE,
-    "activate": Transition.TRANSITION_ACTIVATE,
-    "deactivate": Transition.TRANSITION_DEACTIVATE,
-    "cleanup": Transition.TRANSITION_CLEANUP,
-    "shutdown": Transition.TRANSITION_UNCONFIGURED_SHUTDOWN,
+GOAL_STATES: dict[str, str] = {
+    "configure": "inactive",
+    "activate": "active",
+    "deactivate": "inactive",
+    "cleanup": "unconfigured",
+    "shutdown": "finalized",
 }
+"""Primary state each transition label ends in when it succeeds."""
+
+_TRANSITION_STATES = {"configuring", "activating", "deactivating", "cleaningup", "shuttingdown", "errorprocessing"}
+ATTEMPT_TIMEOUT = 2.0
+"""Seconds to wait for one answer before asking again (a lost answer costs this much)."""
 
 
 class LifecycleClient:
-    """Request transitions of one lifecycle node from a helper node."""
+    """Request transitions of one lifecycle node from a helper node.
 
-    def __init__(self, node: Node, target: str) -> None:
+    ``wait(future, timeout)`` waits for a future; the default spins ``node``
+    (for a node that no executor spins, as in ``sea_lifecycle``); a node spun
+    elsewhere passes a wait that only polls.
+    """
+
+    def __init__(self, node: Node, target: str, wait: Callable[[Future, float], None] | None = None) -> None:
         self.node = node
         self.target = target.rstrip("/")
+        self._wait = wait or (lambda future, timeout: rclpy.spin_until_future_complete(node, future, timeout_sec=timeout))
         self._change = node.create_client(ChangeState, f"{self.target}/change_state")
         self._get = node.create_client(GetState, f"{self.target}/get_state")
+        self._available = node.create_client(GetAvailableTransitions, f"{self.target}/get_available_transitions")
 
-    def _call(self, client, request, timeout: float):
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise TimeoutError(f"{client.srv_name} did not appear within {timeout:g} s")
+    def _ready(self, client: Any, deadline: float) -> None:
+        if not client.wait_for_service(timeout_sec=max(0.0, deadline - time.monotonic())):
+            raise TimeoutError(f"{client.srv_name} did not appear")
+
+    def _call_once(self, client: Any, request: Any, timeout: float) -> Any | None:
         future = client.call_async(request)
-        rclpy.spin_until_future_complete(self.node, future, timeout_sec=timeout)
-        if not future.done():
-            raise TimeoutError(f"{client.srv_name} did not answer within {timeout:g} s")
-        return future.result()
+        self._wait(future, timeout)
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+        return None
+
+    def _call(self, client: Any, request: Any, timeout: float) -> Any:
+        """An idempotent call, asked again after each lost answer until ``timeout``."""
+        deadline = time.monotonic() + timeout
+        self._ready(client, deadline)
+        while True:
+            response = self._call_once(client, request, min(ATTEMPT_TIMEOUT, max(0.0, deadline - time.monotonic())))
+            if response is not None:
+                return response
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"{client.srv_name} did not answer within {timeout:g} s")
 
     def get(self, timeout: float = 10.0) -> str:
         """Label of the current state, e.g. ``"active"``."""
         return self._call(self._get, GetState.Request(), timeout).current_state.label
 
+    def available(self, timeout: float = 10.0) -> dict[str, int]:
+        """Transitions available from the current state: label -> id (as ``ros2 lifecycle list``)."""
+        response = self._call(self._available, GetAvailableTransitions.Request(), timeout)
+        return {t.transition.label: t.transition.id for t in response.available_transitions}
+
     def change(self, transition: str, timeout: float = 10.0) -> bool:
-        """Request ``transition`` (a key of :data:`TRANSITIONS`); True if it succeeded."""
-        if transition not in TRANSITIONS:
-            raise ValueError(f"unknown transition {transition!r} (choose from {', '.join(TRANSITIONS)})")
+        """Request ``transition`` by label; True if the node reached the transition's goal state.
+
+        Raises ``ValueError`` if the label is not available from the node's current state.
+        """
+        deadline = time.monotonic() + timeout
+        available = self.available(timeout)
+        if transition not in available:
+            raise ValueError(f"transition {transition!r} is not available from state {self.get(timeout)!r} of "
+                             f"{self.target} (available: {', '.join(sorted(available)) or 'none'})")
         request = ChangeState.Request()
-        request.transition.id = TRANSITIONS[transition]
-        return bool(self._call(self._change, request, timeout).success)
+        request.transition.id = available[transition]
+        request.transition.label = transition
+        self._ready(self._change, deadline)
+        start = self.get(timeout)
+        while True:
+            response = self._call_once(self._change, request, min(ATTEMPT_TIMEOUT, max(0.0, deadline - time.monotonic())))
+            if response is not None:
+                return bool(response.success)
+            state = self.get(max(ATTEMPT_TIMEOUT, deadline - time.monotonic()))
+            while state in _TRANSITION_STATES and time.monotonic() < deadline:  # it is working on it
+                time.sleep(0.05)
+                state = self.get(max(ATTEMPT_TIMEOUT, deadline - time.monotonic()))
+            if state != start:  # the request arrived, its answer did not
+                return state == GOAL_STATES.get(transition, state)
+            if time.monotonic() >= deadline:
+                raise TimeoutError(f"{self._change.srv_name} did not answer within {timeout:g} s")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,8 +132,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = argv[: len(argv) - len(ros_args)]
     parser = argparse.ArgumentParser(prog="sea_lifecycle", description=__doc__.splitlines()[0])
     parser.add_argument("--node", default="/sea/sea_driver", help="fully qualified lifecycle node name")
-    parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for each service")
-    parser.add_argument("steps", nargs="+", help="transitions to request in order, or 'get'")
+    parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for each service and step")
+    parser.add_argument("steps", nargs="+", help="transitions to request in order (labels, as ros2 lifecycle set), or 'get'")
     opts = parser.parse_args(argv)
     rclpy.init(args=["sea_lifecycle", *ros_args])
     node = rclpy.create_node("sea_lifecycle_client")
@@ -86,7 +149,10 @@ def main(argv: list[str] | None = None) -> int:
             if not ok:
                 status = 1
                 break
-    except (TimeoutError, ValueError) as err:
+    except ValueError as err:
+        print(f"sea_lifecycle: {err}", file=sys.stderr)
+        status = 1
+    except TimeoutError as err:
         print(f"sea_lifecycle: {err}", file=sys.stderr)
         status = 2
     finally:

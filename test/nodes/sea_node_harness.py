@@ -25,7 +25,6 @@ from typing import Any, Iterable
 import psutil
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray
-from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import QoSProfile
@@ -34,7 +33,7 @@ from std_srvs.srv import Trigger
 
 import sea_msgs_py as contract
 from ros_support import REPO, Proc, SpunNode, ros_environment, wait_for
-from sea_control.nodes.lifecycle_client import TRANSITIONS
+from sea_control.nodes.lifecycle_client import ATTEMPT_TIMEOUT, LifecycleClient
 
 __all__ = ["REPO", "CONFIG", "ros_environment", "wait_for", "Probe", "Recorder", "NodeProcess", "Suite", "nested"]
 
@@ -62,6 +61,7 @@ class Recorder:
     def __init__(self, probe: "Probe", topic: str, msg_type: type, qos: QoSProfile, maxlen: int) -> None:
         self.messages: collections.deque = collections.deque(maxlen=maxlen)
         self._probe = probe
+        self._topic = topic
         self._sub = probe.node.create_subscription(msg_type, topic, self._on_msg, qos)
 
     def _on_msg(self, msg: Any) -> None:
@@ -71,12 +71,23 @@ class Recorder:
         """Messages that arrived after monotonic time ``t``."""
         return [m for (a, m) in list(self.messages) if a > t]
 
+    def stamped_after(self, wall_ns: int) -> list[Any]:
+        """Messages whose header stamp is later than ``wall_ns`` (a sample taken after that moment).
+
+        Unlike arrival times, this does not depend on how late this probe's executor delivers.
+        """
+        return [m for (_, m) in list(self.messages) if contract.stamp_to_ns(m.header.stamp) > wall_ns]
+
     def latest(self) -> Any:
         return self.messages[-1][1] if self.messages else None
 
     def wait_count(self, n: int, after: float, timeout: float = 20.0) -> list[Any]:
-        """Wait until ``n`` messages arrived after ``after``; return them."""
-        return wait_for(lambda: (lambda ms: ms if len(ms) >= n else None)(self.since(after)), timeout, f"{n} messages")
+        """Wait until ``n`` messages arrived after ``after``; return them (the failure says how many came)."""
+        try:
+            return wait_for(lambda: (lambda ms: ms if len(ms) >= n else None)(self.since(after)), timeout,
+                            f"{n} messages on {self._topic}")
+        except AssertionError as err:
+            raise AssertionError(f"{err}; got {len(self.since(after))}") from None
 
     def close(self) -> None:
         self._probe.node.destroy_subscription(self._sub)
@@ -88,6 +99,7 @@ class Probe(SpunNode):
     def __init__(self, domain_id: int) -> None:
         super().__init__("sea_test_probe", domain_id, contract.NAMESPACE)
         self.diagnostics: dict[str, Any] = {}
+        self._lifecycle: dict[str, LifecycleClient] = {}
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics, contract.DIAGNOSTICS_QOS)
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
@@ -119,27 +131,44 @@ class Probe(SpunNode):
 
     # --------------------------------------------------------------- services
     def call(self, srv_type: type, name: str, request: Any, timeout: float = 10.0) -> Any:
-        """Call a service with a fresh client (a kept one can miss the answer of a restarted server)."""
+        """Call a service, asking again after each lost answer (only for requests that may repeat).
+
+        A fresh client's first answer can be dropped by Fast DDS while the server has not matched
+        its response reader (see :mod:`sea_control.nodes.lifecycle_client`): each attempt waits
+        ``ATTEMPT_TIMEOUT``, then the same request goes again, until ``timeout``.
+        """
         client = self.node.create_client(srv_type, name)
+        deadline = time.monotonic() + timeout
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise AssertionError(f"service {name} did not appear within {timeout:g} s")
-            future = client.call_async(request)
-            wait_for(future.done, timeout, f"answer from {name}")
-            return future.result()
+            attempts = 0
+            while time.monotonic() < deadline:
+                attempts += 1
+                future = client.call_async(request)
+                _wait_done(future, min(ATTEMPT_TIMEOUT, max(0.0, deadline - time.monotonic())))
+                if future.done():
+                    return future.result()
+                client.remove_pending_request(future)
+            raise AssertionError(f"no answer from {name} within {timeout:g} s ({attempts} attempts)")
         finally:
             self.node.destroy_client(client)
 
     def trigger(self, name: str) -> Trigger.Response:
         return self.call(Trigger, contract.qualified(name), Trigger.Request())
 
+    def lifecycle_client(self, node: str = contract.DRIVER_NODE) -> LifecycleClient:
+        """The package's own lifecycle client (lost answers recovered), waiting on this probe's spin."""
+        key = f"{contract.NAMESPACE}/{node}"
+        if key not in self._lifecycle:
+            self._lifecycle[key] = LifecycleClient(self.node, key, wait=lambda f, t: _wait_done(f, t))
+        return self._lifecycle[key]
+
     def lifecycle(self, transition: str, node: str = contract.DRIVER_NODE) -> bool:
-        request = ChangeState.Request()
-        request.transition.id = TRANSITIONS[transition]
-        return bool(self.call(ChangeState, f"{contract.NAMESPACE}/{node}/change_state", request, 20.0).success)
+        return self.lifecycle_client(node).change(transition, 30.0)
 
     def lifecycle_state(self, node: str = contract.DRIVER_NODE) -> str:
-        return self.call(GetState, f"{contract.NAMESPACE}/{node}/get_state", GetState.Request()).current_state.label
+        return self.lifecycle_client(node).get(10.0)
 
     def set_params(self, node: str, values: dict[str, Any]) -> list[Any]:
         """Set parameters one by one (as ``ros2 param set`` does); return the SetParametersResults."""
@@ -152,6 +181,12 @@ class Probe(SpunNode):
         request = GetParameters.Request(names=names)
         response = self.call(GetParameters, f"{contract.NAMESPACE}/{node}/get_parameters", request)
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
+
+
+def _wait_done(future: Any, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.005)
 
 
 class NodeProcess(Proc):
