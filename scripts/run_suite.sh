@@ -10,8 +10,11 @@
 # brought to active through its lifecycle services (sea_lifecycle).
 #
 # Ctrl-C or SIGTERM stops the suite: the driver first (it applies zero torque
-# before it exits), then the other nodes; anything still running after
-# SEA_STOP_TIMEOUT seconds is killed, so no process is left behind. (Started with `&`
+# before it exits), then the other nodes, the recorder last, each waited for
+# until all its processes are gone (also under `ros2 run`); anything still
+# running after SEA_STOP_TIMEOUT seconds is killed, so no process is left
+# behind. If the recorder fails (e.g. a full disk) control goes on unrecorded;
+# if a control node exits, the suite stops. (Started with `&`
 # from a non-interactive shell, bash ignores SIGINT by rule: stop it with SIGTERM then.)
 #
 # Environment: ROS_DOMAIN_ID (default: derived from this shell's pid),
@@ -67,20 +70,29 @@ start() {  # start NAME: one node in the background
     pids[$1]=$!
 }
 
-stop_one() {  # stop_one NAME: SIGTERM, wait up to the timeout, then SIGKILL its process group
+running() {  # running PID: is any live (non-zombie) process of the job's process group (PID's, under set -m) left?
+    # A zombie is not running; under `ros2 run` the node outlives its wrapper and may be reaped late.
+    ps -e -o pgid=,stat= | awk -v g="$1" '$1 == g && $2 !~ /^Z/ { found = 1 } END { exit !found }'
+}
+
+stop_one() {  # stop_one NAME: SIGTERM its process group, wait until the whole group is gone, else SIGKILL it
     local pid="${pids[$1]:-}"
     [[ -z "$pid" ]] && return 0
+    # The group holds the node itself, also under `ros2 run` (whose wrapper exits at once on SIGTERM
+    # while the node is still zeroing its torque): wait for the group, not for the wrapper.
     kill -TERM -- "-$pid" 2>/dev/null || true
     for _ in $(seq $(( stop_timeout * 10 ))); do
-        kill -0 "$pid" 2>/dev/null || break
+        running "$pid" || break
         sleep 0.1
     done
-    if kill -0 "$pid" 2>/dev/null; then
+    if running "$pid"; then
         echo "run_suite: $1 did not stop in ${stop_timeout}s, killing it" >&2
         kill -KILL -- "-$pid" 2>/dev/null || true
+        while running "$pid"; do sleep 0.05; done
     fi
     wait "$pid" 2>/dev/null || true
     unset "pids[$1]"
+    echo "run_suite: stopped $1" >&2
 }
 
 stopping=0
@@ -88,6 +100,7 @@ shutdown() {
     [[ $stopping == 1 ]] && return
     stopping=1
     echo "run_suite: stopping (driver first: zero torque)" >&2
+    stop_one sea_lifecycle
     stop_one sea_driver
     stop_one sea_torque_controller
     stop_one sea_impedance
@@ -107,12 +120,38 @@ fi
 start sea_driver
 start sea_torque_controller
 start sea_impedance
-"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 configure activate
+# In the background, so that a signal during start-up is handled at once (bash runs traps only
+# between foreground commands) and stops what has started.
+"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 configure activate &
+pids[sea_lifecycle]=$!
+if ! wait "${pids[sea_lifecycle]}"; then
+    echo "run_suite: the driver did not become active (see sea_lifecycle's message above)" >&2
+    exit 1
+fi
+unset "pids[sea_lifecycle]"
 
+control=("${pids[sea_driver]}" "${pids[sea_torque_controller]}" "${pids[sea_impedance]}")
 if [[ -n "${SEA_RUN_SECONDS:-}" ]]; then
     sleep "$SEA_RUN_SECONDS" &
     pids[timer]=$!
+    control+=("${pids[timer]}")
 fi
-# Run until a signal arrives, the timer ends, or a node exits (then stop the rest).
-wait -n "${pids[@]}" || true
+# Run until a signal arrives, the timer ends, or a control node exits (then stop the rest). If the
+# recorder exits (e.g. a full disk), say so and go on: control does not depend on the recording.
+watch=("${control[@]}")
+if [[ -n "${pids[sea_recorder]:-}" ]]; then watch+=("${pids[sea_recorder]}"); fi
+while true; do
+    ended=""
+    wait -n -p ended "${watch[@]}" || true
+    if [[ -n "${pids[sea_recorder]:-}" && "$ended" == "${pids[sea_recorder]}" ]]; then
+        echo "run_suite: the recorder stopped (see its message above); control goes on unrecorded" >&2
+        unset "pids[sea_recorder]"
+        watch=("${control[@]}")
+        continue
+    fi
+    break
+done
+for node in sea_driver sea_torque_controller sea_impedance; do
+    running "${pids[$node]}" || echo "run_suite: $node exited; stopping the suite" >&2
+done
 unset "pids[timer]"

@@ -1,15 +1,12 @@
-"""The whole suite: command watchdog after the controller dies, restart, and run_suite.sh start/stop."""
+"""The whole suite: command watchdog after the controller dies, restart, the rotary setup."""
 
 from __future__ import annotations
 
 import signal
-import subprocess
 import time
 
-import psutil
-
 import sea_msgs_py as contract
-from sea_node_harness import REPO, wait_for
+from sea_node_harness import wait_for
 
 WATCHDOG_NS = 20_000_000  # watchdog_timeout in the config file
 
@@ -55,41 +52,6 @@ def test_watchdog_zeroes_torque_when_controller_dies_and_restart_resumes(make_su
         assert "watchdog" not in diag["message"], diag["message"]
     finally:
         states.close()
-
-
-def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> None:
-    recording = tmp_path / "run.mcap"
-    script = subprocess.Popen(["bash", str(REPO / "scripts" / "run_suite.sh"), "sea_linear_mrac_ipc.yaml"],
-                              env={**__import__("os").environ, **ros_env, "SEA_RECORD_PATH": str(recording)},
-                              stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
-    nodes: list[psutil.Process] = []
-    try:
-        wait_for(lambda: _active(probe), 60.0, "run_suite.sh to bring the driver to active", period=0.2)
-        nodes = psutil.Process(script.pid).children(recursive=True)
-        assert len(nodes) >= 4  # driver, torque controller, impedance, recorder
-        wait_for(lambda: recording.exists() and recording.stat().st_size > 50_000, 30.0, "the recording to grow", period=0.2)
-        script.send_signal(signal.SIGTERM)
-        output = script.communicate(timeout=40)[0].decode(errors="replace")
-    finally:
-        if script.poll() is None:
-            script.kill()
-            script.wait()
-    assert script.returncode == 143, output
-    assert "driver first" in output and "backend released after zero torque" in output, output
-    gone, alive = psutil.wait_procs(nodes, timeout=5)
-    assert not alive, f"left running: {[p.pid for p in alive]}"
-    # Recorded by default, finalised on SIGTERM, readable by the plain reader.
-    from sea_control.recording import Recording
-
-    topics = {m.topic for m in Recording.open(recording).messages(decode=False)}
-    assert {"/sea/joint_states", "/sea/motor_command", "/sea/passivity_state", "/diagnostics"} <= topics
-
-
-def _active(probe) -> bool:
-    try:
-        return probe.lifecycle_state() == "active"
-    except AssertionError:
-        return False
 
 
 def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> None:

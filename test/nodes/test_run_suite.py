@@ -1,0 +1,109 @@
+"""``scripts/run_suite.sh``: starts the suite, stops it in order and waits for every node, with or without ``ros2 run``.
+
+``ros2 run`` is not on PyPI; ``test/tools/ros2`` stands in for it as ros2cli's
+ros2run behaves (the wrapper has no SIGTERM handler: it dies at once while its
+node is still stopping), which is what the script must cope with.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from pathlib import Path
+
+import psutil
+
+import sea_msgs_py as contract
+from ros_support import Proc
+from sea_node_harness import REPO, wait_for
+
+SCRIPT = REPO / "scripts" / "run_suite.sh"
+NODES = ("sea_driver", "sea_torque_controller", "sea_impedance", "sea_recorder")
+STAND_IN = REPO / "test" / "tools"
+VENV_BIN = Path(sys.executable).parent
+
+
+def _active(probe) -> bool:
+    try:
+        return probe.lifecycle_state() == "active"
+    except (AssertionError, TimeoutError):
+        return False
+
+
+def _start(tmp_path: Path, ros_env: dict[str, str], **env: str) -> Proc:
+    return Proc(["bash", str(SCRIPT), "sea_linear_mrac_ipc.yaml"], tmp_path / "run_suite.log", {**ros_env, **env})
+
+
+def _wait_active(probe, script: Proc) -> list[psutil.Process]:
+    """Wait for the driver to be active; return the node processes the script started."""
+    try:
+        wait_for(lambda: _active(probe), 60.0, "run_suite.sh to bring the driver to active", period=0.2)
+    except AssertionError as err:
+        raise AssertionError(f"{err}; run_suite.sh said:\n{script.output()}") from None
+    return [p for p in psutil.Process(script.popen.pid).children(recursive=True)
+            if any(n in " ".join(p.cmdline()) for n in NODES)]
+
+
+def _stop_and_check(script: Proc, nodes: list[psutil.Process]) -> str:
+    """SIGTERM the script; when it returns, none of its nodes may be running. Returns its output."""
+    script.popen.send_signal(signal.SIGTERM)
+    code = script.wait(60.0)
+    alive = [p.cmdline() for p in nodes if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    output = script.output()
+    assert not alive, f"left running when run_suite.sh returned: {alive}\n{output}"
+    assert code == 143, output
+    return output
+
+
+def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> None:
+    recording = tmp_path / "run.mcap"
+    script = _start(tmp_path, ros_env, SEA_RECORD_PATH=str(recording))
+    try:
+        nodes = _wait_active(probe, script)
+        names = " ".join(" ".join(p.cmdline()) for p in nodes)
+        assert all(n in names for n in NODES), names
+        wait_for(lambda: recording.exists() and recording.stat().st_size > 50_000, 30.0, "the recording to grow", period=0.2)
+        output = _stop_and_check(script, nodes)
+    finally:
+        script.stop(signal.SIGTERM, 40.0)  # on a failure above: the script and everything it started
+    assert "driver first" in output and "backend released after zero torque" in output, output
+    # Recorded by default, finalised on SIGTERM, readable by the plain reader.
+    from sea_control.recording import Recording
+
+    topics = {m.topic for m in Recording.open(recording).messages(decode=False)}
+    assert {"/sea/joint_states", "/sea/motor_command", "/sea/passivity_state", "/diagnostics"} <= topics
+
+
+def test_under_ros2_run_each_node_is_stopped_and_waited_for_in_order(probe, ros_env, tmp_path) -> None:
+    """The driver has zeroed its torque and exited before the controller is stopped; the recorder goes last."""
+    path = f"{STAND_IN}{os.pathsep}{VENV_BIN}{os.pathsep}{os.environ['PATH']}"
+    script = _start(tmp_path, ros_env, PATH=path, SEA_RECORD_PATH=str(tmp_path / "run.mcap"))
+    try:
+        nodes = _wait_active(probe, script)
+        assert any(p.name().startswith("python") and "ros2" in " ".join(p.cmdline()) for p in
+                   psutil.Process(script.popen.pid).children()), "the nodes should run under the ros2 stand-in"
+        output = _stop_and_check(script, nodes)
+    finally:
+        script.stop(signal.SIGTERM, 60.0)
+    order = ["backend released after zero torque", *(f"run_suite: stopped {n}" for n in NODES)]
+    at = [output.find(line) for line in order]
+    assert -1 not in at and at == sorted(at), f"stop order {dict(zip(order, at))}:\n{output}"
+
+
+def test_a_failing_recorder_does_not_stop_control(probe, ros_env, tmp_path) -> None:
+    """The recorder cannot create its file (the path is a directory) and exits; the control nodes go on."""
+    script = _start(tmp_path, ros_env, SEA_RECORD_PATH=str(tmp_path))
+    try:
+        nodes = _wait_active(probe, script)
+        wait_for(lambda: "control goes on unrecorded" in script.output(), 30.0, "the script to report the recorder's failure")
+        assert "cannot create recording" in script.output()
+        states = probe.record(contract.JOINT_STATES)
+        try:
+            states.wait_count(2000, after=0.0, timeout=30.0)  # 2 s of control after the recorder failed
+        finally:
+            states.close()
+        assert script.alive() and _active(probe), script.output()
+        _stop_and_check(script, [p for p in nodes if p.is_running()])
+    finally:
+        script.stop(signal.SIGTERM, 40.0)
