@@ -19,9 +19,10 @@ from sea_node_harness import Suite, wait_for
 NODE = contract.IMPEDANCE_NODE
 K = 1075.0
 E_LOWER = 0.001  # e_lower in sea_table2_baseline.yaml [J]
+LOAD_PERIOD_SAMPLES = 1800  # joint_states in one 2-s period of the load's 0.5 Hz cosine, allowing 10 % loss
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def baseline(probe, ros_env):
     suite = Suite(probe, ros_env, "sea_table2_baseline.yaml")
     passivity = probe.record(contract.PASSIVITY_STATE)
@@ -36,9 +37,8 @@ def energies(passivity, since: float) -> list[dict[str, float]]:
     return [contract.msg_to_internals(m) for m in passivity.since(since)]
 
 
-def rendered_stiffness(states, since: float) -> float:
+def rendered_stiffness(samples) -> float:
     """Slope of −F_L against x_L (Sec. IV-C: Zs = −F_L/x_L), least squares."""
-    samples = states.since(since)
     x = np.array([m.position[1] for m in samples])
     f = np.array([m.effort[1] for m in samples])
     return float(np.polyfit(x, -f, 1)[0])
@@ -57,15 +57,24 @@ def test_ipc_keeps_energy_above_bound_and_off_does_not(baseline, probe) -> None:
 
     [result] = probe.set_params(NODE, {"ipc_enabled": False})
     assert result.successful, result.reason
-    off_start = time.monotonic()
+    # Samples are told apart by their stamp (taken by the driver): one stamped after the change
+    # returned was computed with the iPC off, however late this probe receives it.
+    off_ns = time.time_ns()
+
+    def off() -> list[dict[str, float]]:
+        return [contract.msg_to_internals(m) for m in passivity.stamped_after(off_ns)]
+
     # E_P swings by ~60 mJ within each load period (spring energy) and drifts down by about
     # 2 mJ per period (measured): the active 2K rendering generates energy. Wait for the drift
     # to take E_P below -2 E_L; with the iPC on, E_P never gets there (checked above).
-    wait_for(lambda: min((e["energy"] for e in energies(passivity, off_start + 0.1)), default=0.0) < -2 * E_LOWER,
+    wait_for(lambda: min((e["energy"] for e in off()), default=0.0) < -2 * E_LOWER,
              40.0, "E_P < -2 E_L: Z_d s = 2K > K without the iPC must lose passivity")
-    off = energies(passivity, off_start + 0.1)
-    assert all(e["f"] == 0.0 and e["stiffness_rendered"] == 2150.0 for e in off), "iPC off renders Z_d"
-    assert rendered_stiffness(states, off_start + 0.5) == pytest.approx(2 * K, rel=0.15)
+    assert all(e["f"] == 0.0 and e["stiffness_rendered"] == 2150.0 for e in off()), "iPC off renders Z_d"
+    # The drift can cross the bound within a fraction of a second (when E_P sat near -E_L): fit
+    # the rendered stiffness over a whole load period (2 s at 1 kHz) of Z_d, however long that takes.
+    window = wait_for(lambda: (lambda ms: ms if len(ms) >= LOAD_PERIOD_SAMPLES else None)(states.stamped_after(off_ns)),
+                      30.0, f"{LOAD_PERIOD_SAMPLES} joint_states with the iPC off")
+    assert rendered_stiffness(window) == pytest.approx(2 * K, rel=0.15)
     assert probe.diag("sea_driver: safety", after=time.monotonic())["level"] == 0
     [result] = probe.set_params(NODE, {"ipc_enabled": True})
     assert result.successful
