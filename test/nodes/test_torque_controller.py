@@ -188,7 +188,7 @@ def test_valid_gain_change_is_bumpless_and_observable(mrac, probe) -> None:
 
 
 def test_controller_switch_is_bumpless(mrac, probe) -> None:
-    """Ends on PI, whose integral action keeps the following tests' operating point steady.
+    """MRAC -> DOB -> MRAC -> PI, each take-over without a step.
 
     (Live, with the loop's 1-2 tick delay, the MRAC's steady spring torque was
     seen to drift by up to ~30 % over tens of seconds; in lockstep it does not.)
