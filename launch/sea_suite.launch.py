@@ -1,17 +1,31 @@
 """Start the sea_control suite on a full ROS 2 install: ``ros2 launch sea_control sea_suite.launch.py``.
 
-Arguments: ``config`` (a params file; default the shipped
-``sea_linear_mrac_ipc.yaml``) and ``namespace`` (default ``/sea``). The driver
-is a LifecycleNode that is configured on start and activated once configured.
-Set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` in the
-shell, as ``scripts/run_suite.sh`` does.
+Arguments (``ros2 launch sea_control sea_suite.launch.py --show-args``):
+
+- ``config``: a params file path, or the name of a shipped one (``sea_linear_dob.yaml``); default
+  ``sea_linear_mrac_ipc.yaml``. A name that matches nothing stops the launch naming the shipped files.
+- ``namespace``: default ``/sea``.
+- ``autostart``: ``false`` (default) configures the driver — the loop runs, states are published,
+  the motor gets zero torque — but leaves it *inactive*; torque is enabled only by a deliberate
+  ``ros2 lifecycle set /sea/sea_driver activate``. ``true`` activates it once configured.
+- ``fastdds_profile``: ``''`` (default) keeps your ``FASTRTPS_DEFAULT_PROFILES_FILE``, using the
+  shipped localhost-only profile only if it is unset; ``localhost`` forces the shipped one; or a path.
+- ``backend``: override the driver's ``backend`` (``sim``, ``plant``, ``can``); ``''`` keeps the file's.
+- ``record``: ``true`` also starts ``sea_recorder`` (``record_path``, default ``sea_<time>.mcap`` in
+  the working directory).
+- ``log_level``: the nodes' log level (default ``info``).
+
+Set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_DOMAIN_ID`` in the shell, as
+``scripts/run_suite.sh`` does. The resolution rules live in ``sea_control.nodes.suite_files``.
 """
 
 import os
+import time
+from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, RegisterEventHandler, SetEnvironmentVariable
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable
 from launch.events import matches_action
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
@@ -19,29 +33,56 @@ from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
 from lifecycle_msgs.msg import Transition
 
+from sea_control.nodes.suite_files import PROFILE_ENV, fastdds_profile, flag, params_file
+
+ARGUMENTS = {
+    "config": ("sea_linear_mrac_ipc.yaml", "params file: a path or the name of a shipped one"),
+    "namespace": ("/sea", "namespace of the suite"),
+    "autostart": ("false", "activate the driver (motor torque on) once configured"),
+    "fastdds_profile": ("", "'' keeps $FASTRTPS_DEFAULT_PROFILES_FILE (shipped localhost one if unset), 'localhost', or a path"),
+    "backend": ("", "override the driver's backend: sim, plant or can ('' keeps the params file's)"),
+    "record": ("false", "also record the suite with sea_recorder"),
+    "record_path": ("", "recording file (default sea_<date>_<time>.mcap)"),
+    "log_level": ("info", "log level of the nodes"),
+}
+
+
+def _suite(context, *_):
+    arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
+    config_dir = Path(get_package_share_directory("sea_control")) / "config"
+    config = str(params_file(arg["config"], config_dir))
+    profile = fastdds_profile(arg["fastdds_profile"], os.environ, config_dir)
+    ros_args = ["--log-level", arg["log_level"]]
+    namespace = arg["namespace"]
+    driver_params = [config] + ([{"backend": arg["backend"]}] if arg["backend"] else [])
+    driver = LifecycleNode(package="sea_control", executable="sea_driver", name="sea_driver", namespace=namespace,
+                           parameters=driver_params, ros_arguments=ros_args, output="screen")
+
+    def transition(transition_id):
+        return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(driver), transition_id=transition_id))
+
+    actions = [SetEnvironmentVariable(PROFILE_ENV, profile)] if profile else []
+    if flag(arg["record"], "record"):
+        path = arg["record_path"] or time.strftime("sea_%Y%m%d_%H%M%S.mcap")
+        actions.append(Node(package="sea_control", executable="sea_recorder", name="sea_recorder",
+                            parameters=[{"output": path, "namespace": namespace}], ros_arguments=ros_args, output="screen"))
+    if flag(arg["autostart"], "autostart"):
+        actions.append(RegisterEventHandler(OnStateTransition(target_lifecycle_node=driver, start_state="configuring",
+                                                              goal_state="inactive",
+                                                              entities=[transition(Transition.TRANSITION_ACTIVATE)])))
+    actions += [
+        driver,
+        Node(package="sea_control", executable="sea_torque_controller", name="sea_torque_controller", namespace=namespace,
+             parameters=[config], ros_arguments=ros_args, output="screen"),
+        Node(package="sea_control", executable="sea_impedance", name="sea_impedance", namespace=namespace,
+             parameters=[config], ros_arguments=ros_args, output="screen"),
+        transition(Transition.TRANSITION_CONFIGURE),
+    ]
+    return actions
+
 
 def generate_launch_description() -> LaunchDescription:
-    share = get_package_share_directory("sea_control")
-    config = LaunchConfiguration("config")
-    namespace = LaunchConfiguration("namespace")
-    driver = LifecycleNode(package="sea_control", executable="sea_driver", name="sea_driver",
-                           namespace=namespace, parameters=[config], output="screen")
-    configure = EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(driver),
-                                            transition_id=Transition.TRANSITION_CONFIGURE))
-    activate = RegisterEventHandler(OnStateTransition(
-        target_lifecycle_node=driver, start_state="configuring", goal_state="inactive",
-        entities=[EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(driver),
-                                              transition_id=Transition.TRANSITION_ACTIVATE))]))
     return LaunchDescription([
-        DeclareLaunchArgument("config", default_value=os.path.join(share, "config", "sea_linear_mrac_ipc.yaml"),
-                              description="params file for the three nodes"),
-        DeclareLaunchArgument("namespace", default_value="/sea", description="namespace of the suite"),
-        SetEnvironmentVariable("FASTRTPS_DEFAULT_PROFILES_FILE", os.path.join(share, "config", "fastdds_localhost.xml")),
-        activate,
-        driver,
-        Node(package="sea_control", executable="sea_torque_controller", name="sea_torque_controller",
-             namespace=namespace, parameters=[config], output="screen"),
-        Node(package="sea_control", executable="sea_impedance", name="sea_impedance",
-             namespace=namespace, parameters=[config], output="screen"),
-        configure,
+        *(DeclareLaunchArgument(name, default_value=default, description=text) for name, (default, text) in ARGUMENTS.items()),
+        OpaqueFunction(function=_suite),
     ])

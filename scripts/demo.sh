@@ -16,7 +16,7 @@ export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$PWD/co
 mkdir -p out
 recording="out/demo_$(date +%Y%m%d_%H%M%S).mcap"
 echo "== live suite on the simulated twin: MRAC + iPC, ${SEA_DEMO_SECONDS:-8} s =="
-SEA_RUN_SECONDS="${SEA_DEMO_SECONDS:-8}" SEA_RECORD_PATH="$recording" \
+SEA_AUTOSTART=1 SEA_RUN_SECONDS="${SEA_DEMO_SECONDS:-8}" SEA_RECORD_PATH="$recording" \
     bash scripts/run_suite.sh config/sea_linear_mrac_ipc.yaml || true
 echo
 echo "== summary of $recording =="

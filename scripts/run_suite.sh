@@ -7,7 +7,10 @@
 # Nodes start with `ros2 run sea_control ...` where the ros2 command knows the
 # package, otherwise with the installed executables (sea_driver, ... on PATH,
 # in <prefix>/lib/sea_control, or in the repository's .venv). The driver is then
-# brought to active through its lifecycle services (sea_lifecycle).
+# configured through its lifecycle services (sea_lifecycle): its loop runs and the
+# motor gets zero torque. It is activated (torque on) only with SEA_AUTOSTART=1, as
+# the launch file's autostart:=true; otherwise activate it deliberately with
+# `sea_lifecycle --node /sea/sea_driver activate` (or `ros2 lifecycle set`).
 #
 # Ctrl-C or SIGTERM stops the suite: the driver first (it applies zero torque
 # before it exits), then the other nodes, the recorder last, each waited for
@@ -20,6 +23,7 @@
 # Environment: ROS_DOMAIN_ID (default: derived from this shell's pid),
 # ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST), FASTRTPS_DEFAULT_PROFILES_FILE
 # (default: the shipped config/fastdds_localhost.xml), SEA_NAMESPACE (default /sea),
+# SEA_AUTOSTART (default 0; 1: activate the driver once configured),
 # SEA_RUN_SECONDS (stop by itself after that many seconds; default: run until stopped),
 # SEA_STOP_TIMEOUT (default 10), SEA_RECORD (default 1: record the namespace and
 # /diagnostics with sea_recorder; 0: do not record), SEA_RECORD_PATH (default
@@ -122,11 +126,16 @@ start sea_torque_controller
 start sea_impedance
 # In the background, so that a signal during start-up is handled at once (bash runs traps only
 # between foreground commands) and stops what has started.
-"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 configure activate &
+steps=(configure)
+if [[ "${SEA_AUTOSTART:-0}" == 1 ]]; then steps+=(activate); fi
+"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 "${steps[@]}" &
 pids[sea_lifecycle]=$!
 if ! wait "${pids[sea_lifecycle]}"; then
-    echo "run_suite: the driver did not become active (see sea_lifecycle's message above)" >&2
+    echo "run_suite: the driver did not reach its start state (see sea_lifecycle's message above)" >&2
     exit 1
+fi
+if [[ "${SEA_AUTOSTART:-0}" != 1 ]]; then
+    echo "run_suite: driver configured, zero torque; enable it with: sea_lifecycle --node $ns/sea_driver activate" >&2
 fi
 unset "pids[sea_lifecycle]"
 

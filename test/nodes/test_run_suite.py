@@ -32,7 +32,8 @@ def _active(probe) -> bool:
 
 
 def _start(tmp_path: Path, ros_env: dict[str, str], **env: str) -> Proc:
-    return Proc(["bash", str(SCRIPT), "sea_linear_mrac_ipc.yaml"], tmp_path / "run_suite.log", {**ros_env, **env})
+    return Proc(["bash", str(SCRIPT), "sea_linear_mrac_ipc.yaml"], tmp_path / "run_suite.log",
+                {**ros_env, "SEA_AUTOSTART": "1", **env})
 
 
 def _wait_active(probe, script: Proc) -> list[psutil.Process]:
@@ -105,5 +106,22 @@ def test_a_failing_recorder_does_not_stop_control(probe, ros_env, tmp_path) -> N
             states.close()
         assert script.alive() and _active(probe), script.output()
         _stop_and_check(script, [p for p in nodes if p.is_running()])
+    finally:
+        script.stop(signal.SIGTERM, 40.0)
+
+
+def test_without_autostart_the_driver_is_configured_and_holds_zero_torque(probe, ros_env, tmp_path) -> None:
+    """The default for a person next to the actuator: torque is enabled only by a deliberate activate."""
+    script = _start(tmp_path, ros_env, SEA_AUTOSTART="0", SEA_RECORD="0")
+    try:
+        wait_for(lambda: "enable it with" in script.output(), 60.0, "the script to configure the driver")
+        assert probe.lifecycle_state() == "inactive"
+        states = probe.record(contract.JOINT_STATES)
+        try:
+            samples = states.wait_count(500, after=0.0, timeout=30.0)
+        finally:
+            states.close()
+        assert all(m.effort[0] == 0.0 for m in samples), "an inactive driver applies zero torque"
+        assert script.alive()
     finally:
         script.stop(signal.SIGTERM, 40.0)

@@ -1,0 +1,56 @@
+"""Where a suite's params file and Fast DDS profile come from (the launch file's rules, tested here).
+
+``launch/sea_suite.launch.py`` resolves its ``config`` and ``fastdds_profile``
+arguments with these functions; ``scripts/run_suite.sh`` follows the same
+rules in bash. ROS-free, so they are tested without ``launch``, which is not on PyPI.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+__all__ = ["PROFILE_ENV", "LOCALHOST_PROFILE", "params_file", "fastdds_profile", "flag"]
+
+PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+"""The variable Fast DDS 2.14 (Jazzy) reads its XML profiles from."""
+LOCALHOST_PROFILE = "fastdds_localhost.xml"
+
+
+def params_file(value: str, config_dir: Path) -> Path:
+    """A params file path, or a bare name of a file in ``config_dir``; a clear error if neither exists."""
+    path = Path(value).expanduser()
+    if path.is_file():
+        return path.resolve()
+    shipped = config_dir / value
+    if shipped.is_file():
+        return shipped.resolve()
+    names = sorted(p.name for p in config_dir.glob("*.yaml"))
+    raise FileNotFoundError(f"no params file {value!r}: not a file, and not one of {config_dir}: {', '.join(names)}")
+
+
+def fastdds_profile(value: str, environ: Mapping[str, str], config_dir: Path) -> str | None:
+    """The profile file to export, or None to leave the environment as the user set it.
+
+    ``""`` keeps the user's ``FASTRTPS_DEFAULT_PROFILES_FILE`` and falls back to the shipped
+    localhost profile only when it is unset; ``"localhost"`` forces the shipped one; anything else
+    is a path that must exist.
+    """
+    if value == "":
+        return None if environ.get(PROFILE_ENV) else str((config_dir / LOCALHOST_PROFILE).resolve())
+    if value == "localhost":
+        return str((config_dir / LOCALHOST_PROFILE).resolve())
+    path = Path(value).expanduser()
+    if not path.is_file():
+        raise FileNotFoundError(f"no Fast DDS profile {value!r} (use '' to keep ${PROFILE_ENV}, 'localhost', or a path)")
+    return str(path.resolve())
+
+
+def flag(value: str, name: str) -> bool:
+    """A launch argument that must say true or false (as launch's own conditions accept)."""
+    lowered = value.strip().lower()
+    if lowered in ("true", "1"):
+        return True
+    if lowered in ("false", "0"):
+        return False
+    raise ValueError(f"launch argument {name}:={value!r} must be true or false")

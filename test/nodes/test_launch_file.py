@@ -1,0 +1,61 @@
+"""The launch file's rules (``sea_control.nodes.suite_files``) and its declared arguments.
+
+``launch`` and ``launch_ros`` are not on PyPI, so the launch description is not
+run here: its argument table is read from the file's source and its resolution
+rules are tested as the functions it calls. On a full install,
+``ros2 launch sea_control sea_suite.launch.py --show-args`` lists the same table.
+"""
+
+from __future__ import annotations
+
+import ast
+
+import pytest
+
+from sea_control.nodes.suite_files import LOCALHOST_PROFILE, PROFILE_ENV, fastdds_profile, flag, params_file
+from sea_node_harness import CONFIG, REPO
+
+LAUNCH = REPO / "launch" / "sea_suite.launch.py"
+
+
+def _arguments() -> dict[str, tuple[str, str]]:
+    tree = ast.parse(LAUNCH.read_text())
+    [table] = [n.value for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "ARGUMENTS"]
+    return ast.literal_eval(table)
+
+
+def test_launch_arguments_are_declared_documented_and_safe_by_default() -> None:
+    args = _arguments()
+    assert {"config", "namespace", "autostart", "fastdds_profile", "backend", "record", "log_level"} <= set(args)
+    assert args["autostart"][0] == "false", "the motor is enabled only by a deliberate activate"
+    assert args["fastdds_profile"][0] == "", "the user's own Fast DDS profile is respected by default"
+    doc = ast.get_docstring(ast.parse(LAUNCH.read_text()))
+    assert all(f"``{name}``" in doc for name in args), "every argument is documented in the launch file"
+    params_file(args["config"][0], CONFIG)  # the default resolves
+
+
+def test_bare_config_names_resolve_to_shipped_files_and_unknown_ones_fail_naming_them(tmp_path) -> None:
+    assert params_file("sea_linear_dob.yaml", CONFIG) == (CONFIG / "sea_linear_dob.yaml").resolve()
+    own = tmp_path / "mine.yaml"
+    own.write_text("{}")
+    assert params_file(str(own), CONFIG) == own.resolve()
+    with pytest.raises(FileNotFoundError, match="sea_linear_pi.yaml"):
+        params_file("sea_linear_dbo.yaml", CONFIG)
+
+
+def test_the_users_fastdds_profile_is_kept_unless_another_is_asked_for(tmp_path) -> None:
+    shipped = str((CONFIG / LOCALHOST_PROFILE).resolve())
+    mine = tmp_path / "site.xml"
+    mine.write_text("<profiles/>")
+    assert fastdds_profile("", {PROFILE_ENV: str(mine)}, CONFIG) is None  # left as the user set it
+    assert fastdds_profile("", {}, CONFIG) == shipped
+    assert fastdds_profile("localhost", {PROFILE_ENV: str(mine)}, CONFIG) == shipped
+    assert fastdds_profile(str(mine), {}, CONFIG) == str(mine.resolve())
+    with pytest.raises(FileNotFoundError, match="no Fast DDS profile"):
+        fastdds_profile("missing.xml", {}, CONFIG)
+
+
+def test_flags_accept_true_false_and_refuse_anything_else() -> None:
+    assert flag("True", "record") and not flag("false", "record") and flag("1", "x") and not flag("0", "x")
+    with pytest.raises(ValueError, match="autostart:='yes' must be true or false"):
+        flag("yes", "autostart")
