@@ -75,7 +75,7 @@ from sea_control.hardware.twin import SeaTwin, TwinFaults
 
 from .process import realtime, run_node
 from .diagnostics import key_values, prefixed, publish_statuses
-from .params import config_values, declare, declare_config, descriptor, nested_by_prefix
+from .params import config_values, declare, declare_config, declare_free_form, descriptor, nested_by_prefix
 from .stats import Histogram
 
 __all__ = ["SeaDriver", "DriverStats", "BACKENDS", "main"]
@@ -195,8 +195,9 @@ class SeaDriver(LifecycleNode):
     """Lifecycle driver node: backend, 1 kHz loop, limits, watchdog, e-stop, tracing."""
 
     def __init__(self) -> None:
-        super().__init__(contract.DRIVER_NODE, automatically_declare_parameters_from_overrides=True)
+        super().__init__(contract.DRIVER_NODE)
         self._declare_parameters()
+        declare_free_form(self, "load")  # the load tree's keys depend on load.type; make_load checks them
         self._plant: SeaPlant | None = None
         self._backend: Backend | None = None
         self._twin: SeaTwin | None = None

@@ -9,13 +9,22 @@ these helpers declare one ROS parameter per field from that metadata, so
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from typing import Any, Mapping
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
-__all__ = ["declare", "declare_config", "config_values", "nested_by_prefix", "descriptor"]
+from sea_control.core.errors import ConfigError
+
+__all__ = ["declare", "declare_config", "declare_free_form", "check_overrides", "config_values", "nested_by_prefix",
+           "descriptor"]
+
+# Parameters every rclpy node may be given without declaring them itself.
+_ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
+_ROS_PREFIXES = ("qos_overrides.",)
 
 
 def descriptor(description: str, lo: float | None = None, hi: float | None = None, kind: type = float) -> ParameterDescriptor:
@@ -83,3 +92,32 @@ def nested_by_prefix(node: Node, prefix: str) -> dict[str, Any] | None:
             d = d.setdefault(part, {})
         d[parts[-1]] = p.value
     return out
+
+
+def _overrides(node: Node) -> dict[str, Parameter]:
+    """Values given to this node by params files and ``-p`` (rclpy keeps them per node, matched by name)."""
+    return dict(node._parameter_overrides)  # noqa: SLF001 -- rclpy has no public accessor (7.1.6)
+
+
+def declare_free_form(node: Node, prefix: str) -> None:
+    """Declare every ``<prefix>.*`` value the node was given (a tree whose keys depend on its content)."""
+    for name, value in _overrides(node).items():
+        if name.startswith(f"{prefix}.") and not node.has_parameter(name):
+            node.declare_parameter(name, value.value)
+
+
+def check_overrides(node: Node) -> None:
+    """Refuse a parameter the node was given but does not declare: a typo must not be silently ignored.
+
+    Raises :class:`ConfigError` naming the first unknown key, with the closest declared names.
+    """
+    declared = set(node._parameters)  # noqa: SLF001 -- as above
+    unknown = sorted(k for k in _overrides(node) if k not in declared and k not in _ROS_PARAMETERS
+                     and not k.startswith(_ROS_PREFIXES))
+    if unknown:
+        def hint(key: str) -> str:
+            close = difflib.get_close_matches(key, sorted(declared), n=2, cutoff=0.6)
+            return f"{key!r} (did you mean {' or '.join(repr(c) for c in close)}?)" if close else repr(key)
+        names = ", ".join(hint(k) for k in unknown)
+        raise ConfigError(unknown[0], f"{node.get_name()} has no parameter {names}; "
+                                      f"'ros2 param list {node.get_fully_qualified_name()}' shows the declared ones")

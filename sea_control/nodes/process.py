@@ -29,6 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from sea_control.core.errors import ConfigError
 
+from .params import check_overrides
+
 __all__ = ["stop_on_signals", "make_executor", "spin_until", "realtime", "run_node"]
 
 N = TypeVar("N", bound=Node)
@@ -113,6 +115,7 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
     try:
         executor = make_executor()
         node = factory()
+        check_overrides(node)
     except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException) as err:
         print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
