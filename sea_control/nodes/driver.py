@@ -195,7 +195,7 @@ class SeaDriver(LifecycleNode):
     """Lifecycle driver node: backend, 1 kHz loop, limits, watchdog, e-stop, tracing."""
 
     def __init__(self) -> None:
-        super().__init__(contract.DRIVER_NODE)
+        super().__init__(contract.DRIVER_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
         self._declare_parameters()
         declare_free_form(self, "load")  # the load tree's keys depend on load.type; make_load checks them
         self._plant: SeaPlant | None = None

@@ -64,7 +64,7 @@ class SeaImpedance(Node):
     """Impedance node: joint_states -> torque_setpoint + passivity_state."""
 
     def __init__(self) -> None:
-        super().__init__(contract.IMPEDANCE_NODE)
+        super().__init__(contract.IMPEDANCE_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
         self._fields = declare_config(self, ImpedanceConfig, "")
         declare(self, "reference.type", "constant", ParameterDescriptor(description=f"Reference path theta_L,d: one of {', '.join(REFERENCE_SIGNALS)}"))
         for name, (default, text) in _REFERENCE_FIELDS.items():

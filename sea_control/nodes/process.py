@@ -111,17 +111,19 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
     driver applies zero torque there). An invalid ``$SEA_EXECUTOR`` or invalid
     parameters at start-up print one line naming them and exit with status 2.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        executor = make_executor()
-        node = factory()
-        check_overrides(node)
-    except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException) as err:
-        print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
+    # Handlers first: a SIGTERM while the node is being built (it is already in the graph) stops it
+    # cleanly once built, instead of killing the process with the default action.
     with stop_on_signals() as stopping:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            executor = make_executor()
+            node = factory()
+            check_overrides(node)
+        except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException) as err:
+            print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
+            rclpy.try_shutdown()
+            raise SystemExit(2) from None
+        realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
         spin_until(node, executor, stopping)
         if on_stop is not None:
             on_stop(node)

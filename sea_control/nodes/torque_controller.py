@@ -73,7 +73,7 @@ class SeaTorqueController(Node):
     """Torque controller node: joint_states + torque_setpoint -> motor_command."""
 
     def __init__(self) -> None:
-        super().__init__(contract.TORQUE_CONTROLLER_NODE)
+        super().__init__(contract.TORQUE_CONTROLLER_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
         names = ", ".join(CONTROLLER_CONFIGS)
         declare(self, "controller", "mrac", ParameterDescriptor(description=f"Torque controller: one of {names}; switching while running is bumpless"))
         declare(self, "realtime.priority", 0, descriptor("SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start", 0, 99, int))
