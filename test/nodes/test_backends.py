@@ -105,9 +105,9 @@ def test_twin_faults_take_the_error_path_and_recover(driver_with, probe) -> None
     assert int(diag["faults"]) == 1 and int(diag["bus_off_events"]) == 1 and diag["lifecycle"] == "closed"
     safety = probe.diag(SAFETY, after=time.monotonic())
     assert "BusOffError" in safety["fault"] and safety["level"] == 2
-    quiet_from = time.monotonic() + 0.1
+    quiet_from = time.time_ns()  # by stamp: a sample taken after the release was seen, however late it arrives
     time.sleep(0.3)
-    assert not states.since(quiet_from), "a faulted, released driver must not publish samples"
+    assert not states.stamped_after(quiet_from), "a faulted, released driver must not publish samples"
 
     [result] = probe.set_params(contract.DRIVER_NODE, {"twin.bus_off_at": 0})
     assert result.successful, result.reason

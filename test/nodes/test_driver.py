@@ -99,9 +99,9 @@ def test_lifecycle_inactive_means_zero_torque(driver, probe) -> None:
     # cleanup releases the backend: no more samples; configure + activate recovers.
     assert probe.lifecycle("deactivate") and probe.lifecycle("cleanup")
     assert probe.lifecycle_state() == "unconfigured"
-    quiet_from = time.monotonic() + 0.1
+    quiet_from = time.time_ns()  # by stamp: a sample taken after cleanup returned, however late it arrives
     time.sleep(0.4)
-    assert not states.since(quiet_from), "an unconfigured driver must not publish samples"
+    assert not states.stamped_after(quiet_from), "an unconfigured driver must not publish samples"
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
     wait_applied(states, 2.0, "driver to resume after cleanup/configure/activate")
 
