@@ -29,6 +29,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from sea_control.core.errors import ConfigError
 
+from .params import check_overrides
+
 __all__ = ["stop_on_signals", "make_executor", "spin_until", "realtime", "run_node"]
 
 N = TypeVar("N", bound=Node)
@@ -107,25 +109,29 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
 
     ``on_stop(node)`` runs after spinning, before the node is destroyed (the
     driver applies zero torque there), also when an exception ends the
-    spinning (which then propagates: the process exits non-zero). An invalid ``$SEA_EXECUTOR`` or invalid
-    parameters at start-up print one line naming them and exit with status 2.
+    spinning (which then propagates: the process exits non-zero). An invalid
+    ``$SEA_EXECUTOR`` or invalid parameters at start-up print one line naming
+    them and exit with status 2.
     """
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        executor = make_executor()
-        node = factory()
-    except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException) as err:
-        print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    try:
-        realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
-        with stop_on_signals() as stopping:
-            spin_until(node, executor, stopping)
-    finally:  # whatever ended the spinning (a signal, or an exception out of the executor)
+    # Handlers first: a SIGTERM while the node is being built (it is already in the graph) stops it
+    # cleanly once built, instead of killing the process with the default action.
+    with stop_on_signals() as stopping:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         try:
-            if on_stop is not None:
-                on_stop(node)
-        finally:
-            node.destroy_node()
+            executor = make_executor()
+            node = factory()
+            check_overrides(node)
+        except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException) as err:
+            print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
             rclpy.try_shutdown()
+            raise SystemExit(2) from None
+        try:
+            realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
+            spin_until(node, executor, stopping)
+        finally:  # whatever ended the spinning (a signal, or an exception out of the executor)
+            try:
+                if on_stop is not None:
+                    on_stop(node)
+            finally:
+                node.destroy_node()
+                rclpy.try_shutdown()
