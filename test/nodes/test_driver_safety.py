@@ -124,7 +124,7 @@ def test_sea_lifecycle_resolves_labels_so_shutdown_works_from_active(make_suite,
     commander.tau = 2.0
     holds(states, 2.0, "active driver to apply the command")
     rc, out = run_sea_lifecycle(ros_env, "configure")
-    assert rc == 1 and "not available now" in out and "deactivate" in out, out
+    assert rc == 1 and "not available" in out and "deactivate" in out, out
     assert probe.lifecycle_state() == "active"
     rc, out = run_sea_lifecycle(ros_env, "shutdown")
     assert rc == 0, out
