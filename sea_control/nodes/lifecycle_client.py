@@ -14,10 +14,12 @@ A service answer can be lost: Fast DDS drops a response when the server has
 not yet matched the client's fresh response reader within 100 ms
 (ros2/rmw_fastrtps#467), which on a loaded machine happens to the first call
 of a new client. Each call is therefore attempted with a short per-attempt
-timeout; a lost ``change_state`` answer is recovered by reading the state
-(the transition is not sent twice once the node has moved), so the exit
-status is exact. Non-zero if a service never appears (2) or a transition is
-refused (1).
+timeout, and the idempotent ``get_state`` is asked again. A ``change_state``
+request is sent once (a request is not lost once the service is ready; a
+slow node may simply not have taken it yet): while its answer is missing the
+state is read, and reaching the transition's goal state counts as success.
+The exit status is non-zero if a service never appears or does not answer
+(2) or a transition is refused (1).
 """
 
 from __future__ import annotations
@@ -43,7 +45,6 @@ GOAL_STATES: dict[str, str] = {
 }
 """Primary state each transition label ends in when it succeeds."""
 
-_TRANSITION_STATES = {"configuring", "activating", "deactivating", "cleaningup", "shuttingdown", "errorprocessing"}
 ATTEMPT_TIMEOUT = 2.0
 """Seconds to wait for one answer before asking again (a lost answer costs this much)."""
 
@@ -110,19 +111,18 @@ class LifecycleClient:
         request.transition.id = available[transition]
         request.transition.label = transition
         self._ready(self._change, deadline)
-        start = self.get(timeout)
-        while True:
-            response = self._call_once(self._change, request, min(ATTEMPT_TIMEOUT, max(0.0, deadline - time.monotonic())))
-            if response is not None:
-                return bool(response.success)
+        future = self._change.call_async(request)
+        while True:  # sent once: a request is not lost once the service is ready, only its answer can be
+            self._wait(future, min(ATTEMPT_TIMEOUT, max(0.0, deadline - time.monotonic())))
+            if future.done():
+                return bool(future.result().success)
             state = self.get(max(ATTEMPT_TIMEOUT, deadline - time.monotonic()))
-            while state in _TRANSITION_STATES and time.monotonic() < deadline:  # it is working on it
-                time.sleep(0.05)
-                state = self.get(max(ATTEMPT_TIMEOUT, deadline - time.monotonic()))
-            if state != start:  # the request arrived, its answer did not
-                return state == GOAL_STATES.get(transition, state)
+            if state == GOAL_STATES.get(transition):  # it arrived and succeeded, its answer did not
+                self._change.remove_pending_request(future)
+                return True
             if time.monotonic() >= deadline:
-                raise TimeoutError(f"{self._change.srv_name} did not answer within {timeout:g} s")
+                self._change.remove_pending_request(future)
+                raise TimeoutError(f"{self._change.srv_name} did not answer within {timeout:g} s (state: {state})")
 
 
 def main(argv: list[str] | None = None) -> int:
