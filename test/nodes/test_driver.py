@@ -16,7 +16,7 @@ import pytest
 from sensor_msgs.msg import JointState
 
 import sea_msgs_py as contract
-from sea_node_harness import Suite, wait_for
+from sea_node_harness import wait_for
 
 K = 1075.0
 TORQUE_LIMIT = 60.0
@@ -48,15 +48,14 @@ class Commander:
 
 
 @pytest.fixture
-def driver(probe, ros_env):
-    suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver",),
-                  overrides={"driver": {"watchdog_timeout": 2.0, "load.type": "fixed", "limits.torque": TORQUE_LIMIT}})
+def driver(make_suite, probe):
+    suite = make_suite("sea_linear_mrac_ipc.yaml", roles=("driver",),
+                       overrides={"driver": {"watchdog_timeout": 2.0, "load.type": "fixed", "limits.torque": TORQUE_LIMIT}})
     states = probe.record(contract.JOINT_STATES)
     commander = Commander(probe, states)
     yield suite, states, commander
     commander.close()
     states.close()
-    suite.stop()
 
 
 def applied(states, after: float, n: int = 30) -> list[float]:
@@ -101,7 +100,8 @@ def test_lifecycle_inactive_means_zero_torque(driver, probe) -> None:
     assert probe.lifecycle_state() == "unconfigured"
     quiet_from = time.time_ns()  # by stamp: a sample taken after cleanup returned, however late it arrives
     time.sleep(0.4)
-    assert not states.stamped_after(quiet_from), "an unconfigured driver must not publish samples"
+    late = [contract.stamp_to_ns(m.header.stamp) - quiet_from for m in states.stamped_after(quiet_from)]
+    assert not late, f"an unconfigured driver must not publish samples: {len(late)} stamped {late[:5]} ns after cleanup"
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
     wait_applied(states, 2.0, "driver to resume after cleanup/configure/activate")
 

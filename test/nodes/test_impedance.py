@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import sea_msgs_py as contract
-from sea_node_harness import Suite, wait_for
+from sea_node_harness import wait_for
 
 NODE = contract.IMPEDANCE_NODE
 K = 1075.0
@@ -23,14 +23,13 @@ LOAD_PERIOD_SAMPLES = 1800  # joint_states in one 2-s period of the load's 0.5 H
 
 
 @pytest.fixture
-def baseline(probe, ros_env):
-    suite = Suite(probe, ros_env, "sea_table2_baseline.yaml")
+def baseline(make_suite, probe):
+    suite = make_suite("sea_table2_baseline.yaml")
     passivity = probe.record(contract.PASSIVITY_STATE)
     states = probe.record(contract.JOINT_STATES)
     yield suite, passivity, states
     passivity.close()
     states.close()
-    suite.stop()
 
 
 def energies(passivity, since: float) -> list[dict[str, float]]:

@@ -104,7 +104,8 @@ def test_a_failing_recorder_does_not_stop_control(probe, ros_env, tmp_path) -> N
             states.wait_count(2000, after=0.0, timeout=30.0)  # 2 s of control after the recorder failed
         finally:
             states.close()
-        assert script.alive() and _active(probe), script.output()
+        assert script.alive(), script.output()
+        assert probe.lifecycle_state() == "active", script.output()
         _stop_and_check(script, [p for p in nodes if p.is_running()])
     finally:
         script.stop(signal.SIGTERM, 40.0)

@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
-from sea_node_harness import Suite, wait_for
+from sea_node_harness import wait_for
 
 NODE = contract.TORQUE_CONTROLLER_NODE
 SETPOINT_LIMIT = 8.0
@@ -150,17 +150,38 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
         internals.close()
 
 
-@pytest.fixture
-def mrac(probe, ros_env):
-    suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
-                  overrides={"driver": {"load.type": "fixed"}, "controller": {"setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5}})
+def _tracking(make_suite, probe, controller: str):
+    make_suite("sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
+               overrides={"driver": {"load.type": "fixed"},
+                          "controller": {"controller": controller, "setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5}})
     states = probe.record(contract.CONTROLLER_STATE, maxlen=20000)
     source = SetpointSource(probe, 5.0)
-    wait_tracking(states, 5.0, 0.25)
-    yield suite, states, source
+    try:
+        wait_tracking(states, 5.0, 0.25)
+    except BaseException:
+        source.close()
+        states.close()
+        raise
+    return states, source
+
+
+@pytest.fixture
+def mrac(make_suite, probe):
+    """Driver + MRAC tracking 5 N on the fixed load."""
+    states, source = _tracking(make_suite, probe, "mrac")
+    yield None, states, source
     source.close()
     states.close()
-    suite.stop()
+
+
+@pytest.fixture
+def steady(make_suite, probe):
+    """Driver + cascaded PI tracking 5 N: its integral action holds the operating point steady, so a
+    refused change can be shown to leave the running loop untouched (the live MRAC drifts slowly)."""
+    states, source = _tracking(make_suite, probe, "pi")
+    yield None, states, source
+    source.close()
+    states.close()
 
 
 def test_valid_gain_change_is_bumpless_and_observable(mrac, probe) -> None:
@@ -224,8 +245,8 @@ def test_controller_switch_is_bumpless(mrac, probe) -> None:
     ],
     ids=["wrong-type", "out-of-range", "core-rejects", "idle-controller", "unknown-controller"],
 )
-def test_invalid_change_is_refused_with_reason_and_changes_nothing(mrac, probe, change, reason_has) -> None:
-    _, states, _ = mrac
+def test_invalid_change_is_refused_with_reason_and_changes_nothing(steady, probe, change, reason_has) -> None:
+    _, states, _ = steady
     names = [*change, "controller"]
     before = probe.get_params(NODE, names)
     level = steady_torque(states)
@@ -238,8 +259,8 @@ def test_invalid_change_is_refused_with_reason_and_changes_nothing(mrac, probe, 
     wait_tracking(states, level, 0.15, timeout=5.0)  # the running controller is untouched
 
 
-def test_setpoint_limits_nan_and_staleness(mrac, probe) -> None:
-    _, states, source = mrac
+def test_setpoint_limits_nan_and_staleness(steady, probe) -> None:
+    _, states, source = steady
     diag = probe.diag("sea_torque_controller", after=time.monotonic())
     clamped, invalid = int(diag["clamped_setpoints"]), int(diag["invalid_setpoints"])
     source.value = 1e6  # beyond the limit: clamped to setpoint_limit
@@ -257,8 +278,8 @@ def test_setpoint_limits_nan_and_staleness(mrac, probe) -> None:
     wait_tracking(states, 5.0, 0.25)
 
 
-def test_state_with_missing_joints_is_rejected(mrac, probe) -> None:
-    _, states, _ = mrac
+def test_state_with_missing_joints_is_rejected(steady, probe) -> None:
+    _, states, _ = steady
     before = int(probe.diag("sea_torque_controller", after=time.monotonic())["invalid_states"])
     pub = probe.publisher(contract.JOINT_STATES, JointState, contract.STATE_QOS)
     wait_for(lambda: pub.get_subscription_count() >= 1, 10.0, "bad-state publisher matched")
