@@ -13,7 +13,7 @@
       # executor at 40, Fast DDS's shared-memory reception threads at 45
       # (config/fastdds_localhost.xml). With rclpy's EventsExecutor this took the suite to
       # 98-99.6 % of ticks applying an answer to the previous tick on this 2-core machine
-      # (README, "Speed of the live suite").
+      # (docs/performance.md, "The live suite").
       # Refused (no CAP_SYS_NICE / rtprio limit) -> warning, runs on with normal scheduling.
       priority: 50
       executor_priority: 45

@@ -2,7 +2,7 @@
 
 Every tunable of a controller is a dataclass field made with :func:`param`, so one
 declaration gives the default, the description and the range to the core's
-validation, to the ROS parameter descriptors and to the README.
+validation and to the ROS parameter descriptors (``ros2 param describe``).
 """
 
 from __future__ import annotations

@@ -42,7 +42,7 @@ command counts, overruns, clamps, watchdog trips.
 subscription of a hidden helper node (``_sea_driver_commands``) that no
 executor spins; the arrival time is the DDS reception stamp. Through the
 executor, every command cost a thread hand-off and the GIL at 1 kHz in the
-process that owns the clock (README, "Speed of the live suite"). Commands are
+process that owns the clock (docs/performance.md, "The live suite"). Commands are
 taken while the loop runs (configured); before that, none are read.
 """
 

@@ -7,7 +7,7 @@ spinning, finish their own shutdown and only then shut rclpy down.
 The 1 kHz nodes spin on rclpy's C++ ``EventsExecutor`` (``rclpy.experimental``,
 in rclpy >= 7.1): against the pure-Python ``SingleThreadedExecutor`` it halved
 the suite's CPU per node and doubled the share of ticks that apply an answer to
-the previous tick (README, "Speed of the live suite"). ``SEA_EXECUTOR=single``
+the previous tick (docs/performance.md, "The live suite"). ``SEA_EXECUTOR=single``
 selects the Python executor (for comparison, or should the experimental one
 misbehave); an rclpy without it falls back to the Python executor.
 """

@@ -1,6 +1,6 @@
 """The interface every torque controller implements, and bumpless transfer.
 
-A controller is an explicit-state step function (DESIGN.md): ``step(state,
+A controller is an explicit-state step function (docs/design.md): ``step(state,
 tau_ld) -> tau_a``, ``reset()``, and ``reconfigure(params)`` which validates a
 whole new config and swaps it in at the next cycle without a jump in the command.
 ``hold(applied, state)`` tells it that the actuator is not applying its

@@ -1,8 +1,8 @@
 """Disturbance-observer torque control of an SEA (Kong, Bae & Tomizuka 2009; paper ref. [10]).
 
-Structure as in ``dob_kong2009.md``: a reference filter (the same second-order
-model as Eq. 6, Table I "Model Q(s)") gives θA,m and its derivatives; the
-command is u = P_n⁻¹θA,m + C(s)(θA,m − θA) − d̂ with the nominal plant
+Structure as in docs/design.md ("The disturbance observer"): a reference
+filter (the same second-order model as Eq. 6, Table I "Model Q(s)") gives
+θA,m and its derivatives; the command is u = P_n⁻¹θA,m + C(s)(θA,m − θA) − d̂ with the nominal plant
 P_n(s) = 1/(Ĵs² + B̂s + K̂), the PD controller C(s) = K_P + K_D s and the
 disturbance estimate d̂ = Q(s)[P_n⁻¹(s)θA − u]. Q P_n⁻¹ is discretised as one
 biproper filter, and the previous sample's u enters d̂ (no algebraic loop).
@@ -81,7 +81,7 @@ class Dob(TorqueController[DobConfig]):
     def _compute(self, state: SeaState, tau_ld: float) -> float:
         c = self.config
         th_a = state.theta_a
-        th_ad = tau_ld / c.k_hat + state.theta_l  # θA,d = τL,d/K̂ + θL (dob_kong2009.md, step 1)
+        th_ad = tau_ld / c.k_hat + state.theta_l  # θA,d = τL,d/K̂ + θL (docs/design.md, DOB loop step 1)
         m = self.model
         acc = m.acceleration(th_ad)
         u_ff = c.j_hat * acc + c.b_hat * m.velocity + c.k_hat * m.position  # P_n⁻¹ θA,m
