@@ -68,7 +68,7 @@ from rclpy.signals import SignalHandlerOptions
 
 import sea_msgs_py as contract
 from sea_control.recording import SEA_METADATA, RecordingError, RecordingWriter, StampGaps, header_stamp_ns
-from sea_control.recording.rosbag2 import qos_yaml
+from sea_control.recording.rosbag2 import qos_profile
 
 from .diagnostics import key_values, publish_statuses
 from .process import stop_on_signals
@@ -79,13 +79,11 @@ _IGNORED = ("/rosout", "/parameter_events")
 
 
 def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
-    """An rclpy QoS profile as the plain dict :func:`~sea_control.recording.rosbag2.qos_yaml` takes."""
-    return {
-        "history": qos.history.name.lower(), "depth": int(qos.depth), "reliability": qos.reliability.name.lower(),
-        "durability": qos.durability.name.lower(), "deadline": qos.deadline.nanoseconds, "lifespan": qos.lifespan.nanoseconds,
-        "liveliness": qos.liveliness.name.lower(), "liveliness_lease_duration": qos.liveliness_lease_duration.nanoseconds,
-        "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
-    }
+    """An rclpy QoS profile in rosbag2's version 9 layout (:func:`~sea_control.recording.rosbag2.qos_profile`)."""
+    return qos_profile(qos.history.name.lower(), int(qos.depth), qos.reliability.name.lower(), qos.durability.name.lower(),
+                       deadline_ns=qos.deadline.nanoseconds, lifespan_ns=qos.lifespan.nanoseconds,
+                       liveliness=qos.liveliness.name.lower(), liveliness_lease_ns=qos.liveliness_lease_duration.nanoseconds,
+                       avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions))
 
 
 def message_class(type_name: str) -> type:
@@ -209,7 +207,7 @@ class SeaRecorder(Node):
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         try:
             msg_type = message_class(type_name)
-            self.writer.add_topic(topic, type_name, qos_yaml([qos_to_dict(q) for q in offered]))
+            self.writer.add_topic(topic, type_name, [qos_to_dict(q) for q in offered])
         except (ImportError, AttributeError, LookupError, ValueError) as err:
             self.get_logger().warning(f"not recording {topic} ({type_name}): {err}")
             self._subs[topic] = None

@@ -47,7 +47,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -57,6 +56,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from sea_control.recording import RecordedMessage, Recording
+from sea_control.recording.rosbag2 import parse_qos_yaml
 
 from .process import stop_on_signals
 from .recorder import message_class
@@ -73,12 +73,12 @@ def offered_qos(text: str) -> QoSProfile:
     100, so a burst after a late wake-up is not overwritten before a reliable
     subscriber acknowledged it.
     """
-    profiles = yaml.safe_load(text) if text else None
+    profiles = parse_qos_yaml(text)
     if not profiles:
         return QoSProfile(depth=100)
-    reliable = all(p.get("reliability") == "reliable" for p in profiles)
-    latched = all(p.get("durability") == "transient_local" for p in profiles)
-    depth = max(100, *(int(p.get("depth") or 0) for p in profiles))  # room for a catch-up burst
+    reliable = all(p["reliability"] == "reliable" for p in profiles)
+    latched = all(p["durability"] == "transient_local" for p in profiles)
+    depth = max(100, *(int(p["depth"]) for p in profiles))  # room for a catch-up burst
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)

@@ -1,10 +1,10 @@
 """Recordings of the suite: MCAP files with ROS 2 conventions, written from serialized messages.
 
 ROS-free: the schema text, the writer, the reader (tolerant of a file cut
-short), :func:`repair`, the fast CDR decoders and the gap accounting need
+short), :func:`repair`, the exact CDR encoders and fast decoders, the
+simulator's recordings (:mod:`.simulated`) and the gap accounting need
 neither rclpy nor a ROS graph (only the installed ``.msg`` files), so the
-offline simulator (:mod:`.simulated`, which does use rclpy's serializer), the
-live recorder and the analysis share them.
+offline simulator, the live recorder and the analysis share them.
 """
 
 from . import cdr

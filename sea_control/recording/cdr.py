@@ -1,4 +1,4 @@
-"""Fast decoders for the suite's two high-rate types, for reading long recordings.
+"""Fast CDR encoders and decoders of the suite's message types, for writing and reading long recordings.
 
 The analysis reads millions of ``sensor_msgs/JointState`` and
 ``std_msgs/Float64`` messages; the generic decoder (mcap-ros2-support, built
@@ -7,15 +7,27 @@ read plain little-endian CDR (encapsulation ``00 01``), the only encoding the
 ROS 2 middlewares here emit, and say so (:class:`UnsupportedEncoding`) for
 anything else, so a caller can fall back to the generic decoder. A test checks
 them against the generic decoder message by message.
+
+The encoders write the same plain little-endian CDR with every padding byte
+zero and nothing after the last field, so a simulated recording is
+byte-for-byte the same on every run. rclpy's ``serialize_message`` does not
+give that: it leaves padding uninitialised and appends up to 8 stray bytes
+after a JointState with empty arrays, which strict readers (rosbags) refuse
+as "CDR message size mismatch". A test checks the encoders byte for byte
+against rosbags' serializer and decodes their output with rclpy, rosbags and
+mcap-ros2-support.
 """
 
 from __future__ import annotations
 
 import struct
 
-__all__ = ["UnsupportedEncoding", "joint_state", "float64"]
+__all__ = ["UnsupportedEncoding", "joint_state", "float64", "encode_joint_state", "encode_float64",
+           "encode_diagnostic_array"]
 
 _LE = b"\x00\x01"
+_ENCAPSULATION = b"\x00\x01\x00\x00"  # plain CDR, little endian, no options
+_ZEROS = [b"\0" * n for n in range(8)]
 _U32 = struct.Struct("<I")
 _STAMP = struct.Struct("<iI")
 _F64 = struct.Struct("<d")
@@ -66,3 +78,89 @@ def float64(data: bytes) -> float:
     """``std_msgs/msg/Float64`` CDR -> its value."""
     _check(data)
     return _F64.unpack_from(data, 4)[0]
+
+
+class _Writer:
+    """Plain little-endian CDR into a list of parts; alignment relative to the end of the encapsulation."""
+
+    __slots__ = ("parts", "offset")
+
+    def __init__(self) -> None:
+        self.parts: list[bytes] = [_ENCAPSULATION]
+        self.offset = 0
+
+    def _align(self, size: int) -> None:
+        pad = -self.offset % size
+        if pad:
+            self.parts.append(_ZEROS[pad])
+            self.offset += pad
+
+    def uint32(self, value: int) -> None:
+        self._align(4)
+        self.parts.append(_U32.pack(value))
+        self.offset += 4
+
+    def octet(self, value: int) -> None:
+        self.parts.append(bytes((value,)))
+        self.offset += 1
+
+    def string(self, text: str) -> None:
+        data = text.encode()
+        self.uint32(len(data) + 1)
+        self.parts.append(data + b"\0")
+        self.offset += len(data) + 1
+
+    def header(self, stamp_ns: int, frame_id: str) -> None:
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        self.parts.append(_STAMP.pack(sec, nanosec))
+        self.offset += 8
+        self.string(frame_id)
+
+    def float64_sequence(self, values: tuple[float, ...] | list[float]) -> None:
+        self.uint32(len(values))
+        if values:  # CDR aligns an element, so an empty sequence has no padding after its length
+            self._align(8)
+            n = len(values)
+            self.parts.append((_DOUBLES[n] if n < 64 else struct.Struct(f"<{n}d")).pack(*values))
+            self.offset += 8 * n
+
+    def data(self) -> bytes:
+        return b"".join(self.parts)
+
+
+def encode_joint_state(stamp_ns: int, name: list[str] | tuple[str, ...], position: list[float] | tuple[float, ...] = (),
+                       velocity: list[float] | tuple[float, ...] = (), effort: list[float] | tuple[float, ...] = (),
+                       frame_id: str = "") -> bytes:
+    """``sensor_msgs/msg/JointState`` -> exact CDR (zero padding, no trailing bytes)."""
+    w = _Writer()
+    w.header(stamp_ns, frame_id)
+    w.uint32(len(name))
+    for n in name:
+        w.string(n)
+    w.float64_sequence(position)
+    w.float64_sequence(velocity)
+    w.float64_sequence(effort)
+    return w.data()
+
+
+def encode_float64(value: float) -> bytes:
+    """``std_msgs/msg/Float64`` -> CDR."""
+    return _ENCAPSULATION + _F64.pack(value)
+
+
+def encode_diagnostic_array(stamp_ns: int, statuses: list[tuple[int, str, str, str, list[tuple[str, str]]]],
+                            frame_id: str = "") -> bytes:
+    """``diagnostic_msgs/msg/DiagnosticArray`` -> exact CDR; a status is ``(level, name, message, hardware_id, values)``."""
+    w = _Writer()
+    w.header(stamp_ns, frame_id)
+    w.uint32(len(statuses))
+    for level, name, message, hardware_id, values in statuses:
+        w.octet(level)
+        w.string(name)
+        w.string(message)
+        w.string(hardware_id)
+        w.uint32(len(values))
+        for key, value in values:
+            w.string(key)
+            w.string(value)
+    return w.data()

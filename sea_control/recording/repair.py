@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 from .reader import Recording
-from .rosbag2 import METADATA_NAME
+from .rosbag2 import METADATA_NAME, parse_qos_yaml
 from .writer import RecordingWriter
 
 __all__ = ["repair", "main"]
@@ -32,7 +32,7 @@ def repair(source: str | Path, target: str | Path, compression: str = "zstd") ->
     try:
         for topic, type_name in topics.items():
             channel = rec.channel_metadata.get(topic, {})
-            writer.add_topic(topic, type_name, channel.get("offered_qos_profiles", ""),
+            writer.add_topic(topic, type_name, parse_qos_yaml(channel.get("offered_qos_profiles", "")),
                              definition=rec.schema_text(type_name), description_hash=channel.get("topic_type_hash", ""))
         for m in rec.messages(decode=False):
             writer.write(m.topic, m.data, m.log_time, m.publish_time)
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         counts = repair(args[0], args[1])
-    except OSError as err:
+    except (OSError, ValueError) as err:
         print(f"repair: error: {err}", file=sys.stderr)
         return 2
     print(f"wrote {args[1]}: " + ", ".join(f"{t} {n}" for t, n in counts.items()))

@@ -1,9 +1,11 @@
 """Offline simulator runs written as recordings of the live suite (``sea sim ... --out run.mcap``).
 
 One :class:`~sea_control.core.simulator.SimResult` becomes the topics, types
-and layouts the live nodes publish in namespace ``/sea`` (built with the
-conversions of :mod:`sea_msgs_py`, serialized with
-``rclpy.serialization.serialize_message``; no ROS graph is involved):
+and layouts the live nodes publish in namespace ``/sea`` (the joint names of
+:mod:`sea_msgs_py`, the field order of its conversions), encoded with the exact
+CDR encoders of :mod:`.cdr`: zero padding and no stray bytes, so two runs of one
+scenario give byte-identical files and strict readers (rosbags) accept every
+message. No rclpy and no ROS graph are involved:
 
 =============================  =====================  ==================================
 topic                          per tick               content
@@ -29,16 +31,10 @@ import json
 from pathlib import Path
 from typing import Callable
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.serialization import serialize_message
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
-
 import sea_msgs_py as contract
 from sea_control.core.simulator import SimResult
-from sea_control.core.types import SeaState
 
-from . import rosbag2
+from . import cdr, rosbag2
 from .writer import SEA_METADATA, RecordingWriter
 
 __all__ = ["TOPIC_TYPES", "sim_metadata", "write_sim_recording"]
@@ -97,34 +93,32 @@ def write_sim_recording(result: SimResult, path: str | Path, *, start_ns: int = 
             if topic == ps_topic and not imp_keys:
                 continue
             reliable, depth = _QOS[topic]
-            writer.add_topic(topic, type_name, rosbag2.qos_yaml([rosbag2.default_qos(reliable, depth)]))
+            writer.add_topic(topic, type_name, [rosbag2.default_qos(reliable, depth)])
         cols = [s[k].tolist() for k in ("t", "theta_a", "omega_a", "theta_l", "omega_l", "tau_a", "tau_l")]
         tau_ld, command = s["tau_ld"].tolist(), s["command"].tolist()
         ctrl = {k[5:]: s[k].tolist() for k in ctrl_keys}
         imp = {k[4:]: s[k].tolist() for k in imp_keys}
-        js = cmd = cs = ps = None
-        sp = Float64()
+        state_names, command_names = list(contract.STATE_JOINTS), list(contract.COMMAND_JOINTS)
+        ctrl_names, imp_names = ["setpoint", *ctrl], list(imp)
+        ctrl_cols, imp_cols = [tau_ld, *ctrl.values()], list(imp.values())
+        js_encode, f64_encode = cdr.encode_joint_state, cdr.encode_float64
         diag_every = max(1, int(round(0.5 / result.scenario.dt)))
         report = max(1, n // 200)
         for k in range(n):
-            t = cols[0][k]
-            stamp_ns = start_ns + int(round(t * 1e9))
-            state = SeaState(t, cols[1][k], cols[2][k], cols[3][k], cols[4][k], cols[5][k], cols[6][k])
-            js = contract.state_to_msg(state, stamp_ns, js)
-            writer.write(js_topic, serialize_message(js), stamp_ns, stamp_ns)
-            sp.data = tau_ld[k]
-            writer.write(sp_topic, serialize_message(sp), stamp_ns + 10_000, stamp_ns + 10_000)
-            cmd = contract.command_to_msg(command[k], js.header.stamp, cmd)
-            writer.write(cmd_topic, serialize_message(cmd), stamp_ns + 20_000, stamp_ns + 20_000)
+            stamp_ns = start_ns + int(round(cols[0][k] * 1e9))
+            # joint_states layout of sea_msgs_py.state_to_msg: [θA, θL], [θ̇A, θ̇L], [τA, τL]
+            writer.write(js_topic, js_encode(stamp_ns, state_names, (cols[1][k], cols[3][k]), (cols[2][k], cols[4][k]),
+                                             (cols[5][k], cols[6][k])), stamp_ns, stamp_ns)
+            writer.write(sp_topic, f64_encode(tau_ld[k]), stamp_ns + 10_000, stamp_ns + 10_000)
+            writer.write(cmd_topic, js_encode(stamp_ns, command_names, effort=(command[k],)), stamp_ns + 20_000, stamp_ns + 20_000)
             if k % internals_decimation == 0:
                 if imp:
-                    ps = contract.internals_to_msg({name: v[k] for name, v in imp.items()}, js.header.stamp, ps)
-                    writer.write(ps_topic, serialize_message(ps), stamp_ns + 15_000, stamp_ns + 15_000)
-                values = {"setpoint": tau_ld[k], **{name: v[k] for name, v in ctrl.items()}}
-                cs = contract.internals_to_msg(values, js.header.stamp, cs)
-                writer.write(cs_topic, serialize_message(cs), stamp_ns + 25_000, stamp_ns + 25_000)
+                    writer.write(ps_topic, js_encode(stamp_ns, imp_names, [c[k] for c in imp_cols]),
+                                 stamp_ns + 15_000, stamp_ns + 15_000)
+                writer.write(cs_topic, js_encode(stamp_ns, ctrl_names, [c[k] for c in ctrl_cols]),
+                             stamp_ns + 25_000, stamp_ns + 25_000)
             if k % diag_every == diag_every - 1:
-                writer.write(contract.DIAGNOSTICS, serialize_message(_diagnostics(js, k + 1)), stamp_ns + 30_000, stamp_ns + 30_000)
+                writer.write(contract.DIAGNOSTICS, _diagnostics(stamp_ns, k + 1), stamp_ns + 30_000, stamp_ns + 30_000)
             if progress is not None and k % report == 0:
                 progress(k / n)
     finally:
@@ -132,9 +126,7 @@ def write_sim_recording(result: SimResult, path: str | Path, *, start_ns: int = 
     return paths
 
 
-def _diagnostics(js: JointState, ticks: int) -> DiagnosticArray:
-    status = DiagnosticStatus(name="sea_sim: loop", hardware_id="offline", level=DiagnosticStatus.OK,
-                              message="offline lockstep simulation", values=[KeyValue(key="ticks", value=str(ticks))])
-    arr = DiagnosticArray(status=[status])
-    arr.header.stamp = js.header.stamp
-    return arr
+def _diagnostics(stamp_ns: int, ticks: int) -> bytes:
+    """The simulator's ``sea_sim: loop`` status (level OK), stamped with the sample's time."""
+    status = (0, "sea_sim: loop", "offline lockstep simulation", "offline", [("ticks", str(ticks))])
+    return cdr.encode_diagnostic_array(stamp_ns, [status])

@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import errno
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping, Sequence
 
 from mcap.writer import CompressionType, IndexType, Writer
 
@@ -93,7 +93,6 @@ class _File:
     start_ns: int = -1
     end_ns: int = 0
     count: int = 0
-    counts: dict[str, int] = field(default_factory=dict)
 
 
 class RecordingWriter:
@@ -129,6 +128,7 @@ class RecordingWriter:
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self._definitions: dict[str, str] = {}
+        self._done: list[rosbag2.FileInfo] = []
         self.paths: list[Path] = []
         self._file: _File | None = None
         self._open(0)
@@ -157,9 +157,9 @@ class RecordingWriter:
             text = self._definitions.get(type_name) or message_definition(type_name)
             schema_id = f.writer.register_schema(type_name, rosbag2.SCHEMA_ENCODING, text.encode())
             self._schemas[type_name] = schema_id
-        meta = {"offered_qos_profiles": topic.info.offered_qos_profiles, "topic_type_hash": topic.info.type_description_hash}
+        meta = {"offered_qos_profiles": rosbag2.qos_yaml(topic.info.offered_qos_profiles),
+                "topic_type_hash": topic.info.type_description_hash}
         topic.channel_id = f.writer.register_channel(topic.info.name, rosbag2.MESSAGE_ENCODING, schema_id, meta)
-        f.counts[topic.info.name] = 0
 
     def _finish_file(self) -> None:
         f = self._file
@@ -167,20 +167,24 @@ class RecordingWriter:
             return
         self._file = None
         try:
+            # As rosbag2 does: every file so far, and the counts over all of them.
             topics = [rosbag2.TopicInfo(t.info.name, t.info.type, t.info.offered_qos_profiles,
-                                        t.info.type_description_hash, f.counts.get(name, 0))
-                      for name, t in self._topics.items()]
+                                        t.info.type_description_hash, t.total)
+                      for t in self._topics.values()]
             start = max(f.start_ns, 0)
-            text = rosbag2.bag_metadata_yaml(topics, start, max(f.end_ns, start), f.count, f.path.name)
+            self._done.append(rosbag2.FileInfo(f.path.name, start, max(f.end_ns, start), f.count))
+            text = rosbag2.bag_metadata_yaml(topics, self._done)
             f.writer.add_metadata(rosbag2.METADATA_NAME, {"serialized_metadata": text})
             f.writer.finish()
         finally:
             f.stream.close()
 
     # ------------------------------------------------------------------ API
-    def add_topic(self, name: str, type_name: str, offered_qos_profiles: str = "", *,
+    def add_topic(self, name: str, type_name: str, offered_qos_profiles: Sequence[Mapping[str, Any]] = (), *,
                   definition: str | None = None, description_hash: str | None = None) -> None:
         """Declare a topic (``type_name`` like ``sensor_msgs/msg/JointState``); idempotent.
+
+        ``offered_qos_profiles`` are the publishers' QoS in the layout of :func:`.rosbag2.qos_profile`.
 
         ``definition`` and ``description_hash`` default to the installed ones
         (:func:`.schema.message_definition`, :func:`.schema.type_hash`); a copy of
@@ -191,7 +195,7 @@ class RecordingWriter:
         if definition is not None:
             self._definitions[type_name] = definition
         digest = type_hash(type_name) if description_hash is None else description_hash
-        topic = _Topic(rosbag2.TopicInfo(name, type_name, offered_qos_profiles, digest))
+        topic = _Topic(rosbag2.TopicInfo(name, type_name, [dict(p) for p in offered_qos_profiles], digest))
         self._topics[name] = topic
         self._register(topic)
 
@@ -226,7 +230,6 @@ class RecordingWriter:
             self._abandon()
             raise
         f.count += 1
-        f.counts[topic] += 1
         t.total += 1
         if self._split_size and f.stream.tell() >= self._split_size:
             self._rotate()
