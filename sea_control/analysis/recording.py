@@ -39,6 +39,10 @@ __all__ = ["RecordedRun", "load_run", "analyze_runs", "format_analysis", "load_r
 _COUNTERS = ("ticks", "overruns", "skipped_ticks", "watchdog_trips", "stale_ticks", "invalid", "clamped", "late",
              "missing", "on_time", "fault", "estop", "invalid_states", "state_gaps", "rejected_changes")
 _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+_TRANSITION_EVENT = "lifecycle_msgs/msg/TransitionEvent"
+_ROSOUT = "/rosout"
+_LOG_WARN = 30
+_LOG_LEVELS = {30: "WARN", 40: "ERROR", 50: "FATAL"}  # rcl_interfaces/msg/Log levels
 _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
@@ -148,7 +152,11 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
     last_state: dict[str, tuple[int, str]] = {}
     k = 0
     fast = {joint_topic, command_topic, *internals_topics}
-    for m in rec.messages(decode=[contract.DIAGNOSTICS]):
+    logger_prefix = namespace.strip("/").replace("/", ".") + "."
+    lifecycle = {t for t, type_name in rec.scan_channels().items()
+                 if type_name == _TRANSITION_EVENT and t.startswith(namespace.rstrip("/") + "/")}
+    rec.truncated.clear()  # scan_channels reads a file without summary once; messages() says it again
+    for m in rec.messages(decode=[contract.DIAGNOSTICS, _ROSOUT, *lifecycle]):
         counts[m.topic] = counts.get(m.topic, 0) + 1
         if m.topic in fast:
             stamp, names, p, v, e = _joint_state(rec, m)
@@ -164,10 +172,18 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
             setpoints.append((m.log_time, _float64(rec, m)))
         elif m.topic == contract.DIAGNOSTICS:
             _diagnostics(m.message, m.log_time, events, counters, last_state)
+        elif m.topic in lifecycle:
+            node = m.topic.rsplit("/", 1)[0]
+            events.append({"log_time_ns": m.log_time, "status": f"{node} lifecycle", "level": "INFO",
+                           "message": f"{m.message.start_state.label} -> {m.message.goal_state.label}"})
+        elif m.topic == _ROSOUT and m.message.level >= _LOG_WARN and m.message.name.startswith(logger_prefix):
+            events.append({"log_time_ns": m.log_time, "status": m.message.name,
+                           "level": _LOG_LEVELS.get(m.message.level, str(m.message.level)), "message": m.message.msg})
         if progress is not None:
             k += 1
             if k % 20000 == 0:
                 progress(min(0.99, rec.bytes_read / total))
+    events.sort(key=lambda e: e["log_time_ns"])
     if not js_stamp:
         raise ValueError(f"{', '.join(map(str, rec.paths))}: no {joint_topic} messages; is this a recording of the suite?")
     stamps = np.array(js_stamp, dtype=np.int64)

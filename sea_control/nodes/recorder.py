@@ -20,10 +20,17 @@ output
     File to write (default ``sea_<UTC time>.mcap`` in the working directory).
 topics
     Topics to record; empty (default): every topic under ``namespace`` plus
-    ``/diagnostics``, discovered every ``discovery_period`` s while recording.
-    A topic is subscribed once it has a publisher, reliable only if every
-    publisher offers reliable (as rosbag2 does), and its publishers' QoS are
-    stored as the channel's ``offered_qos_profiles``.
+    ``/diagnostics`` and ``/rosout``, discovered every ``discovery_period`` s
+    while recording. A discovered topic is subscribed once it has a publisher,
+    reliable only if every publisher offers reliable (as rosbag2 does). The
+    suite's own topics (:data:`sea_msgs_py` contract: joint_states,
+    motor_command, torque_setpoint, the internals, the driver's lifecycle
+    ``transition_event``, /diagnostics, /rosout) are subscribed at start, before
+    any publisher exists, with the contract's QoS: the recorder is started first,
+    so it has the driver's configure/activate transitions, which are published
+    once, volatile, right after the driver appears, usually before a discovery
+    pass would have seen the topic. Each channel stores its publishers' QoS as
+    ``offered_qos_profiles``, looked up when its first message arrives.
 namespace
     Namespace whose topics are recorded when ``topics`` is empty (``/sea``).
 expected_rates
@@ -67,7 +74,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 import sea_msgs_py as contract
-from sea_control.recording import SEA_METADATA, RecordingError, RecordingWriter, StampGaps, header_stamp_ns
+from sea_control.recording import SEA_METADATA, RecordingError, RecordingWriter, StampGaps, header_stamp_ns, message_definition
 from sea_control.recording.rosbag2 import qos_profile
 
 from .diagnostics import key_values, publish_statuses
@@ -75,7 +82,8 @@ from .process import stop_on_signals
 
 __all__ = ["SeaRecorder", "TopicCount", "message_class", "qos_to_dict", "main"]
 
-_IGNORED = ("/rosout", "/parameter_events")
+_IGNORED = ("/parameter_events",)
+_ROSOUT = "/rosout"
 
 
 def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
@@ -155,6 +163,9 @@ class SeaRecorder(Node):
             split_size=int(p("split_size").value), split_duration_ns=int(float(p("split_duration").value) * 1e9),
             metadata={SEA_METADATA: {"source": "sea_recorder", "namespace": self._namespace}})
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self._unregistered: dict[str, str] = {}  # subscribed at start, no channel yet: topic -> type
+        for topic, (type_name, qos) in self._suite_topics().items():
+            self._subscribe(topic, type_name, qos)
         self._discover()
         self.create_timer(float(p("discovery_period").value), self._discover)
         self.create_timer(float(p("diagnostics_period").value), self._publish_diagnostics)
@@ -185,7 +196,26 @@ class SeaRecorder(Node):
         if topic.startswith(_IGNORED):
             return False
         ns = self._namespace.rstrip("/")
-        return topic == contract.DIAGNOSTICS or topic.startswith(ns + "/")
+        return topic in (contract.DIAGNOSTICS, _ROSOUT) or topic.startswith(ns + "/")
+
+    def _suite_topics(self) -> dict[str, tuple[str, QoSProfile]]:
+        """The contract's topics of the recorded namespace: ``{topic: (type, subscription QoS)}``."""
+        def qos(reliable: bool) -> QoSProfile:
+            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth, durability=DurabilityPolicy.VOLATILE,
+                              reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
+
+        ns = self._namespace
+        joint_state = "sensor_msgs/msg/JointState"
+        topics = {contract.qualified(contract.JOINT_STATES, ns): (joint_state, qos(False)),
+                  contract.qualified(contract.MOTOR_COMMAND, ns): (joint_state, qos(False)),
+                  contract.qualified(contract.TORQUE_SETPOINT, ns): ("std_msgs/msg/Float64", qos(False)),
+                  contract.qualified(contract.CONTROLLER_STATE, ns): (joint_state, qos(False)),
+                  contract.qualified(contract.PASSIVITY_STATE, ns): (joint_state, qos(False)),
+                  # rcl_lifecycle publishes transition_event reliable and volatile
+                  contract.qualified("~/transition_event", ns, contract.DRIVER_NODE): ("lifecycle_msgs/msg/TransitionEvent", qos(True)),
+                  contract.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", qos(True)),
+                  _ROSOUT: ("rcl_interfaces/msg/Log", qos(True))}
+        return {t: v for t, v in topics.items() if self._wanted(t)}
 
     def _discover(self) -> None:
         if self.failed:
@@ -195,19 +225,26 @@ class SeaRecorder(Node):
                 continue
             self._subscribe(topic, types[0])
 
-    def _subscribe(self, topic: str, type_name: str) -> None:
-        """Subscribe once the topic has a publisher, with a QoS that matches every publisher's offer."""
-        offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
-        if not offered:
-            return  # only subscribers so far; the next discovery pass looks again
-        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
-        latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
-                         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    def _subscribe(self, topic: str, type_name: str, qos: QoSProfile | None = None) -> None:
+        """Subscribe to ``topic``: with ``qos`` at once (its channel is registered when the first message
+        arrives), otherwise once it has a publisher, with a QoS that matches every publisher's offer."""
+        offered = []
+        if qos is None:
+            offered = [i.qos_profile for i in self.get_publishers_info_by_topic(topic)]
+            if not offered:
+                return  # only subscribers so far; the next discovery pass looks again
+            reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+            latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         try:
             msg_type = message_class(type_name)
-            self.writer.add_topic(topic, type_name, [qos_to_dict(q) for q in offered])
+            message_definition(type_name)  # the schema must exist before the first message does
+            if offered:
+                self.writer.add_topic(topic, type_name, [qos_to_dict(q) for q in offered])
+            else:
+                self._unregistered[topic] = type_name
         except (ImportError, AttributeError, LookupError, ValueError) as err:
             self.get_logger().warning(f"not recording {topic} ({type_name}): {err}")
             self._subs[topic] = None
@@ -220,7 +257,14 @@ class SeaRecorder(Node):
         self.counts[topic] = count
         self._subs[topic] = self.create_subscription(msg_type, topic, self._callback(topic, count), qos, raw=True,
                                                      callback_group=self._direct)
+        reliable = qos.reliability == ReliabilityPolicy.RELIABLE
         self.get_logger().info(f"recording {topic} ({type_name}, {'reliable' if reliable else 'best effort'})")
+
+    def _register_channels(self, topics: set[str]) -> None:
+        """Channels of subscribed-at-start topics whose first messages arrived, with the offers known now."""
+        for topic in topics:
+            offered = [qos_to_dict(i.qos_profile) for i in self.get_publishers_info_by_topic(topic)]
+            self.writer.add_topic(topic, self._unregistered.pop(topic), offered)
 
     def _callback(self, topic: str, count: TopicCount):  # type: ignore[no-untyped-def]
         """The subscription's callback: queue the message for :meth:`take_all` to write in log-time order."""
@@ -249,6 +293,8 @@ class SeaRecorder(Node):
             batch.sort(key=lambda item: item[0])
         write = self.writer.write
         try:
+            if self._unregistered:
+                self._register_channels({item[2] for item in batch} & self._unregistered.keys())
             for log_time, publish_time, topic, data, count in batch:
                 write(topic, data, log_time, publish_time)
                 count.received += 1

@@ -15,12 +15,16 @@ from sea_control.recording import Recording, repair
 from publisher_node import expected
 from recording_harness import wait_for
 
-TOPIC = "/sea/joint_states"
+# Not a topic of the contract: the recorder finds it by discovery and subscribes reliable, as every
+# publisher (the test's) offers reliable. (The contract's topics are subscribed at start with the
+# contract's QoS, best effort for joint_states, which loses what a reliable publisher sends before matching.)
+TOPIC = "/sea/test_states"
 RECORDER = "sea_control.nodes.recorder"
 
 
 def _recorder(procs, out: Path, *params: str, preexec=None):
-    args = ["--ros-args", "-p", f"output:={out}", *[x for p in params for x in ("-p", p)]]
+    args = ["--ros-args", "-p", f"output:={out}", "-p", "expected_rates:=[test_states=1000]",
+            *[x for p in params for x in ("-p", p)]]
     return procs(RECORDER, *args, preexec=preexec)
 
 
@@ -68,6 +72,7 @@ def test_live_round_trip_counts_and_contents(procs, tmp_path, publisher_script):
         assert summary.statistics.channel_message_counts[channel.id] == n
         decoded = [(m, d) for _, _, m, d in reader.iter_decoded_messages(topics=[TOPIC], log_time_order=False)]
     assert len(decoded) == n
+    assert _rosbags_counts(out)[TOPIC] == n
     for k, (raw, msg) in enumerate(decoded):
         _check_content(msg, k)
         assert raw.log_time >= raw.publish_time > 0
@@ -251,3 +256,88 @@ def test_replay_start_offset_rate_and_clock(procs, tmp_path, probe):
     assert "published 800 messages" in replay.output()  # 400 joint_states + 400 motor_command from t = 0.6 s
     assert min(states) >= start_ns + 600_000_000 and len(set(states)) == len(states) <= 400
     assert clocks == sorted(clocks) and clocks[0] >= start_ns + 600_000_000 and len(clocks) >= 20
+
+
+def _trigger(probe, service: str) -> str:
+    from std_srvs.srv import Trigger
+
+    client = probe.node.create_client(Trigger, service)
+    try:
+        assert client.wait_for_service(timeout_sec=30.0), f"no {service}"
+        future = client.call_async(Trigger.Request())
+        wait_for(future.done, 30.0, f"the answer of {service}")
+        return future.result().message
+    finally:
+        probe.node.destroy_client(client)
+
+
+def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, probe, capsys):
+    """The recorder started first, as run_suite.sh does, has the driver's lifecycle from configure on.
+
+    ``discovery_period`` is 30 s, so a recorder that only subscribed what its discovery passes find
+    (as before) would see the driver's topics long after the run; the suite's topics are subscribed
+    at start, and the driver's transitions, its limit fault and the e-stop (in /rosout and
+    /diagnostics) are in the file and in ``sea analyze``'s events.
+    """
+    import json
+
+    from sea_control.cli import main as sea
+    from sea_control.paths import config_dir
+
+    import sea_msgs_py as contract
+    from sensor_msgs.msg import JointState
+
+    out = tmp_path / "lifecycle.mcap"
+    rec = _recorder(procs, out, "discovery_period:=30.0")
+    wait_for(lambda: _alive(rec) and "recording to" in rec.output(), 30.0, "the recorder's subscriptions")
+    driver = procs("sea_control.nodes.driver", "--ros-args", "-r", "__ns:=/sea", "--params-file",
+                   str(config_dir() / "sea_table2_baseline.yaml"))
+    lifecycle = "sea_control.nodes.lifecycle_client"
+    up = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "60", "configure", "activate")
+    assert up.wait(90.0) == 0, up.output() + driver.output()
+    # Full torque answering every sample (a runaway controller): the spring passes its deflection or speed limit.
+    pub = probe.node.create_publisher(JointState, "/sea/motor_command", contract.COMMAND_QOS)
+    sub = probe.node.create_subscription(JointState, "/sea/joint_states",
+                                         lambda m: pub.publish(contract.command_to_msg(60.0, m.header.stamp)), contract.STATE_QOS)
+    try:
+        wait_for(lambda: _alive(driver) and "FAULT:" in driver.output(), 30.0, "the driver's limit fault")
+    finally:
+        probe.node.destroy_subscription(sub)
+        probe.node.destroy_publisher(pub)
+    assert "emergency stop latched" in _trigger(probe, "/sea/sea_driver/estop")
+    down = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "30", "deactivate")
+    assert down.wait(60.0) == 0, down.output()
+    assert driver.stop(signal.SIGINT) == 0, driver.output()
+    assert rec.stop(signal.SIGINT) == 0, rec.output()
+    assert sea(["analyze", str(out), "--json"]) == 0
+    events = json.loads(capsys.readouterr().out)["runs"]["lifecycle"]["events"]
+    transitions = [e["message"] for e in events if e["status"] == "/sea/sea_driver lifecycle"]
+    assert transitions == ["unconfigured -> configuring", "configuring -> inactive", "inactive -> activating",
+                           "activating -> active", "active -> deactivating", "deactivating -> inactive"], events
+    logged = [(e["level"], e["message"]) for e in events if e["status"] == "sea.sea_driver"]
+    assert any(level == "ERROR" and message.startswith("FAULT: ") for level, message in logged), logged
+    assert any(level == "WARN" and message.startswith("EMERGENCY STOP") for level, message in logged), logged
+    times = [e["log_time_ns"] for e in events]
+    assert times == sorted(times)
+    # Every message as DDS delivered it (motor_command with empty arrays included) opens in rosbags.
+    counts = _rosbags_counts(out)
+    assert counts == _mcap_counts(out)
+    assert counts["/sea/motor_command"] > 0 and counts["/sea/sea_driver/transition_event"] == 6
+
+
+def _mcap_counts(path: Path) -> dict[str, int]:
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    return {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+
+
+def _rosbags_counts(path: Path) -> dict[str, int]:
+    """Deserialize every message with rosbags (types from the file's own definitions); count per topic."""
+    from rosbags.highlevel import AnyReader
+
+    counts: dict[str, int] = {}
+    with AnyReader([path]) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    return counts
