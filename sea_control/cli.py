@@ -139,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="record controller_state/passivity_state every N-th sample (default 1: every sample)")
     p.set_defaults(func=_cmd_sim)
     p = sub.add_parser("analyze", help="the paper's metrics, timing and events from recordings of the suite")
-    p.add_argument("recordings", nargs="+", help="MCAP files: one run each (the files of a split recording form one run)")
+    p.add_argument("recordings", nargs="+", help="MCAP files or bag directories (ros2 bag record): one run each "
+                                                 "(the files of a split recording form one run)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument("--plots", metavar="DIR", help="write PNG figures to DIR")
     p.add_argument("--bode", action="store_true", help="also plot Fig. 10 (rendered stiffness Bode) for every run")

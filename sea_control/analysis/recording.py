@@ -1,5 +1,9 @@
 """The paper's metrics from a recording of the suite (ours, rosbag2's MCAP, or the simulator's).
 
+A recording is one MCAP file, the files of one split recording, or a bag
+directory as ``ros2 bag record`` writes it (``metadata.yaml`` and
+``<name>_<n>.mcap`` files).
+
 A recording is turned into a :class:`RecordedRun`: the ``joint_states`` samples
 as arrays named like :class:`~sea_control.core.simulator.SimResult`'s signals
 (``t, theta_a, omega_a, theta_l, omega_l, tau_a, tau_l``), joined by stamp with
@@ -131,8 +135,11 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
 
     Raises
     ------
+    FileNotFoundError
+        A path does not exist.
     ValueError
-        The recording has no ``/sea/joint_states`` messages.
+        A file is not MCAP (:class:`~sea_control.recording.NotMcap`), or the recording has no
+        ``/sea/joint_states`` messages.
     """
     rec = Recording.open(paths)
     total = rec.size or 1
@@ -366,24 +373,27 @@ def analyze_runs(runs: Sequence[RecordedRun]) -> dict[str, Any]:
 def load_runs(paths: Sequence[str | Path], overrides: Mapping[str, float] | None = None,
               progress_factory: Callable[[str], Callable[[float], None]] | None = None,
               namespace: str = contract.NAMESPACE) -> list[RecordedRun]:
-    """One run per recording file, except that the files of one split recording form one run."""
+    """One run per recording file or bag directory; the files of one split recording form one run."""
     from sea_control.recording import split_path
 
-    groups: list[list[Path]] = []
+    groups: list[tuple[list[Path], str | None]] = []
     remaining = [Path(p) for p in paths]
     while remaining:
         first = remaining.pop(0)
+        if first.is_dir():  # a bag: its files are one run, named after the directory
+            groups.append(([first], first.name))
+            continue
         group = [first]
         i = 1
         while split_path(first, i) in remaining:
             remaining.remove(split_path(first, i))
             group.append(split_path(first, i))
             i += 1
-        groups.append(group)
+        groups.append((group, None))
     runs: list[RecordedRun] = []
-    for g in groups:
+    for g, bag_name in groups:
         bar = progress_factory(g[0].name) if progress_factory else None
-        run = load_run(g, overrides=overrides, progress=bar, namespace=namespace)
+        run = load_run(g, bag_name, overrides=overrides, progress=bar, namespace=namespace)
         taken = {r.name for r in runs}
         if run.name in taken:  # e.g. two recordings of one scenario: keep both in the report
             run.name = next(f"{run.name}#{i}" for i in range(2, len(runs) + 3) if f"{run.name}#{i}" not in taken)

@@ -9,7 +9,7 @@ offline simulator, the live recorder and the analysis share them.
 
 from . import cdr
 from .gaps import StampGaps, header_stamp_ns
-from .reader import RecordedMessage, Recording, read_messages
+from .reader import NotMcap, RecordedMessage, Recording, bag_files, read_messages
 from .repair import repair
 from .schema import DefinitionNotFound, message_definition, type_hash
 from .writer import SEA_METADATA, RecordingError, RecordingWriter, split_path
@@ -17,10 +17,12 @@ from .writer import SEA_METADATA, RecordingError, RecordingWriter, split_path
 __all__ = [
     "SEA_METADATA",
     "DefinitionNotFound",
+    "NotMcap",
     "RecordedMessage",
     "Recording",
     "RecordingError",
     "RecordingWriter",
+    "bag_files",
     "cdr",
     "StampGaps",
     "header_stamp_ns",

@@ -11,12 +11,14 @@ neither rclpy nor our interfaces are needed to read a file.
 
 from __future__ import annotations
 
+import re
 import struct
 import zlib
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any, Callable, Collection, Iterable, Iterator, Sequence
 
+import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
@@ -24,7 +26,51 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2._dynamic import generate_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
-__all__ = ["RecordedMessage", "Recording", "read_messages"]
+__all__ = ["NotMcap", "RecordedMessage", "Recording", "bag_files", "read_messages"]
+
+MAGIC = b"\x89MCAP0\r\n"
+_SPLIT_INDEX = re.compile(r"_(\d+)\.mcap$")
+
+
+class NotMcap(ValueError):
+    """A path that is not an MCAP file or a bag of them; ``str(err)`` names it and says why."""
+
+
+def _check_mcap(path: Path) -> None:
+    with open(path, "rb") as f:
+        head = f.read(len(MAGIC))
+    if head != MAGIC:
+        raise NotMcap(f"{path}: not an MCAP file (it starts with {head[:8]!r}, an MCAP file with {MAGIC!r})")
+
+
+def bag_files(directory: Path) -> list[Path]:
+    """The MCAP files of a bag directory (what ``ros2 bag record`` writes), in recording order.
+
+    With ``metadata.yaml``: its ``relative_file_paths`` (storage ``mcap`` only). Without (a recorder
+    that was killed): every ``*.mcap`` in the directory, ordered by the split index ``_<n>``.
+    """
+    meta = directory / "metadata.yaml"
+    if meta.is_file():
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            storage, names = info["storage_identifier"], info["relative_file_paths"]
+        except (yaml.YAMLError, KeyError, TypeError) as err:
+            raise NotMcap(f"{meta}: not rosbag2 bag metadata ({type(err).__name__}: {err})") from None
+        if storage != "mcap":
+            raise NotMcap(f"{directory}: storage {storage!r} is not supported (only MCAP bags: "
+                          f"ros2 bag record -s mcap, the default since Iron)")
+        if info.get("compression_mode"):
+            raise NotMcap(f"{directory}: compression_mode {info['compression_mode']!r} (whole-file compression) "
+                          "is not supported; decompress the files or record with chunk compression")
+        files = [directory / PurePath(n).name for n in names]  # older rosbag2 wrote "bag/bag_0.mcap"
+        missing = [str(p) for p in files if not p.is_file()]
+        if missing:
+            raise FileNotFoundError(f"{meta} lists files that are not there: {', '.join(missing)}")
+        return files
+    files = sorted(directory.glob("*.mcap"), key=lambda p: (int(m.group(1)) if (m := _SPLIT_INDEX.search(p.name)) else -1, p.name))
+    if not files:
+        raise NotMcap(f"{directory}: a directory without metadata.yaml or *.mcap files")
+    return files
 
 _CUT = (McapError, struct.error, EOFError, zlib.error, ValueError, RuntimeError)  # what a cut-off record raises
 
@@ -60,12 +106,27 @@ class Recording:
 
     @classmethod
     def open(cls, paths: str | Path | Iterable[str | Path]) -> "Recording":
+        """Files in the order given; a directory is a bag (:func:`bag_files`).
+
+        Raises
+        ------
+        FileNotFoundError
+            A path does not exist.
+        NotMcap
+            A file is not MCAP, or a directory is not a bag of MCAP files.
+        """
         if isinstance(paths, (str, Path)):
             paths = [paths]
-        out = [Path(p) for p in paths]
-        for p in out:
-            if not p.is_file():
+        out: list[Path] = []
+        for p in map(Path, paths):
+            if p.is_dir():
+                out.extend(bag_files(p))
+            elif p.is_file():
+                out.append(p)
+            else:
                 raise FileNotFoundError(f"no recording at {p}")
+        for p in out:
+            _check_mcap(p)
         return cls(out)
 
     def messages(self, topics: Iterable[str] | None = None,

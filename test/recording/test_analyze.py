@@ -124,3 +124,60 @@ def test_analyze_reports_missing_files_and_foreign_recordings(tmp_path, capsys):
     w.close()
     assert sea(["analyze", str(tmp_path / "other.mcap")]) == 2
     assert "no /sea/joint_states messages" in capsys.readouterr().err
+
+
+def _bag_directory(source, bag, with_metadata: bool):
+    """What ``ros2 bag record -o bag`` leaves: ``bag/bag_0.mcap``, ``bag/bag_1.mcap`` (split), ``metadata.yaml``."""
+    import yaml
+
+    from sea_control.recording import Recording, RecordingWriter
+    from sea_control.recording.rosbag2 import FileInfo, TopicInfo, bag_metadata, parse_qos_yaml
+
+    bag.mkdir()
+    rec = Recording.open(source)
+    topics = rec.scan_channels()
+    messages = list(rec.messages(decode=False))
+    half = len(messages) // 2
+    infos = []
+    for i, part in enumerate((messages[:half], messages[half:])):
+        w = RecordingWriter(bag / f"{bag.name}_{i}.mcap", metadata=rec.metadata)
+        for topic, type_name in topics.items():
+            w.add_topic(topic, type_name, parse_qos_yaml(rec.channel_metadata[topic]["offered_qos_profiles"]))
+        for m in part:
+            w.write(m.topic, m.data, m.log_time, m.publish_time)
+        w.close()
+        infos.append(FileInfo(f"{bag.name}_{i}.mcap", part[0].log_time, part[-1].log_time, len(part)))
+    if with_metadata:
+        counts = {t: sum(1 for m in messages if m.topic == t) for t in topics}
+        meta = bag_metadata([TopicInfo(t, ty, message_count=counts[t]) for t, ty in topics.items()], infos)
+        (bag / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": meta}, sort_keys=False))
+
+
+@pytest.mark.parametrize("with_metadata", [True, False])
+def test_analyze_reads_a_bag_directory_like_the_file(fig7, tmp_path, capsys, with_metadata):
+    r, path = fig7
+    _bag_directory(path, tmp_path / "run1", with_metadata)
+    whole = _analyze(capsys, str(path))["runs"]["fig7"]
+    bag = _analyze(capsys, str(tmp_path / "run1"))["runs"]["run1"]
+    assert bag["files"] == [str(tmp_path / "run1" / f"run1_{i}.mcap") for i in range(2)]
+    assert bag["timing"]["joint_states"] == whole["timing"]["joint_states"] == {
+        "received": 8000, "expected": 8000, "lost": 0, "gaps": 0, "out_of_order": 0}
+    assert bag["model_following"] == whole["model_following"] and bag["tracking"] == whole["tracking"]
+
+
+def test_analyze_says_what_is_not_a_recording(tmp_path, capsys):
+    notes = tmp_path / "notes.txt"
+    notes.write_text("not a recording\n")
+    assert sea(["analyze", str(notes)]) == 2
+    err = capsys.readouterr().err
+    assert f"{notes}: not an MCAP file" in err and "no /sea/joint_states" not in err
+    empty = tmp_path / "empty_bag"
+    empty.mkdir()
+    assert sea(["analyze", str(empty)]) == 2
+    assert "without metadata.yaml or *.mcap files" in capsys.readouterr().err
+    sqlite = tmp_path / "sqlite_bag"
+    sqlite.mkdir()
+    (sqlite / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  storage_identifier: sqlite3\n"
+                                          "  relative_file_paths: [sqlite_bag_0.db3]\n")
+    assert sea(["analyze", str(sqlite)]) == 2
+    assert "storage 'sqlite3' is not supported" in capsys.readouterr().err
