@@ -11,7 +11,9 @@ best-effort recording is replayed best effort, as ``ros2 bag play`` does.
 Parameters
 ----------
 input
-    Recording file(s) (the files of a split recording, in order).
+    The recording: one file (``-p input:=run.mcap``), a bag directory as
+    ``ros2 bag record`` writes it, or a list of files (``-p
+    "input:=[run.mcap, run_1.mcap]"``, the files of a split recording in order).
 rate
     Playback speed factor (2.0: twice as fast).
 start_offset
@@ -84,13 +86,23 @@ def offered_qos(text: str) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 
 
+def _input_paths(value: Any) -> list[str]:
+    """The ``input`` parameter (a string or a list of strings) as a list of non-empty paths."""
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, (list, tuple)) or not all(isinstance(x, str) for x in items):
+        raise ValueError(f"input: expected a file name or a list of file names, got {value!r}")
+    return [x for x in items if x]
+
+
 class SeaReplay(Node):
     """Publishes a recording with its original timing (see the module docstring)."""
 
     def __init__(self) -> None:
         super().__init__("sea_replay")
         d = ParameterDescriptor
-        self.declare_parameter("input", [""], d(description="Recording file(s), in order", read_only=True))
+        # dynamic_typing: a string or a string array, so -p input:=run.mcap and input:=[a.mcap, b.mcap] both work
+        self.declare_parameter("input", [""], d(description="Recording: a file, a bag directory or a list of files in order",
+                                                read_only=True, dynamic_typing=True))
         self.declare_parameter("rate", 1.0, d(description="Playback speed factor", read_only=True))
         self.declare_parameter("start_offset", 0.0, d(description="Skip this many seconds at the start [s]", read_only=True))
         self.declare_parameter("loop", False, d(description="Start again at the end", read_only=True))
@@ -102,7 +114,7 @@ class SeaReplay(Node):
         self.declare_parameter("wait_timeout", 30.0, d(description="Longest wait for subscribers [s]", read_only=True))
         self.declare_parameter("start_paused", False, d(description="Start only when ~/resume is called", read_only=True))
         p = self.get_parameter
-        paths = [Path(x) for x in p("input").value if x]
+        paths = [Path(x) for x in _input_paths(p("input").value)]
         if not paths:
             raise ValueError("input: no recording given (-p input:=run.mcap)")
         self.recording = Recording.open(paths)

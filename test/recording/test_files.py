@@ -194,3 +194,12 @@ def test_fast_decoders_agree_with_the_generic_decoder(fig7_file):
     assert n > 0
     with pytest.raises(cdr.UnsupportedEncoding):
         cdr.joint_state(b"\x00\x00\x00\x00" + bytes(40))  # big-endian CDR
+
+
+def test_replay_input_is_a_file_or_a_list_of_files():
+    from sea_control.nodes.replay import _input_paths
+
+    assert _input_paths("run.mcap") == ["run.mcap"]
+    assert _input_paths(["run.mcap", "run_1.mcap", ""]) == ["run.mcap", "run_1.mcap"]
+    with pytest.raises(ValueError, match="input: expected a file name or a list of file names, got 5"):
+        _input_paths(5)

@@ -242,7 +242,7 @@ def test_replay_start_offset_rate_and_clock(procs, tmp_path, probe):
                                            lambda m: states.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos),
             probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 100)]
     try:
-        replay = procs("sea_control.nodes.replay", "--ros-args", "-p", f"input:=[{path}]", "-p", "start_offset:=0.6",
+        replay = procs("sea_control.nodes.replay", "--ros-args", "-p", f"input:={path}", "-p", "start_offset:=0.6",
                        "-p", "rate:=2.0", "-p", "clock:=true", "-p", "start_paused:=true",
                        "-p", "topics:=[/sea/joint_states, /sea/motor_command]")
         wait_for(lambda: _alive(replay) and subs[0].get_publisher_count() >= 1 and subs[1].get_publisher_count() >= 1,
