@@ -7,16 +7,23 @@
 # Nodes start with `ros2 run sea_control ...` where the ros2 command knows the
 # package, otherwise with the installed executables (sea_driver, ... on PATH,
 # in <prefix>/lib/sea_control, or in the repository's .venv). The driver is then
-# brought to active through its lifecycle services (sea_lifecycle).
+# configured through its lifecycle services (sea_lifecycle): its loop runs and the
+# motor gets zero torque. It is activated (torque on) only with SEA_AUTOSTART=1, as
+# the launch file's autostart:=true; otherwise activate it deliberately with
+# `sea_lifecycle --node /sea/sea_driver activate` (or `ros2 lifecycle set`).
 #
 # Ctrl-C or SIGTERM stops the suite: the driver first (it applies zero torque
-# before it exits), then the other nodes; anything still running after
-# SEA_STOP_TIMEOUT seconds is killed, so no process is left behind. (Started with `&`
+# before it exits), then the other nodes, the recorder last, each waited for
+# until all its processes are gone (also under `ros2 run`); anything still
+# running after SEA_STOP_TIMEOUT seconds is killed, so no process is left
+# behind. If the recorder fails (e.g. a full disk) control goes on unrecorded;
+# if a control node exits, the suite stops. (Started with `&`
 # from a non-interactive shell, bash ignores SIGINT by rule: stop it with SIGTERM then.)
 #
 # Environment: ROS_DOMAIN_ID (default: derived from this shell's pid),
 # ROS_AUTOMATIC_DISCOVERY_RANGE (default LOCALHOST), FASTRTPS_DEFAULT_PROFILES_FILE
 # (default: the shipped config/fastdds_localhost.xml), SEA_NAMESPACE (default /sea),
+# SEA_AUTOSTART (default 0; 1: activate the driver once configured),
 # SEA_RUN_SECONDS (stop by itself after that many seconds; default: run until stopped),
 # SEA_STOP_TIMEOUT (default 10), SEA_RECORD (default 1: record the namespace and
 # /diagnostics with sea_recorder; 0: do not record), SEA_RECORD_PATH (default
@@ -67,20 +74,29 @@ start() {  # start NAME: one node in the background
     pids[$1]=$!
 }
 
-stop_one() {  # stop_one NAME: SIGTERM, wait up to the timeout, then SIGKILL its process group
+running() {  # running PID: is any live (non-zombie) process of the job's process group (PID's, under set -m) left?
+    # A zombie is not running; under `ros2 run` the node outlives its wrapper and may be reaped late.
+    ps -e -o pgid=,stat= | awk -v g="$1" '$1 == g && $2 !~ /^Z/ { found = 1 } END { exit !found }'
+}
+
+stop_one() {  # stop_one NAME: SIGTERM its process group, wait until the whole group is gone, else SIGKILL it
     local pid="${pids[$1]:-}"
     [[ -z "$pid" ]] && return 0
+    # The group holds the node itself, also under `ros2 run` (whose wrapper exits at once on SIGTERM
+    # while the node is still zeroing its torque): wait for the group, not for the wrapper.
     kill -TERM -- "-$pid" 2>/dev/null || true
     for _ in $(seq $(( stop_timeout * 10 ))); do
-        kill -0 "$pid" 2>/dev/null || break
+        running "$pid" || break
         sleep 0.1
     done
-    if kill -0 "$pid" 2>/dev/null; then
+    if running "$pid"; then
         echo "run_suite: $1 did not stop in ${stop_timeout}s, killing it" >&2
         kill -KILL -- "-$pid" 2>/dev/null || true
+        while running "$pid"; do sleep 0.05; done
     fi
     wait "$pid" 2>/dev/null || true
     unset "pids[$1]"
+    echo "run_suite: stopped $1" >&2
 }
 
 stopping=0
@@ -88,6 +104,7 @@ shutdown() {
     [[ $stopping == 1 ]] && return
     stopping=1
     echo "run_suite: stopping (driver first: zero torque)" >&2
+    stop_one sea_lifecycle
     stop_one sea_driver
     stop_one sea_torque_controller
     stop_one sea_impedance
@@ -107,12 +124,43 @@ fi
 start sea_driver
 start sea_torque_controller
 start sea_impedance
-"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 configure activate
+# In the background, so that a signal during start-up is handled at once (bash runs traps only
+# between foreground commands) and stops what has started.
+steps=(configure)
+if [[ "${SEA_AUTOSTART:-0}" == 1 ]]; then steps+=(activate); fi
+"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 "${steps[@]}" &
+pids[sea_lifecycle]=$!
+if ! wait "${pids[sea_lifecycle]}"; then
+    echo "run_suite: the driver did not reach its start state (see sea_lifecycle's message above)" >&2
+    exit 1
+fi
+if [[ "${SEA_AUTOSTART:-0}" != 1 ]]; then
+    echo "run_suite: driver configured, zero torque; enable it with: sea_lifecycle --node $ns/sea_driver activate" >&2
+fi
+unset "pids[sea_lifecycle]"
 
+control=("${pids[sea_driver]}" "${pids[sea_torque_controller]}" "${pids[sea_impedance]}")
 if [[ -n "${SEA_RUN_SECONDS:-}" ]]; then
     sleep "$SEA_RUN_SECONDS" &
     pids[timer]=$!
+    control+=("${pids[timer]}")
 fi
-# Run until a signal arrives, the timer ends, or a node exits (then stop the rest).
-wait -n "${pids[@]}" || true
+# Run until a signal arrives, the timer ends, or a control node exits (then stop the rest). If the
+# recorder exits (e.g. a full disk), say so and go on: control does not depend on the recording.
+watch=("${control[@]}")
+if [[ -n "${pids[sea_recorder]:-}" ]]; then watch+=("${pids[sea_recorder]}"); fi
+while true; do
+    ended=""
+    wait -n -p ended "${watch[@]}" || true
+    if [[ -n "${pids[sea_recorder]:-}" && "$ended" == "${pids[sea_recorder]}" ]]; then
+        echo "run_suite: the recorder stopped (see its message above); control goes on unrecorded" >&2
+        unset "pids[sea_recorder]"
+        watch=("${control[@]}")
+        continue
+    fi
+    break
+done
+for node in sea_driver sea_torque_controller sea_impedance; do
+    running "${pids[$node]}" || echo "run_suite: $node exited; stopping the suite" >&2
+done
 unset "pids[timer]"
