@@ -78,6 +78,7 @@ from sea_control.recording import SEA_METADATA, RecordingError, RecordingWriter,
 from sea_control.recording.rosbag2 import qos_profile
 
 from .diagnostics import key_values, publish_statuses
+from .params import check_overrides
 from .process import stop_on_signals
 
 __all__ = ["SeaRecorder", "TopicCount", "message_class", "qos_to_dict", "main"]
@@ -146,6 +147,7 @@ class SeaRecorder(Node):
         self.declare_parameter("poll_period", 0.005, d(description="How often queued messages are taken [s]", read_only=True))
         self.declare_parameter("discovery_period", 0.5, d(description="How often new topics are looked for [s]", read_only=True))
         self.declare_parameter("diagnostics_period", 1.0, d(description="Period of the recorder's /diagnostics status [s]", read_only=True))
+        check_overrides(self)  # a typo in a parameter name is an error, before any file is touched
         p = self.get_parameter
         self.output = str(p("output").value)
         self._namespace = str(p("namespace").value).rstrip("/") or "/"

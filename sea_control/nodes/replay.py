@@ -60,6 +60,7 @@ from std_srvs.srv import Trigger
 from sea_control.recording import RecordedMessage, Recording
 from sea_control.recording.rosbag2 import parse_qos_yaml
 
+from .params import check_overrides
 from .process import stop_on_signals
 from .recorder import message_class
 
@@ -113,6 +114,7 @@ class SeaReplay(Node):
         self.declare_parameter("wait_for_subscribers", 0, d(description="Wait until every topic has this many subscribers", read_only=True))
         self.declare_parameter("wait_timeout", 30.0, d(description="Longest wait for subscribers [s]", read_only=True))
         self.declare_parameter("start_paused", False, d(description="Start only when ~/resume is called", read_only=True))
+        check_overrides(self)  # a typo in a parameter name is an error, before any file is touched
         p = self.get_parameter
         paths = [Path(x) for x in _input_paths(p("input").value)]
         if not paths:
