@@ -11,7 +11,9 @@ best-effort recording is replayed best effort, as ``ros2 bag play`` does.
 Parameters
 ----------
 input
-    Recording file(s) (the files of a split recording, in order).
+    The recording: one file (``-p input:=run.mcap``), a bag directory as
+    ``ros2 bag record`` writes it, or a list of files (``-p
+    "input:=[run.mcap, run_1.mcap]"``, the files of a split recording in order).
 rate
     Playback speed factor (2.0: twice as fast).
 start_offset
@@ -47,7 +49,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -57,7 +58,9 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from sea_control.recording import RecordedMessage, Recording
+from sea_control.recording.rosbag2 import parse_qos_yaml
 
+from .params import check_overrides
 from .process import stop_on_signals
 from .recorder import message_class
 
@@ -73,15 +76,23 @@ def offered_qos(text: str) -> QoSProfile:
     100, so a burst after a late wake-up is not overwritten before a reliable
     subscriber acknowledged it.
     """
-    profiles = yaml.safe_load(text) if text else None
+    profiles = parse_qos_yaml(text)
     if not profiles:
         return QoSProfile(depth=100)
-    reliable = all(p.get("reliability") == "reliable" for p in profiles)
-    latched = all(p.get("durability") == "transient_local" for p in profiles)
-    depth = max(100, *(int(p.get("depth") or 0) for p in profiles))  # room for a catch-up burst
+    reliable = all(p["reliability"] == "reliable" for p in profiles)
+    latched = all(p["durability"] == "transient_local" for p in profiles)
+    depth = max(100, *(int(p["depth"]) for p in profiles))  # room for a catch-up burst
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def _input_paths(value: Any) -> list[str]:
+    """The ``input`` parameter (a string or a list of strings) as a list of non-empty paths."""
+    items = [value] if isinstance(value, str) else value
+    if not isinstance(items, (list, tuple)) or not all(isinstance(x, str) for x in items):
+        raise ValueError(f"input: expected a file name or a list of file names, got {value!r}")
+    return [x for x in items if x]
 
 
 class SeaReplay(Node):
@@ -90,7 +101,9 @@ class SeaReplay(Node):
     def __init__(self) -> None:
         super().__init__("sea_replay")
         d = ParameterDescriptor
-        self.declare_parameter("input", [""], d(description="Recording file(s), in order", read_only=True))
+        # dynamic_typing: a string or a string array, so -p input:=run.mcap and input:=[a.mcap, b.mcap] both work
+        self.declare_parameter("input", [""], d(description="Recording: a file, a bag directory or a list of files in order",
+                                                read_only=True, dynamic_typing=True))
         self.declare_parameter("rate", 1.0, d(description="Playback speed factor", read_only=True))
         self.declare_parameter("start_offset", 0.0, d(description="Skip this many seconds at the start [s]", read_only=True))
         self.declare_parameter("loop", False, d(description="Start again at the end", read_only=True))
@@ -101,8 +114,9 @@ class SeaReplay(Node):
         self.declare_parameter("wait_for_subscribers", 0, d(description="Wait until every topic has this many subscribers", read_only=True))
         self.declare_parameter("wait_timeout", 30.0, d(description="Longest wait for subscribers [s]", read_only=True))
         self.declare_parameter("start_paused", False, d(description="Start only when ~/resume is called", read_only=True))
+        check_overrides(self)  # a typo in a parameter name is an error, before any file is touched
         p = self.get_parameter
-        paths = [Path(x) for x in p("input").value if x]
+        paths = [Path(x) for x in _input_paths(p("input").value)]
         if not paths:
             raise ValueError("input: no recording given (-p input:=run.mcap)")
         self.recording = Recording.open(paths)
