@@ -79,6 +79,18 @@
       q_position: 1000000.0
       q_velocity: 1000000.0
       gamma: 10000.0
+      gain_l1: 0.3
+      gain_l2: 0.01
+      gain_m: 0.3
+      gain_mu: 0.00001
+      # Robust adaptation (docs/mrac_robustness.md): sigma-modification, delay-aligned
+      # gradient and a dead zone sized from the CAN twin's quanta (7.6 um, 0.49 mm/s).
+      robust: sigma
+      command_delay: 2  # 1 tick by design + 1 CAN exchange (the plant backend: 1)
+      leakage: 0.02
+      dead_zone_sigmas: 3.0
+      sensor_position_rms: 2.2e-6
+      sensor_velocity_rms: 1.4e-4
 
 /**/sea_impedance:
   ros__parameters:

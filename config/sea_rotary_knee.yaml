@@ -80,6 +80,12 @@
       k_max: 2000.0
       j_min: 0.01
       j_max: 1.0
+      # Robust adaptation (docs/mrac_robustness.md); dead zone from the AK10-9's wire quanta
+      # (0.38 mrad, 24 mrad/s: rms = quantum / sqrt(12)).
+      robust: sigma
+      command_delay: 2
+      sensor_position_rms: 1.1e-4
+      sensor_velocity_rms: 6.9e-3
     dob:
       j_hat: 0.1
       b_hat: 1.0

@@ -24,7 +24,8 @@ from .recording.progress import ProgressBar
 __all__ = ["main"]
 
 
-def _summary(name: str, r) -> dict:  # type: ignore[no-untyped-def]
+def _summary(name: str, r, full: bool = False) -> dict:  # type: ignore[no-untyped-def]
+    """One run's summary; ``full`` (``--json``) adds the MRAC's windowed errors and estimate ranges."""
     err = r["tau_l"] - r["tau_ld"]
     out = {
         "scenario": name,
@@ -41,6 +42,10 @@ def _summary(name: str, r) -> dict:  # type: ignore[no-untyped-def]
         if w.size:
             out["model_error_first_window"] = float(w[0])
             out["model_error_last_window"] = float(w[-1])
+    if r.scenario.controller_name == "mrac":
+        from .analysis.experiments import adaptation_summary
+
+        out.update(adaptation_summary(r) if full else {"bound_fraction": adaptation_summary(r)["bound_fraction"]})
     if "imp.energy" in r.signals:
         out["energy_min"] = float(r["imp.energy"].min())
         out["energy_final"] = float(r["imp.energy"][-1])
@@ -65,7 +70,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         result = simulate(sc, progress=bar)
         if bar is not None:
             bar.done()
-        row = _summary(name, result)
+        row = _summary(name, result, full=args.json)
         if args.out:
             row["recording"] = ", ".join(str(p) for p in _write_recording(name, result, Path(args.out), len(scenarios), args))
         rows.append(row)

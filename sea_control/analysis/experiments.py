@@ -14,10 +14,12 @@ import numpy as np
 
 from ..core.scenario import Scenario, load_scenarios
 from ..core.simulator import SimResult, simulate
-from .metrics import table2_row, windowed_l2
+from .metrics import bound_fraction, model_following_error, table2_row, windowed_l2
 
 __all__ = [
     "model_error_windows",
+    "estimate_bounds",
+    "adaptation_summary",
     "is_unstable",
     "run_fig7",
     "run_fig8",
@@ -30,18 +32,55 @@ __all__ = [
 Progress = Callable[[str], None]
 
 
-def _run_all(path: Path, progress: Progress | None) -> dict[str, SimResult]:
+def _run_all(path: Path, progress: Progress | None, mrac: dict[str, Any] | None = None) -> dict[str, SimResult]:
+    """Run every variant of ``path``; ``mrac`` overrides the MRAC variants' controller keys."""
+    from dataclasses import replace
+
     out = {}
     for name, sc in load_scenarios(path).items():
         if progress:
             progress(name)
+        if mrac and sc.controller_name == "mrac":
+            sc = replace(sc, controller_params={**sc.controller_params, **mrac})
         out[name.split("/")[-1]] = simulate(sc)
     return out
 
 
 def model_error_windows(r: SimResult, window: float = 2.0) -> np.ndarray:
-    """2-s windowed L2 norm of x_A − x_A,m (Figs. 7 and 8)."""
-    return windowed_l2(r["t"], r["theta_a"] - r["ctrl.theta_am"], window)[1]
+    """2-s windowed L2 norm of x_A[k] − x_A,m[k], same sample (Figs. 7 and 8)."""
+    return windowed_l2(r["t"], model_following_error(r["theta_a"], r["ctrl.theta_am"]), window)[1]
+
+
+ESTIMATES = ("j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat")
+
+
+def estimate_bounds(params: dict[str, Any]) -> dict[str, tuple[float, float]]:
+    """The projection box of an MRAC config mapping, per physical estimate.
+
+    μ̂ ≥ 0 is not counted: it is the physical sign of Coulomb friction, and μ̂ = 0
+    is the true value on a friction-free plant, not a sign of drift.
+    """
+    from ..core.config import from_mapping
+    from ..core.controllers import MracConfig
+
+    c = from_mapping(MracConfig, params)
+    return {"j_hat": (c.j_min, c.j_max), "b_hat": (c.b_min, c.b_max), "k_hat": (c.k_min, c.k_max),
+            "mu1_hat": (-np.inf, c.mu_max), "mu2_hat": (-np.inf, c.mu_max)}
+
+
+def adaptation_summary(r: SimResult, window: float = 2.0) -> dict[str, Any]:
+    """An MRAC run's drift report: windowed model-following errors, each estimate's
+    final/min/max and the fraction of samples with any estimate on a projection bound."""
+    w = model_error_windows(r, window)
+    est = {k: r[f"ctrl.{k}"] for k in ESTIMATES}
+    out: dict[str, Any] = {
+        "model_error_windows": w.tolist(),
+        "model_error_window_s": window,
+        "model_error_last_over_first": float(w[-1] / w[0]) if w.size and w[0] > 0 else float("nan"),
+        "estimates": {k: {"final": float(v[-1]), "min": float(v.min()), "max": float(v.max())} for k, v in est.items()},
+        "bound_fraction": bound_fraction(est, estimate_bounds(dict(r.scenario.controller_params))),
+    }
+    return out
 
 
 def is_unstable(r: SimResult) -> bool:
@@ -53,9 +92,9 @@ def is_unstable(r: SimResult) -> bool:
     return bool(not np.all(np.isfinite(u)) or np.max(np.abs(u)) >= r.scenario.plant.torque_limit)
 
 
-def run_fig7(path: Path, progress: Progress | None = None) -> dict[str, Any]:
+def run_fig7(path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None) -> dict[str, Any]:
     """MRAC from wrong initial estimates: windowed error over time and final estimates."""
-    r = next(iter(_run_all(path, progress).values()))
+    r = next(iter(_run_all(path, progress, mrac).values()))
     w = model_error_windows(r)
     true_j = r.scenario.plant.inertia
     return {
@@ -68,9 +107,9 @@ def run_fig7(path: Path, progress: Progress | None = None) -> dict[str, Any]:
     }
 
 
-def run_fig8(path: Path, progress: Progress | None = None) -> dict[str, Any]:
+def run_fig8(path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None) -> dict[str, Any]:
     """DOB vs MRAC for K̂/K = 1..2.5: windowed errors and stability per trial."""
-    runs = _run_all(path, progress)
+    runs = _run_all(path, progress, mrac)
     trials = {}
     for name, r in runs.items():
         w = model_error_windows(r)

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import signal as sps
 
-__all__ = ["windowed_l2", "normalised_error", "rendered_stiffness", "Table2Row", "table2_row", "frequency_response"]
+__all__ = ["windowed_l2", "model_following_error", "bound_fraction", "normalised_error", "rendered_stiffness", "Table2Row", "table2_row", "frequency_response"]
 
 
 def windowed_l2(t: np.ndarray, error: np.ndarray, window: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
@@ -26,6 +26,32 @@ def windowed_l2(t: np.ndarray, error: np.ndarray, window: float = 2.0) -> tuple[
         return np.empty(0), np.empty(0)
     blocks = e[: m * n].reshape(m, n)
     return t[: m * n : n], np.sqrt(np.sum(blocks**2, axis=1) * dt)
+
+
+def model_following_error(theta_a: np.ndarray, theta_am: np.ndarray) -> np.ndarray:
+    """θA[k] − θA,m[k], both of the same sample k (Eq. 10).
+
+    ``theta_am`` must be the reference-model state *at* the sample (the
+    controllers' ``theta_am`` telemetry is), not the model advanced past it:
+    θA[k] − θA,m[k+1] puts a floor of one tick of model motion under the error
+    (~3e-5 m·√s per 2-s window for a 10 N, 0.5 Hz sine) that hides how well a
+    controller follows the model.
+    """
+    return np.asarray(theta_a, dtype=float) - np.asarray(theta_am, dtype=float)
+
+
+def bound_fraction(estimates: dict[str, np.ndarray], bounds: dict[str, tuple[float, float]]) -> float:
+    """Fraction of samples at which any estimate sits on its projection bound (within 1e-9 relative).
+
+    An infinite bound (a constraint not to count) is never hit.
+    """
+    on = None
+    for key, (lo, hi) in bounds.items():
+        x = np.asarray(estimates[key], dtype=float)
+        tol = 1e-9 * max([1.0] + [abs(b) for b in (lo, hi) if np.isfinite(b)])
+        hit = (x <= lo + tol) | (x >= hi - tol)
+        on = hit if on is None else on | hit
+    return float(np.mean(on)) if on is not None and on.size else 0.0
 
 
 def normalised_error(actual: np.ndarray, reference: np.ndarray) -> float:

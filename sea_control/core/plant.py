@@ -45,6 +45,12 @@ class PlantParams:
         Actuator saturation |τA| ≤ limit (amplifier/motor limit).
     resolution_a, resolution_l
         Encoder quanta of the actuator and load positions (0: ideal).
+    resolution_deflection
+        Quantum of a spring-deflection encoder (0: none). When set, θL is measured
+        as θA − deflection, as the CAN twin's ``encoder_measures: deflection`` does,
+        and ``resolution_l`` is not used.
+    resolution_velocity
+        Quantum of the velocity readings (0: ideal); the MIT drive sends 0.49 mm/s.
     noise_a, noise_l, noise_velocity
         Standard deviations of additive Gaussian measurement noise.
     seed
@@ -60,6 +66,8 @@ class PlantParams:
     torque_limit: float = param(100.0, "Actuator (amplifier) torque saturation", 1e-9, 1e9)
     resolution_a: float = param(0.0, "Actuator encoder quantum (0: ideal)", 0.0, 1.0)
     resolution_l: float = param(0.0, "Load encoder quantum (0: ideal)", 0.0, 1.0)
+    resolution_deflection: float = param(0.0, "Spring-deflection encoder quantum; theta_L = theta_A - deflection (0: no deflection encoder)", 0.0, 1.0)
+    resolution_velocity: float = param(0.0, "Velocity reading quantum (0: ideal)", 0.0, 1e3)
     noise_a: float = param(0.0, "Actuator position noise standard deviation", 0.0, 1.0)
     noise_l: float = param(0.0, "Load position noise standard deviation", 0.0, 1.0)
     noise_velocity: float = param(0.0, "Velocity noise standard deviation", 0.0, 1e3)
@@ -74,7 +82,7 @@ class PlantParams:
         require_finite(self.mu_neg, "mu_neg", nonneg=True)
         require_finite(self.friction_velocity, "friction_velocity", positive=True)
         require(self.torque_limit > 0, "torque_limit", "must be > 0")
-        for name in ("resolution_a", "resolution_l", "noise_a", "noise_l", "noise_velocity"):
+        for name in ("resolution_a", "resolution_l", "resolution_deflection", "resolution_velocity", "noise_a", "noise_l", "noise_velocity"):
             require_finite(getattr(self, name), name, nonneg=True)
 
 
@@ -227,8 +235,16 @@ class SeaPlant:
         if p.noise_velocity:
             om_a += self._rng.gauss(0.0, p.noise_velocity)
             om_l += self._rng.gauss(0.0, p.noise_velocity)
-        th_a = _quantise(th_a, p.resolution_a)
-        th_l = _quantise(th_l, p.resolution_l)
+        if p.resolution_deflection:  # a deflection encoder: θL = θA − deflection, each quantised
+            deflection = _quantise(th_a - th_l, p.resolution_deflection)
+            th_a = _quantise(th_a, p.resolution_a)
+            th_l = th_a - deflection
+        else:
+            th_a = _quantise(th_a, p.resolution_a)
+            th_l = _quantise(th_l, p.resolution_l)
+        if p.resolution_velocity:
+            om_a = _quantise(om_a, p.resolution_velocity)
+            om_l = _quantise(om_l, p.resolution_velocity)
         return SeaState(self.t, th_a, om_a, th_l, om_l, self.tau_applied, p.stiffness * (th_a - th_l))
 
     @property

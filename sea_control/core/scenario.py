@@ -24,7 +24,10 @@ from .loads import Load, make_load
 from .plant import PlantParams
 from .signals import make_signal
 
-__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping"]
+__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "MAX_COMMAND_DELAY"]
+
+#: Largest command delay [ticks] a scenario may ask for (the live loop runs at 1-3).
+MAX_COMMAND_DELAY = 10
 
 
 
@@ -79,7 +82,8 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
     substeps = spec.get("substeps", 4)
     require(isinstance(substeps, int) and substeps >= 1, "substeps", "must be an integer >= 1")
     delay = spec.get("command_delay", 1)
-    require(isinstance(delay, int) and delay in (0, 1), "command_delay", "must be 0 or 1 tick")
+    require(isinstance(delay, int) and not isinstance(delay, bool) and 0 <= delay <= MAX_COMMAND_DELAY,
+            "command_delay", f"must be an integer number of ticks in 0..{MAX_COMMAND_DELAY}, got {delay!r}")
     plant = from_mapping(PlantParams, spec.get("plant"), prefix="plant")
     load = make_load(spec.get("load"))
     ctrl = dict(spec["controller"] or {})

@@ -2,12 +2,14 @@
 
 Each 1 kHz tick does what the live suite does, in the same order: sample the
 plant, run the impedance controller (if any) and the torque controller on that
-sample, and apply the command at the next tick (``command_delay = 1``, as the
-driver does) or at once (``0``).
+sample, and apply the command ``command_delay`` ticks later: 0 applies it at once,
+1 at the next tick as the driver does, 2-3 models the CAN exchange and a missed
+answer of the live loop (up to :data:`~.scenario.MAX_COMMAND_DELAY`).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -71,8 +73,8 @@ def simulate(sc: Scenario, progress: Callable[[float], None] | None = None) -> S
     rows: list[tuple] = []
     ctrl_rows: list[tuple] = []
     imp_rows: list[tuple] = []
-    pending = 0.0
-    delayed = sc.command_delay == 1
+    # Commands in flight, oldest first: the plant applies pending[0] (zero before the first arrives).
+    pending = deque([0.0] * sc.command_delay)
     report_every = max(1, n // 100)
     for k in range(n):
         s = plant.measure()
@@ -82,9 +84,9 @@ def simulate(sc: Scenario, progress: Callable[[float], None] | None = None) -> S
         ctrl_rows.append(tuple(ctrl.telemetry().values()))
         if imp is not None:
             imp_rows.append(tuple(imp.telemetry().values()))
-        if delayed:
-            plant.step(pending)
-            pending = u
+        if pending:
+            pending.append(u)
+            plant.step(pending.popleft())
         else:
             plant.step(u)
         if progress is not None and k % report_every == 0:

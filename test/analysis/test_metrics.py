@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy import signal as sps
 
-from sea_control.analysis.metrics import frequency_response, normalised_error, rendered_stiffness, table2_row, windowed_l2
+from sea_control.analysis.metrics import bound_fraction, frequency_response, normalised_error, rendered_stiffness, table2_row, windowed_l2
 
 
 def test_windowed_l2_of_a_constant():
@@ -45,3 +45,9 @@ def test_table2_columns_on_a_perfect_rendering():
     assert row.percent_zs_above == 100.0 and row.e_p_dissipated == pytest.approx(0.01)
     assert rendered_stiffness(-k_d * x, x, 2e-4) == pytest.approx(np.full(np.sum(np.abs(x) >= 2e-4), k_d))
     assert normalised_error(2 * x, x) == pytest.approx(1.0)
+
+
+def test_bound_fraction_counts_samples_with_any_estimate_on_a_bound():
+    est = {"a": np.array([0.0, 0.5, 0.5, 1.0]), "b": np.array([5.0, 5.0, 10.0, 5.0])}
+    assert bound_fraction(est, {"a": (0.0, 1.0), "b": (0.0, 10.0)}) == 0.75
+    assert bound_fraction(est, {"a": (-1.0, 2.0), "b": (0.0, 20.0)}) == 0.0

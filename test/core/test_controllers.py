@@ -75,7 +75,7 @@ def _run_with_change(name, change, steps=3000, at=1500):
 
 @pytest.mark.parametrize(
     "name, change",
-    [("mrac", {"omega_n": 40.0, "gamma": 2e4}), ("dob", {"kp": 300.0, "k_hat": 1500.0}), ("pi", {"kp_velocity": 300.0})],
+    [("mrac", {"omega_n": 40.0, "gamma": 2e4}), ("mrac", {"robust": "e_mod", "leakage_e": 0.1, "command_delay": 3}), ("dob", {"kp": 300.0, "k_hat": 1500.0}), ("pi", {"kp_velocity": 300.0})],
 )
 def test_valid_reconfigure_is_bumpless(name, change):
     u, c = _run_with_change(name, change)
@@ -180,3 +180,19 @@ def test_mrac_estimates_stay_in_their_physical_ranges_under_unmodelled_dynamics(
         bs.append(b)
     assert 500.0 - 1e-6 <= min(ks) and max(ks) <= 2000.0 + 1e-6
     assert -20.0 - 1e-6 <= min(bs) and max(bs) <= 40.0 + 1e-6
+
+
+@pytest.mark.parametrize("name", ["mrac", "dob"])
+def test_model_telemetry_is_of_the_same_sample(name):
+    """theta_am is θA,m[k] of the state's sample k, not the model advanced to k+1."""
+    from sea_control.core.types import SeaState
+
+    c = make_controller(name)
+    c.continue_from(0.0, SeaState(0.0, 0.001, 0.0, 0.0, 0.0, 0.0, 1.075))
+    before = (c.model.position, c.model.velocity)
+    c.step(SeaState(0.0, 0.001, 0.0, 0.0, 0.0, 0.0, 1.075), 8.0)
+    tel = c.telemetry()
+    assert (tel["theta_am"], tel["omega_am"]) == before
+    assert c.model.position != before[0]  # the model did advance
+    if name == "mrac":
+        assert tel["error_position"] == pytest.approx(0.001 - tel["theta_am"])

@@ -17,15 +17,19 @@ SC = scenario_dir()
 K = 1075.0
 
 
-@pytest.fixture(scope="module")
-def fig7():
-    return ex.run_fig7(SC / "fig7_mrac_adaptation.yaml")
+# Every MRAC claim is checked with the paper's Eq. (17) (robust: none) and the shipped robust law.
+LAWS = ["none", "sigma"]
+
+
+@pytest.fixture(scope="module", params=LAWS)
+def fig7(request):
+    return ex.run_fig7(SC / "fig7_mrac_adaptation.yaml", mrac={"robust": request.param})
 
 
 def test_fig7_mrac_error_falls_substantially(fig7):
     w = np.array(fig7["windowed_error"])
     assert w.size == 15
-    assert w[-1] < 0.25 * w[0]  # falls by at least 4x over 30 s
+    assert w[-1] < 0.2 * w[0]  # falls by at least 5x over 30 s (same-sample error)
     assert np.mean(w[-3:]) < np.mean(w[:3])  # and the trend is down, not one lucky window
 
 
@@ -39,9 +43,10 @@ def test_fig7_estimates_stay_bounded(fig7):
     assert abs(fig7["final_estimates"]["k_hat"] - K) < 0.25 * K
 
 
-@pytest.fixture(scope="module")
-def fig8():
-    return ex.run_fig8(SC / "fig8_dob_vs_mrac.yaml")
+@pytest.fixture(scope="module", params=LAWS)
+def fig8(request):
+    return ex.run_fig8(SC / "fig8_dob_vs_mrac.yaml", mrac={"robust": request.param})
+
 
 
 def test_fig8_mrac_bounded_and_converging_for_every_ratio(fig8):

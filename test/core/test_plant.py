@@ -107,3 +107,15 @@ def test_multisine_is_flat_and_scaled():
     lines = spec[(freqs > 0.05) & (freqs < 8.05)]
     lines = lines[lines > 0.1 * lines.max()]
     assert len(lines) == 80 and lines.max() / lines.min() < 1.01
+
+
+def test_deflection_encoder_and_velocity_quanta_like_the_can_twin():
+    """θL is θA (7.6 µm quanta) minus the deflection (1 µm quanta); velocities in 0.49 mm/s steps."""
+    p = PlantParams(resolution_a=7.6e-6, resolution_deflection=1e-6, resolution_velocity=4.9e-4)
+    plant = SeaPlant(p, make_load({"type": "fixed"}))
+    plant.x = [1.23456e-3, 0.0123, 0.0, 0.0]
+    s = plant.measure()
+    assert s.theta_a == pytest.approx(round(1.23456e-3 / 7.6e-6) * 7.6e-6, abs=1e-15)
+    assert s.theta_a - s.theta_l == pytest.approx(round(1.23456e-3 / 1e-6) * 1e-6, abs=1e-15)
+    assert s.tau_l == pytest.approx(1075.0 * round(1.23456e-3 / 1e-6) * 1e-6, rel=1e-9)
+    assert s.omega_a == pytest.approx(round(0.0123 / 4.9e-4) * 4.9e-4, abs=1e-15)

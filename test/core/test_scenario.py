@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from sea_control.core.errors import ConfigError
@@ -20,9 +21,11 @@ setpoint: {type: sine, amplitude: 5.0, frequency: 1.0}
 def test_shipped_scenarios_load():
     names = {p.name for p in scenario_dir().glob("*.yaml")}
     assert {"fig7_mrac_adaptation.yaml", "fig8_dob_vs_mrac.yaml", "table2_ipc_settings.yaml",
-            "fig5_rotary_knee.yaml", "fig10_multisine.yaml"} <= names
+            "fig5_rotary_knee.yaml", "fig10_multisine.yaml", "robustness_mrac.yaml"} <= names
     total = sum(len(load_scenarios(p)) for p in scenario_dir().glob("*.yaml"))
-    assert total == 1 + 8 + 9 + 2 + 8
+    assert total == 1 + 8 + 9 + 2 + 8 + 24
+    delays = {sc.command_delay for sc in load_scenarios(scenario_dir() / "robustness_mrac.yaml").values()}
+    assert delays == {0, 1, 2, 3}
     assert len(load_scenarios(scenario_dir() / "table2_ipc_settings.yaml")) == 9
 
 
@@ -61,6 +64,20 @@ def test_sea_sim_prints_a_summary(tmp_path):
     assert "real_time_factor" in out.stdout and "model_error_last_window" in out.stdout
 
 
+def test_sea_sim_json_reports_the_adaptation(tmp_path):
+    import json
+
+    path = tmp_path / "ok.yaml"
+    path.write_text(GOOD.replace("type: mrac", "type: mrac, k_min: 1070.0"))
+    out = _sea("sim", str(path), "--json")
+    assert out.returncode == 0, out.stderr
+    row = json.loads(out.stdout)[0]
+    assert len(row["model_error_windows"]) == 2
+    assert set(row["estimates"]) == {"j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat"}
+    assert row["estimates"]["k_hat"]["min"] <= row["estimates"]["k_hat"]["final"] <= row["estimates"]["k_hat"]["max"]
+    assert 0.0 <= row["bound_fraction"] <= 1.0
+
+
 def test_sea_sim_reports_a_bad_file_without_traceback(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text(GOOD.replace("damping: 10.0", "dampnig: 10.0"))
@@ -70,3 +87,38 @@ def test_sea_sim_reports_a_bad_file_without_traceback(tmp_path):
     assert "Traceback" not in out.stderr
     missing = _sea("sim", str(tmp_path / "nope.yaml"))
     assert missing.returncode == 2 and "no such scenario file" in missing.stderr
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3, 10])
+def test_command_delay_applies_each_command_that_many_ticks_later(tmp_path, delay):
+    from sea_control.core.simulator import simulate
+
+    path = tmp_path / "d.yaml"
+    path.write_text(GOOD.replace("duration: 4.0", f"duration: 0.05\ncommand_delay: {delay}"))
+    r = simulate(next(iter(load_scenarios(path).values())))
+    # tau_a of sample k is the torque applied over the tick before it: the command of tick k-1-delay.
+    assert np.array_equal(r["tau_a"][1 + delay:], r["command"][: len(r["command"]) - 1 - delay])
+    assert np.all(r["tau_a"][: 1 + delay] == 0.0)
+
+
+@pytest.mark.parametrize("bad", ["11", "-1", "1.5", "true"])
+def test_command_delay_out_of_range_is_refused(tmp_path, bad):
+    path = tmp_path / "d.yaml"
+    path.write_text(GOOD + f"command_delay: {bad}\n")
+    with pytest.raises(ConfigError) as err:
+        load_scenarios(path)
+    assert err.value.field == "command_delay" and "0..10" in err.value.reason
+
+
+def test_a_params_files_mrac_block_is_a_scenarios_controller_block():
+    """The shipped live config's mrac block and the robustness scenario's controller block are the same keys."""
+    import yaml
+
+    from sea_control.core.config import from_mapping
+    from sea_control.core.controllers import MracConfig
+
+    live = yaml.safe_load((scenario_dir().parent / "sea_linear_mrac_ipc.yaml").read_text())
+    block = live["/**/sea_torque_controller"]["ros__parameters"]["mrac"]
+    sc = load_scenarios(scenario_dir() / "robustness_mrac.yaml")["robustness_mrac/fixed_ideal_d0"]
+    assert dict(sc.controller_params) == block
+    assert from_mapping(MracConfig, block).robust == "sigma"

@@ -71,6 +71,7 @@ class Dob(TorqueController[DobConfig]):
         self._theta_last = 0.0
         self.d_hat = 0.0
         self.theta_ad = 0.0
+        self.model_sample = (0.0, 0.0)
 
     def _align(self, state: SeaState) -> None:
         self._reset()
@@ -92,14 +93,15 @@ class Dob(TorqueController[DobConfig]):
         self._theta_last = th_a
         self.d_hat = d_hat
         self.theta_ad = th_ad
+        self.model_sample = (m.position, m.velocity)  # θA,m of this sample, for telemetry
         m.advance(th_ad)
         return u
 
     def telemetry(self) -> dict[str, float]:
         return {
             "theta_ad": self.theta_ad,
-            "theta_am": self.model.position,
-            "omega_am": self.model.velocity,
+            "theta_am": self.model_sample[0],  # same sample as the state (not the advanced model)
+            "omega_am": self.model_sample[1],
             "disturbance": self.d_hat,
             "command": self.last_command,
         }

@@ -16,11 +16,49 @@ contains every physically plausible (Ĵ, B̂, K̂, μ̂): for a diagonal Γ this
 Control*, 1996, Sec. 8.5.5). The recovered physical estimates are then clipped
 to their own ranges (``j_min``..``mu_max``), which bounds K̂ = M − L1 and B̂ as
 well; inside those ranges the second step does nothing.
+
+Robust adaptation (``robust``). Projection bounds φ but not the *drift* and
+*bursting* of Eq. (17) on the live loop: 1-3 ticks of command delay, encoder
+quantisation and noise are unmodelled dynamics and disturbances (Eq. 20) that
+Eq. (17) integrates. ``robust: none`` is Eq. (17) exactly. ``sigma`` and
+``e_mod`` change three things, each a textbook remedy:
+
+1. Delay-aligned adaptation. With a command delay of d ticks the sample X[k]
+   answers the command computed d+1 ticks earlier from w[k−d−1]; the model
+   state it should be compared with is Xm[k−d]. The gradient uses
+   e[k] = X[k] − Xm[k−d] and w[k−d−1], so that the known lag of the loop is
+   not mistaken for a parameter error, and so that the velocity noise n[k] of
+   the regressor does not multiply the same n[k] in e[k] (with w[k] and e[k]
+   of one sample, Eq. (17) integrates the bias −γ g_L2 B̂ P22 E[n²] into L2,
+   which walks B̂ down). The noise that reaches e[k] through the loop remains;
+   the dead zone stops it.
+2. Dead zone on s = B̂ᵀPe (Ioannou & Sun 1996, Sec. 8.5.4; Peterson &
+   Narendra 1982): the gradient uses s − s0·sign(s) for |s| > s0 and 0 below,
+   s0 = ``dead_zone_sigmas`` × the rms of s that the sensor noise alone causes
+   (``sensor_position_rms``, ``sensor_velocity_rms``). Errors that the sensors
+   cannot resolve do not adapt.
+3. Leakage towards the initial estimates φ0. ``sigma``: σ-modification
+   (Ioannou & Kokotovic 1983; Ioannou & Sun 1996, Sec. 8.5.2) with a fixed
+   rate ``leakage`` [1/s]; ``e_mod``: e-modification (Narendra & Annaswamy
+   1987), rate ``leakage_e``·|s|, which vanishes as the error does.
+
+Bounded-error argument (Ioannou & Sun 1996, Thm. 8.5.2 / 8.5.4). With
+ė = Am e + b wᵀφ̃ + Δ, b = [0, 1/J]ᵀ, B̂ = c b, c = J/Ĵ0 and the Lyapunov
+function V = ½ eᵀPe + (1/2c) φ̃ᵀΓ⁻¹φ̃, the update φ̇ = −Γ w dz(s) − λ(φ − φ0)
+(λ = σ, or ν|s|) gives, outside the dead zone,
+V̇ ≤ −½ eᵀQe + |eᵀPΔ| − (λ/2c) φ̃ᵀΓ⁻¹φ̃ + (λ/2c) ‖φ* − φ0‖²_Γ⁻¹,
+so V̇ < 0 whenever ‖e‖ or ‖φ̃‖ is large compared with the disturbance bound
+‖Δ‖ and the distance ‖φ* − φ0‖: e and φ̃ are uniformly ultimately bounded,
+and no bounded Δ can make φ̃ grow without bound (no drift). Inside the dead
+zone only the leakage acts, which pulls φ towards φ0 and keeps V bounded.
+The price is a bias of φ towards φ0 proportional to λ, small when λ is small
+compared with the adaptation rate (docs/mrac_robustness.md).
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,9 +72,13 @@ from ..reference_model import ReferenceModel
 from ..types import SeaState
 from .base import TorqueController
 
-__all__ = ["MracConfig", "Mrac"]
+__all__ = ["MracConfig", "Mrac", "ROBUST_MODES"]
 
 TWO_PI = 2.0 * math.pi
+
+#: Adaptation laws: Eq. (17) alone, or with σ- or e-modification (both with the
+#: delay alignment and the dead zone, see the module docstring).
+ROBUST_MODES = ("none", "sigma", "e_mod")
 
 
 @dataclass(frozen=True)
@@ -54,9 +96,9 @@ class MracConfig:
     q_position: float = param(1e6, "Lyapunov weight Q[0,0] on actuator position error (Table I: 1e6)", 1e-12, 1e15)
     q_velocity: float = param(1e6, "Lyapunov weight Q[1,1] on actuator velocity error (Table I: 1e6)", 1e-12, 1e15)
     gamma: float = param(1e4, "Adaptation rate gamma of Eq. (17) (Table I: 1e4)", 0.0, 1e12)
-    gain_l1: float = param(1.0, "Relative adaptation weight of L1 (stiffness term)", 0.0, 1e9)
+    gain_l1: float = param(0.3, "Relative adaptation weight of L1 (stiffness term; docs/mrac_robustness.md)", 0.0, 1e9)
     gain_l2: float = param(1e-2, "Relative adaptation weight of L2 (damping term)", 0.0, 1e9)
-    gain_m: float = param(1.0, "Relative adaptation weight of M (inertia term)", 0.0, 1e9)
+    gain_m: float = param(0.3, "Relative adaptation weight of M (inertia term; docs/mrac_robustness.md)", 0.0, 1e9)
     gain_mu: float = param(1e-5, "Relative adaptation weight of mu_1, mu_2 (friction terms)", 0.0, 1e9)
     friction_velocity: float = param(1e-3, "Velocity scale of the smooth sign tanh(v/eps) in f1, f2", 1e-9, 1e3)
     j_min: float = param(0.05, "Projection: smallest inertia estimate", 1e-12, 1e9)
@@ -66,9 +108,17 @@ class MracConfig:
     k_min: float = param(100.0, "Projection: smallest stiffness estimate", 0.0, 1e12)
     k_max: float = param(10000.0, "Projection: largest stiffness estimate", 1e-12, 1e12)
     mu_max: float = param(50.0, "Projection: largest Coulomb friction estimate", 0.0, 1e9)
+    robust: str = param("sigma", "Adaptation law: none (Eq. 17 exactly), sigma (sigma-modification) or e_mod (e-modification); both robust laws add delay alignment and a dead zone")
+    command_delay: int = param(2, "Robust laws: ticks from computing a command to applying it (live loop: 1 by design + 1 CAN exchange)", 0, 10)
+    leakage: float = param(0.02, "sigma: leakage rate towards the initial estimates [1/s]", 0.0, 1e3)
+    leakage_e: float = param(0.02, "e_mod: leakage rate per unit |s| towards the initial estimates [1/s]", 0.0, 1e3)
+    dead_zone_sigmas: float = param(3.0, "Robust laws: dead zone on s = B_hat^T P e, in rms of the s that sensor noise alone causes", 0.0, 1e3)
+    sensor_position_rms: float = param(2.2e-6, "Robust laws: rms position measurement error (CAN twin: 7.6 um quantum / sqrt(12))", 0.0, 1.0)
+    sensor_velocity_rms: float = param(1.4e-4, "Robust laws: rms velocity measurement error (CAN twin: 0.49 mm/s quantum / sqrt(12))", 0.0, 1e3)
 
     def __post_init__(self) -> None:
         check_ranges(self)
+        require(self.robust in ROBUST_MODES, "robust", f"must be one of {', '.join(ROBUST_MODES)}, got {self.robust!r}")
         require(self.j_min < self.j_max, "j_min", "must be < j_max")
         require(self.k_min < self.k_max, "k_min", "must be < k_max")
         require(self.j_min <= self.j_hat0 <= self.j_max, "j_hat0", "must lie within [j_min, j_max]")
@@ -111,6 +161,11 @@ class Mrac(TorqueController[MracConfig]):
         g = config.gamma
         self._gains = (g * config.gain_l1, g * config.gain_l2, g * config.gain_m, g * config.gain_mu, g * config.gain_mu)
         self._dt_gains = tuple(self.dt * gi for gi in self._gains)
+        self._robust = config.robust != "none"
+        # Dead zone s0: dead_zone_sigmas × rms of s = B̂ᵀPe caused by the sensor errors alone.
+        self._s0 = config.dead_zone_sigmas * math.hypot(self._pe1 * config.sensor_position_rms, self._pe2 * config.sensor_velocity_rms)
+        self._dt_sigma = self.dt * config.leakage if config.robust == "sigma" else 0.0
+        self._dt_nu = self.dt * config.leakage_e if config.robust == "e_mod" else 0.0
         wn2, zw2 = config.omega_n**2, 2.0 * config.zeta * config.omega_n
         self._wn2, self._zw2 = wn2, zw2
         self._lo = (
@@ -127,6 +182,8 @@ class Mrac(TorqueController[MracConfig]):
             config.mu_max,
             config.mu_max,
         )
+        if not hasattr(self, "_history") or self._history.maxlen != config.command_delay + 2:
+            self._history: deque = deque(maxlen=config.command_delay + 2)  # (w[j], Xm[j]), newest last
         if old is not None and hasattr(self, "model"):
             pos, vel = self.model.position, self.model.velocity
             self.model = ReferenceModel(config.omega_n, config.zeta, self.dt)
@@ -134,8 +191,12 @@ class Mrac(TorqueController[MracConfig]):
             # Keep the adapted physical estimates; φ is re-expressed for the new ωn, ζ (Eq. 8).
             if old_estimates is not None:
                 self.phi = self._bound_physical(self._clip(self._phi_from(*old_estimates)))
+            if old.omega_n != config.omega_n or old.zeta != config.zeta:
+                self._history.clear()  # stored φ-space regressors/model states belong to the old model
         else:
             self.model = ReferenceModel(config.omega_n, config.zeta, self.dt)
+        c = config
+        self._phi0 = self._bound_physical(self._clip(self._phi_from(c.j_hat0, c.b_hat0, c.k_hat0, c.mu1_hat0, c.mu2_hat0)))
 
     def _phi_from(self, j: float, b: float, k: float, mu1: float, mu2: float) -> list[float]:
         """φ = (L1, L2, M, μ̂1, μ̂2) from physical estimates, Eq. (8)."""
@@ -156,11 +217,12 @@ class Mrac(TorqueController[MracConfig]):
         return self._phi_from(j, min(max(b, c.b_min), c.b_max), min(max(k, c.k_min), c.k_max), phi[3], phi[4])
 
     def _reset(self) -> None:
-        c = self.config
-        self.phi = self._bound_physical(self._clip(self._phi_from(c.j_hat0, c.b_hat0, c.k_hat0, c.mu1_hat0, c.mu2_hat0)))
+        self.phi = list(self._phi0)
+        self._history.clear()
         self.model.set_state(0.0, 0.0)
         self.error = (0.0, 0.0)
         self.theta_ad = 0.0
+        self.model_sample = (0.0, 0.0)
         self._frozen_steps = 0
 
     def _align(self, state: SeaState) -> None:
@@ -174,6 +236,7 @@ class Mrac(TorqueController[MracConfig]):
         self.model.set_state(state.theta_a, state.omega_a)
         self.error = (0.0, 0.0)
         self._frozen_steps = 2
+        self._history.clear()  # the stored regressors produced commands that were not applied
 
     def _compute(self, state: SeaState, tau_ld: float) -> float:
         th_a, om_a, th_l = state.theta_a, state.omega_a, state.theta_l
@@ -188,6 +251,8 @@ class Mrac(TorqueController[MracConfig]):
         s = self._pe1 * e1 + self._pe2 * e2  # B̂ᵀ P e
         if self._frozen_steps:  # held (see _hold_align)
             self._frozen_steps -= 1
+        elif self._robust:
+            self._adapt_robust(w, th_a, om_a)
         else:
             # Eq. (17), φ̇ = −Γ Ψᵀ P e, Euler-integrated and projected onto the box [lo, hi].
             self.phi = self._bound_physical([
@@ -196,8 +261,26 @@ class Mrac(TorqueController[MracConfig]):
             ])
         self.error = (e1, e2)
         self.theta_ad = th_ad
+        self.model_sample = (self.model.position, self.model.velocity)  # Xm[k], for telemetry
         self.model.advance(th_ad)  # Eq. (6)
         return tau
+
+    def _adapt_robust(self, w: tuple[float, ...], th_a: float, om_a: float) -> None:
+        """Eq. (17) delay-aligned, with dead zone and σ/e-modification (module docstring)."""
+        hist = self._history
+        hist.append((w, self.model.position, self.model.velocity))
+        if len(hist) < hist.maxlen:
+            return  # not enough history since reset/hold: the regressor of this sample is unknown
+        w_old = hist[0][0]  # w[k−d−1]: its command is the one the plant answered last
+        _, pm, vm = hist[1]  # Xm[k−d]
+        s = self._pe1 * (th_a - pm) + self._pe2 * (om_a - vm)  # B̂ᵀ P e, delay-aligned
+        s0 = self._s0
+        dz = s - s0 if s > s0 else (s + s0 if s < -s0 else 0.0)  # continuous dead zone
+        lam = self._dt_sigma + self._dt_nu * abs(dz)  # σ-mod: σ dt; e-mod: ν |s| dt
+        self.phi = self._bound_physical([
+            min(max(p - dg * wi * dz - lam * (p - p0), lo), hi)
+            for p, p0, dg, wi, lo, hi in zip(self.phi, self._phi0, self._dt_gains, w_old, self._lo, self._hi)
+        ])
 
     def estimates(self) -> tuple[float, float, float, float, float]:
         """Physical estimates (Ĵ, B̂, K̂, μ̂1, μ̂2) recovered from φ via Eq. (8)."""
@@ -209,8 +292,8 @@ class Mrac(TorqueController[MracConfig]):
         j, b, k, mu1, mu2 = self.estimates()
         return {
             "theta_ad": self.theta_ad,
-            "theta_am": self.model.position,
-            "omega_am": self.model.velocity,
+            "theta_am": self.model_sample[0],  # Xm of the same sample as the state: e = X − Xm (Eq. 10)
+            "omega_am": self.model_sample[1],
             "error_position": self.error[0],
             "error_velocity": self.error[1],
             "j_hat": j,
