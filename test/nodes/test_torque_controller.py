@@ -150,7 +150,7 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
         internals.close()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def mrac(probe, ros_env):
     suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
                   overrides={"driver": {"load.type": "fixed"}, "controller": {"setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5}})
@@ -188,7 +188,7 @@ def test_valid_gain_change_is_bumpless_and_observable(mrac, probe) -> None:
 
 
 def test_controller_switch_is_bumpless(mrac, probe) -> None:
-    """Ends on PI, whose integral action keeps the following tests' operating point steady.
+    """MRAC -> DOB -> MRAC -> PI, each take-over without a step.
 
     (Live, with the loop's 1-2 tick delay, the MRAC's steady spring torque was
     seen to drift by up to ~30 % over tens of seconds; in lockstep it does not.)
