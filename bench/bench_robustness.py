@@ -108,6 +108,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     ap.add_argument("--duration", type=float, default=None, help="seconds per variant (default: the file's 600 s)")
     ap.add_argument("--robust", choices=("none", "sigma", "e_mod"), help="override the controller's adaptation law")
     ap.add_argument("--only", help="run only variants whose name contains this")
+    ap.add_argument("--matched-delay", action="store_true", help="set the controller's command_delay to each variant's delay")
     ap.add_argument("--workers", type=int, default=1, help="processes (default 1: the machine is shared)")
     ap.add_argument("--json", type=Path, default=DEFAULT_JSON, help="where to write the results")
     return ap.parse_args(argv)
@@ -122,6 +123,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         scenarios = [dataclasses.replace(s, duration=args.duration) for s in scenarios]
     if args.robust is not None:
         scenarios = [dataclasses.replace(s, controller_params={**s.controller_params, "robust": args.robust}) for s in scenarios]
+    if args.matched_delay:
+        scenarios = [dataclasses.replace(s, controller_params={**s.controller_params, "command_delay": s.command_delay}) for s in scenarios]
     t0 = time.perf_counter()
     rows: list[dict[str, Any]] = []
     if args.workers > 1:
@@ -138,6 +141,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         "host": platform.node(), "platform": platform.platform(), "cpu_count": os.cpu_count(),
         "python": sys.version.split()[0], "wall_s": round(time.perf_counter() - t0, 1),
         "robust": args.robust or "as in the file",
+        "controller_command_delay": "matched to each variant" if args.matched_delay else "as in the file",
     }
     print()
     print(format_table(rows))

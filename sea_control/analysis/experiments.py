@@ -14,7 +14,7 @@ import numpy as np
 
 from ..core.scenario import Scenario, load_scenarios
 from ..core.simulator import SimResult, simulate
-from .metrics import bound_fraction, model_following_error, table2_row, windowed_l2
+from .metrics import bound_fraction, growth_rate, model_following_error, table2_row, windowed_l2
 
 __all__ = [
     "model_error_windows",
@@ -23,6 +23,7 @@ __all__ = [
     "is_unstable",
     "run_fig7",
     "run_fig8",
+    "dob_growth_rate",
     "dob_critical_ratio",
     "run_table2",
     "run_fig5",
@@ -117,17 +118,43 @@ def run_fig8(path: Path, progress: Progress | None = None, mrac: dict[str, Any] 
     return {"trials": trials, "paper": {"dob_unstable_at": 2.5, "mrac": "bounded, converges to a common behaviour"}, "_results": runs}
 
 
-def dob_critical_ratio(path: Path, ratios: np.ndarray | None = None, progress: Progress | None = None) -> float | None:
-    """Scan K̂/K upward and return the first ratio at which the DOB of ``path``'s base loses stability."""
+def dob_growth_rate(base: Scenario, ratio: float, delay: int | None = None, duration: float = 10.0) -> float:
+    """Growth rate σ [1/s] of the DOB loop of ``base`` with K̂ = ratio·K: the free response
+    to a 0.1 mm initial actuator offset, zero setpoint (see :func:`.metrics.growth_rate`)."""
+    from dataclasses import replace
+
+    sc = _with_controller(base, "dob", {"k_hat": float(ratio * base.plant.stiffness)})
+    sc = replace(sc, setpoint=0.0, initial={"theta_a": 1e-4}, duration=duration,
+                 command_delay=base.command_delay if delay is None else delay)
+    r = simulate(sc)
+    return growth_rate(r["t"], r["theta_a"])
+
+
+def dob_critical_ratio(path: Path, start: float = 1.0, step: float = 0.05, stop: float = 5.0, delay: int | None = None,
+                       progress: Progress | None = None) -> dict[str, float] | None:
+    """Scan K̂/K upward in ``step`` (≤ 0.05) until the DOB's growth rate turns positive.
+
+    Criterion: the free response's exponential growth rate σ (least-squares slope of
+    the log RMS envelope over 0.5-s windows from 1 s to 10 s) crosses zero; no torque
+    limit or time-to-limit enters. Returns the first ratio with σ > 0 (``first_unstable``),
+    the zero crossing interpolated between it and the previous ratio (``critical``) and
+    σ at both; None if σ stays ≤ 0 up to ``stop``.
+    """
+    if not 0 < step <= 0.05:
+        raise ValueError(f"step must be in (0, 0.05], got {step}")
     base = next(iter(load_scenarios(path).values()))
-    k = base.plant.stiffness
-    ratios = np.arange(1.0, 5.01, 0.25) if ratios is None else ratios
-    for ratio in ratios:
-        sc = _with_controller(base, "dob", {"k_hat": float(ratio * k)})
+    prev: tuple[float, float] | None = None
+    for ratio in np.arange(start, stop + step / 2, step):
         if progress:
             progress(f"dob K_hat/K = {ratio:.2f}")
-        if is_unstable(simulate(sc)):
-            return float(ratio)
+        sigma = dob_growth_rate(base, float(ratio), delay)
+        if sigma > 0:
+            if prev is None:
+                return {"critical": float(ratio), "first_unstable": round(float(ratio), 6), "sigma": sigma, "sigma_before": float("nan")}
+            r0, s0 = prev
+            return {"critical": float(r0 + (ratio - r0) * (-s0) / (sigma - s0)), "first_unstable": round(float(ratio), 6),
+                    "sigma": sigma, "sigma_before": s0}
+        prev = (float(ratio), sigma)
     return None
 
 

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import signal as sps
 
-__all__ = ["windowed_l2", "model_following_error", "bound_fraction", "normalised_error", "rendered_stiffness", "Table2Row", "table2_row", "frequency_response"]
+__all__ = ["windowed_l2", "growth_rate", "model_following_error", "bound_fraction", "normalised_error", "rendered_stiffness", "Table2Row", "table2_row", "frequency_response"]
 
 
 def windowed_l2(t: np.ndarray, error: np.ndarray, window: float = 2.0) -> tuple[np.ndarray, np.ndarray]:
@@ -26,6 +26,30 @@ def windowed_l2(t: np.ndarray, error: np.ndarray, window: float = 2.0) -> tuple[
         return np.empty(0), np.empty(0)
     blocks = e[: m * n].reshape(m, n)
     return t[: m * n : n], np.sqrt(np.sum(blocks**2, axis=1) * dt)
+
+
+def growth_rate(t: np.ndarray, x: np.ndarray, window: float = 0.5, start: float = 1.0) -> float:
+    """Exponential growth rate σ [1/s] of a free response: the least-squares slope of
+    ln(windowed RMS of x) over the windows from ``start`` on.
+
+    σ > 0: the response grows (the loop is unstable); σ < 0: it decays at that rate.
+    Meant for a linear loop's response to an initial perturbation with no input, where
+    the RMS envelope is e^{σt} times a bounded factor.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    dt = float(np.median(np.diff(t)))
+    n = int(round(window / dt))
+    keep = t >= start
+    x, t = x[keep], t[keep]
+    m = x.size // n
+    if m < 3:
+        raise ValueError(f"need at least 3 windows of {window} s after {start} s, got {m}")
+    rms = np.sqrt(np.mean(x[: m * n].reshape(m, n) ** 2, axis=1))
+    centres = t[: m * n].reshape(m, n).mean(axis=1)
+    if np.any(rms <= 0) or not np.all(np.isfinite(rms)):
+        return float("inf") if not np.all(np.isfinite(rms)) else float("-inf")
+    return float(np.polyfit(centres, np.log(rms), 1)[0])
 
 
 def model_following_error(theta_a: np.ndarray, theta_am: np.ndarray) -> np.ndarray:

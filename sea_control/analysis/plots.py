@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..core.simulator import SimResult  # noqa: E402
-from .metrics import frequency_response, windowed_l2  # noqa: E402
+from .metrics import frequency_response, model_following_error, windowed_l2  # noqa: E402
 
 __all__ = ["plot_fig7", "plot_fig8", "plot_fig9", "plot_fig10", "plot_energy", "plot_windowed_error"]
 
@@ -24,9 +24,9 @@ def _save(fig: plt.Figure, path: Path) -> Path:
 
 
 def plot_fig7(r: SimResult, path: Path) -> Path:
-    """(a) x_A vs x_A,m and their error; (b) parameter estimates over time."""
+    """(a) x_A vs x_A,m and their same-sample error; (b) J, B, K estimates over true; (c) friction estimates."""
     t = r["t"]
-    fig, ax = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
     ax[0].plot(t, 1e3 * r["ctrl.theta_am"], label="x_A,m (model)")
     ax[0].plot(t, 1e3 * r["theta_a"], label="x_A", alpha=0.8)
     ax[0].set_ylabel("position [mm]")
@@ -37,8 +37,15 @@ def plot_fig7(r: SimResult, path: Path) -> Path:
     for key, true, label in (("j_hat", p.inertia, "M_A"), ("b_hat", p.damping, "B_A"), ("k_hat", p.stiffness, "K")):
         ax[2].plot(t, r[f"ctrl.{key}"] / true, label=f"{label} estimate / true")
     ax[2].set_ylabel("estimate / true")
-    ax[2].set_xlabel("time [s]")
     ax[2].legend(loc="upper right")
+    for key, field, label in (("mu1_hat", "mu_pos", "mu_1"), ("mu2_hat", "mu_neg", "mu_2")):
+        line, = ax[3].plot(t, r[f"ctrl.{key}"], label=f"{label} estimate")
+        true = float(getattr(p, field, float("nan")))  # a live recording may not know it
+        if np.isfinite(true):
+            ax[3].axhline(true, color=line.get_color(), ls="--", lw=0.8, label=f"{label} true")
+    ax[3].set_ylabel("Coulomb friction [N]")
+    ax[3].set_xlabel("time [s]")
+    ax[3].legend(loc="upper right", fontsize=7)
     ax[0].set_title("Fig. 7: MRAC from wrong initial estimates")
     return _save(fig, path)
 
@@ -47,7 +54,7 @@ def plot_fig8(runs: dict[str, SimResult], path: Path) -> Path:
     """Windowed L2 model-following error per trial, DOB and MRAC."""
     fig, ax = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
     for name, r in sorted(runs.items()):
-        t0, w = windowed_l2(r["t"], r["theta_a"] - r["ctrl.theta_am"], 2.0)
+        t0, w = windowed_l2(r["t"], model_following_error(r["theta_a"], r["ctrl.theta_am"]), 2.0)
         a = ax[0] if name.startswith("dob") else ax[1]
         a.semilogy(t0 + 1.0, w, "o-", label=name.split("_")[1].replace("k", "K_hat/K="))
     for a, title in zip(ax, ("DOB", "MRAC")):
@@ -83,13 +90,14 @@ def plot_fig9(runs: dict[str, SimResult], path: Path, bins: int = 20) -> Path:
     return _save(fig, path)
 
 
-def plot_fig10(runs: dict[str, SimResult], path: Path) -> Path:
-    """Bode magnitude of Z(s)s/K estimated from −x_L → F_L, with coherence."""
+def plot_fig10(runs: dict[str, SimResult], path: Path, f_band: tuple[float, float] = (0.1, 8.0)) -> Path:
+    """Bode magnitude of Z(s)s/K estimated from −x_L → F_L, with coherence, over the
+    multisine's excited band only (outside it P_uu ≈ 0 and the H1 estimate is noise)."""
     fig, ax = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
     for name, r in runs.items():
         fs = 1.0 / r.scenario.dt
         f, h, coh = frequency_response(-r["theta_l"], r["tau_l"], fs)
-        band = (f >= 0.1) & (f <= 10.0)
+        band = (f >= f_band[0] - 1e-9) & (f <= f_band[1] + 1e-9)
         style = ":" if name.startswith("ipc") else "-"
         ax[0].semilogx(f[band], 20 * np.log10(np.abs(h[band]) / r.scenario.plant.stiffness), style, label=name)
         ax[1].semilogx(f[band], coh[band], style)
@@ -122,7 +130,7 @@ def plot_windowed_error(runs: dict[str, SimResult], path: Path, window: float = 
     """Windowed L2 model-following error of any set of runs on one axis (Fig. 8 style, names unconstrained)."""
     fig, ax = plt.subplots(figsize=(8, 4))
     for name, r in sorted(runs.items()):
-        t0, w = windowed_l2(r["t"], r["theta_a"] - r["ctrl.theta_am"], window)
+        t0, w = windowed_l2(r["t"], model_following_error(r["theta_a"], r["ctrl.theta_am"]), window)
         ax.semilogy(t0 + window / 2, w, "o-", label=name)
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"{window:g}-s L2 norm of x_A - x_A,m")

@@ -43,7 +43,7 @@ def reproduce(out: Path, scenarios: Path | None = None, log: TextIO = sys.stderr
     progress("fig7 via recording: simulate -> MCAP -> analyze")
     recorded = _fig7_from_recording(report["fig7"], out / "fig7.mcap")
     report["fig8"] = ex.run_fig8(sc / "fig8_dob_vs_mrac.yaml", progress)
-    report["fig8"]["dob_critical_ratio"] = ex.dob_critical_ratio(sc / "fig8_dob_vs_mrac.yaml", progress=progress)
+    report["fig8"]["dob_critical_ratio"] = ex.dob_critical_ratio(sc / "fig8_dob_vs_mrac.yaml", start=2.0, progress=progress)
     report["table2"] = ex.run_table2(sc / "table2_ipc_settings.yaml", progress)
     report["fig5"] = ex.run_fig5(sc / "fig5_rotary_knee.yaml", progress)
     report["fig10"] = ex.run_fig10(sc / "fig10_multisine.yaml", progress)
@@ -99,7 +99,8 @@ def format_report(r: dict[str, Any]) -> str:
         flag = "UNSTABLE" if t["unstable"] else "stable"
         lines.append(f"  {name:10s} {t['first']:.2e} -> {t['last']:.2e}  {flag}")
     crit = r["fig8"]["dob_critical_ratio"]
-    lines.append(f"  DOB loses stability at K_hat/K = {crit}  (paper: 2.5 on its hardware)")
+    text = f"{crit['critical']:.2f} (growth rate > 0 from {crit['first_unstable']:.2f}, scan step 0.05)" if crit else "never up to 5"
+    lines.append(f"  DOB loses stability at K_hat/K = {text}  (paper: 2.5 on its hardware)")
     lines.append("")
     t2 = r["table2"]
     lines.append("Table II  iPC settings (ours | paper)")
@@ -152,7 +153,9 @@ def format_markdown(r: dict[str, Any]) -> str:
            "| trial | first window | last window | stable |", "|---|---|---|---|"]
     for name, t in sorted(f8["trials"].items()):
         md.append(f"| {name} | {t['first']:.3e} | {t['last']:.3e} | {'no' if t['unstable'] else 'yes'} |")
-    md += ["", f"DOB loses stability at K_hat/K = {_cell(f8['dob_critical_ratio'])} (paper: {f8['paper']['dob_unstable_at']} on its hardware)."]
+    crit = f8["dob_critical_ratio"]
+    md += ["", f"DOB loses stability at K_hat/K = {_cell(crit['critical'] if crit else None)} (growth-rate zero crossing, scan step 0.05; "
+               f"paper: {f8['paper']['dob_unstable_at']} on its hardware)."]
     t2 = r["table2"]
     md += ["", "## Table II: iPC settings (ours / paper)", "",
            "| trial | " + " | ".join(t2["columns"]) + " |", "|---" * (len(t2["columns"]) + 1) + "|"]

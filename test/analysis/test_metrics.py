@@ -51,3 +51,12 @@ def test_bound_fraction_counts_samples_with_any_estimate_on_a_bound():
     est = {"a": np.array([0.0, 0.5, 0.5, 1.0]), "b": np.array([5.0, 5.0, 10.0, 5.0])}
     assert bound_fraction(est, {"a": (0.0, 1.0), "b": (0.0, 10.0)}) == 0.75
     assert bound_fraction(est, {"a": (-1.0, 2.0), "b": (0.0, 20.0)}) == 0.0
+
+
+def test_growth_rate_of_a_damped_and_a_growing_oscillation():
+    from sea_control.analysis.metrics import growth_rate
+
+    t = np.arange(0, 10, 1e-3)
+    for sigma in (-0.7, 0.0, 0.35):
+        x = np.exp(sigma * t) * np.sin(2 * np.pi * 7.3 * t)
+        assert growth_rate(t, x) == pytest.approx(sigma, abs=0.01)

@@ -66,15 +66,25 @@ def test_fig8_dob_degrades_with_ratio(fig8):
 
 
 def test_dob_loses_stability_at_a_critical_ratio_where_mrac_does_not():
+    """Growth-rate scan in steps of 0.05 (1 tick, the shipped scenario): σ crosses zero near K_hat/K = 2.60."""
     path = SC / "fig8_dob_vs_mrac.yaml"
-    crit = ex.dob_critical_ratio(path)
+    crit = ex.dob_critical_ratio(path, start=2.3)
     print(f"\nDOB critical K_hat/K = {crit}")
-    assert crit is not None and 2.0 < crit <= 4.0
+    assert crit is not None and 2.55 < crit["critical"] <= crit["first_unstable"] <= 2.65
+    assert crit["sigma_before"] <= 0.0 < crit["sigma"]
     base = next(iter(load_scenarios(path).values()))
-    mrac = simulate(replace(base, controller_name="mrac", controller_params={"k_hat0": crit * K}))
-    assert not ex.is_unstable(mrac)
-    w = ex.model_error_windows(mrac)
-    assert w[-1] < w[0]
+    for law in LAWS:
+        mrac = simulate(replace(base, controller_name="mrac", controller_params={"k_hat0": crit["first_unstable"] * K, "robust": law}))
+        assert not ex.is_unstable(mrac)
+        w = ex.model_error_windows(mrac)
+        assert w[-1] < w[0]
+
+
+def test_dob_critical_ratio_falls_with_command_delay():
+    base = next(iter(load_scenarios(SC / "fig8_dob_vs_mrac.yaml").values()))
+    sigma = [ex.dob_growth_rate(base, 2.55, delay) for delay in (0, 1, 2, 3)]
+    assert sigma[0] < sigma[1] < sigma[2] < sigma[3]
+    assert sigma[1] < 0.0 < sigma[3]  # 2.55 is stable at 1 tick, unstable at 3
 
 
 LOAD = {"type": "motion", "motion": {"type": "offset_cosine", "amplitude": 0.00425, "frequency": 0.5, "offset": -0.00425}}
