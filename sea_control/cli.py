@@ -1,6 +1,7 @@
 """The ``sea`` command: offline simulation and reproduction of the paper.
 
-``sea sim SCENARIO.yaml [--out run.mcap]`` runs a scenario (all its variants),
+``sea sim SCENARIO.yaml [--out run.mcap]`` runs a scenario (all its variants)
+or a live params file's plant, load, controller and impedance as they are,
 prints a summary and optionally writes each run as a recording of the live
 suite; ``sea analyze RUN.mcap ...`` reports the paper's metrics from any
 recording of the suite; ``sea reproduce`` runs the paper's experiments and
@@ -59,7 +60,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
 
     if args.internals_decimation < 1:
         raise SeaError(f"--internals-decimation must be >= 1, got {args.internals_decimation}")
-    scenarios = load_scenarios(args.scenario)
+    if args.duration is not None and not args.duration > 0:
+        raise SeaError(f"--duration must be > 0 s, got {args.duration}")
+    scenarios = load_scenarios(args.scenario, duration=args.duration)
     if args.variant:
         scenarios = {k: v for k, v in scenarios.items() if k.split("/")[-1] == args.variant}
         if not scenarios:
@@ -136,7 +139,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sea", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("sim", help="run one scenario file (all variants) and print a summary")
-    p.add_argument("scenario", help="scenario YAML (see config/scenarios/)")
+    p.add_argument("scenario", help="scenario YAML (see config/scenarios/), or a live params file (config/sea_*.yaml)")
+    p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's; 60 for a params file)")
     p.add_argument("--variant", help="run only this variant")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument("--out", help="write the run as a recording of the live suite (MCAP); several variants: OUT_<variant>.mcap")

@@ -24,7 +24,7 @@ from .loads import Load, make_load
 from .plant import PlantParams
 from .signals import make_signal
 
-__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "MAX_COMMAND_DELAY"]
+__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "scenario_from_params_file", "MAX_COMMAND_DELAY"]
 
 #: Largest command delay [ticks] a scenario may ask for (the live loop runs at 1-3).
 MAX_COMMAND_DELAY = 10
@@ -124,8 +124,56 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
     )
 
 
-def load_scenarios(path: str | Path) -> dict[str, Scenario]:
-    """Read a scenario file; returns one Scenario per variant (or the base alone).
+#: Command delay [ticks] of each driver backend: the loop applies an answer at the next
+#: tick; the CAN exchange (``sim``, ``can``) adds one.
+BACKEND_DELAY = {"plant": 1, "sim": 2, "can": 2}
+
+_NODES = ("sea_driver", "sea_torque_controller", "sea_impedance")
+
+
+def _is_params_file(raw: Mapping[str, Any]) -> bool:
+    return any(isinstance(k, str) and k.split("/")[-1] in _NODES for k in raw)
+
+
+def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float = 60.0) -> dict[str, Any]:
+    """A scenario mapping from a live params file (``config/sea_*.yaml``), its blocks as they are.
+
+    Plant and load from ``sea_driver`` (torque limit: the smaller of the plant's and the
+    driver's ``limits.torque``, which the driver clamps to), the command delay of its
+    backend (:data:`BACKEND_DELAY`), the running ``controller`` with its block from
+    ``sea_torque_controller``, and ``sea_impedance`` as the impedance (node-level
+    ``realtime`` dropped). Simulates the configuration about to run on hardware.
+    """
+    nodes: dict[str, Any] = {}
+    for key, value in raw.items():
+        node = str(key).split("/")[-1]
+        if node in _NODES:
+            nodes[node] = dict((value or {}).get("ros__parameters") or {})
+    missing = [n for n in _NODES if n not in nodes]
+    if missing:
+        raise ConfigError(f"/**/{missing[0]}", "a params file needs the driver, torque controller and impedance sections")
+    drv, ctl, imp = nodes["sea_driver"], nodes["sea_torque_controller"], dict(nodes["sea_impedance"])
+    backend = drv.get("backend", "sim")
+    if backend not in BACKEND_DELAY:
+        raise ConfigError("sea_driver.backend", f"unknown backend {backend!r} (choose from {', '.join(BACKEND_DELAY)})")
+    plant = dict(drv.get("plant") or {})
+    limit = (drv.get("limits") or {}).get("torque")
+    if limit is not None:
+        plant["torque_limit"] = min(float(limit), float(plant.get("torque_limit", limit)))
+    kind = ctl.get("controller", "mrac")
+    imp.pop("realtime", None)
+    return {
+        "name": name, "duration": duration, "dt": 1.0 / float(drv.get("rate_hz", 1000.0)),
+        "substeps": int(drv.get("substeps", 4)), "command_delay": BACKEND_DELAY[backend],
+        "plant": plant, "load": drv.get("load"), "controller": {"type": kind, **dict(ctl.get(kind) or {})},
+        "impedance": imp, "description": f"live params file {name} (backend {backend})",
+    }
+
+
+def load_scenarios(path: str | Path, duration: float | None = None) -> dict[str, Scenario]:
+    """Read a scenario file, or a live params file; returns one Scenario per variant (or the base alone).
+
+    ``duration`` overrides the file's (a params file has none: 60 s by default).
 
     Raises
     ------
@@ -141,6 +189,14 @@ def load_scenarios(path: str | Path) -> dict[str, Scenario]:
         raise ConfigError("file", f"not valid YAML: {err}", str(path)) from None
     if not isinstance(raw, dict):
         raise ConfigError("file", "a scenario file must be a mapping", str(path))
+    if _is_params_file(raw):
+        try:
+            spec = scenario_from_params_file(raw, path.stem, 60.0 if duration is None else duration)
+            return {path.stem: scenario_from_mapping(spec, path.stem)}
+        except ConfigError as err:
+            raise err.with_source(str(path)) from None
+    if duration is not None:
+        raw = {**raw, "duration": duration}
     base = {k: v for k, v in raw.items() if k != "variants"}
     name = str(raw.get("name", path.stem))
     variants = raw.get("variants")

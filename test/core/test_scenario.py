@@ -122,3 +122,22 @@ def test_a_params_files_mrac_block_is_a_scenarios_controller_block():
     sc = load_scenarios(scenario_dir() / "robustness_mrac.yaml")["robustness_mrac/fixed_ideal_d0"]
     assert dict(sc.controller_params) == block
     assert from_mapping(MracConfig, block).robust == "sigma"
+
+
+def test_sea_sim_runs_a_live_params_file_as_it_is():
+    """config/sea_linear_mrac_ipc.yaml: CAN twin backend -> 2 ticks, its mrac block, driver torque clamp, iPC."""
+    import json
+
+    from sea_control.core.config import from_mapping
+    from sea_control.core.controllers import MracConfig
+
+    path = scenario_dir().parent / "sea_linear_mrac_ipc.yaml"
+    sc = load_scenarios(path, duration=1.0)["sea_linear_mrac_ipc"]
+    assert sc.command_delay == 2 and sc.duration == 1.0
+    assert sc.controller_name == "mrac" and from_mapping(MracConfig, sc.controller_params).robust == "sigma"
+    assert sc.plant.torque_limit == 60.0  # the driver's limits.torque, below the plant's 100
+    assert sc.impedance is not None and sc.impedance.ipc_enabled and sc.impedance.stiffness == 2150.0
+    out = _sea("sim", str(path), "--duration", "2", "--json")
+    assert out.returncode == 0, out.stderr
+    row = json.loads(out.stdout)[0]
+    assert row["duration_s"] == 2.0 and row["bound_fraction"] == 0.0 and "energy_min" in row
