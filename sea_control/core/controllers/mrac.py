@@ -40,7 +40,8 @@ Eq. (17) integrates. ``robust: none`` is Eq. (17) exactly. ``sigma`` and
 3. Leakage towards the initial estimates φ0. ``sigma``: σ-modification
    (Ioannou & Kokotovic 1983; Ioannou & Sun 1996, Sec. 8.5.2) with a fixed
    rate ``leakage`` [1/s]; ``e_mod``: e-modification (Narendra & Annaswamy
-   1987), rate ``leakage_e``·|s|, which vanishes as the error does.
+   1987), rate ``leakage_e``·|s| (s after the dead zone), which vanishes as the
+   error does.
 
 Bounded-error argument (Ioannou & Sun 1996, Thm. 8.5.2 / 8.5.4). With
 ė = Am e + b wᵀφ̃ + Δ, b = [0, 1/J]ᵀ, B̂ = c b, c = J/Ĵ0 and the Lyapunov
