@@ -1,5 +1,9 @@
 """The paper's metrics from a recording of the suite (ours, rosbag2's MCAP, or the simulator's).
 
+A recording is one MCAP file, the files of one split recording, or a bag
+directory as ``ros2 bag record`` writes it (``metadata.yaml`` and
+``<name>_<n>.mcap`` files).
+
 A recording is turned into a :class:`RecordedRun`: the ``joint_states`` samples
 as arrays named like :class:`~sea_control.core.simulator.SimResult`'s signals
 (``t, theta_a, omega_a, theta_l, omega_l, tau_a, tau_l``), joined by stamp with
@@ -39,6 +43,10 @@ __all__ = ["RecordedRun", "load_run", "analyze_runs", "format_analysis", "load_r
 _COUNTERS = ("ticks", "overruns", "skipped_ticks", "watchdog_trips", "stale_ticks", "invalid", "clamped", "late",
              "missing", "on_time", "fault", "estop", "invalid_states", "state_gaps", "rejected_changes")
 _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
+_TRANSITION_EVENT = "lifecycle_msgs/msg/TransitionEvent"
+_ROSOUT = "/rosout"
+_LOG_WARN = 30
+_LOG_LEVELS = {30: "WARN", 40: "ERROR", 50: "FATAL"}  # rcl_interfaces/msg/Log levels
 _NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
@@ -127,8 +135,11 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
 
     Raises
     ------
+    FileNotFoundError
+        A path does not exist.
     ValueError
-        The recording has no ``/sea/joint_states`` messages.
+        A file is not MCAP (:class:`~sea_control.recording.NotMcap`), or the recording has no
+        ``/sea/joint_states`` messages.
     """
     rec = Recording.open(paths)
     total = rec.size or 1
@@ -148,7 +159,11 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
     last_state: dict[str, tuple[int, str]] = {}
     k = 0
     fast = {joint_topic, command_topic, *internals_topics}
-    for m in rec.messages(decode=[contract.DIAGNOSTICS]):
+    logger_prefix = namespace.strip("/").replace("/", ".") + "."
+    lifecycle = {t for t, type_name in rec.scan_channels().items()
+                 if type_name == _TRANSITION_EVENT and t.startswith(namespace.rstrip("/") + "/")}
+    rec.truncated.clear()  # scan_channels reads a file without summary once; messages() says it again
+    for m in rec.messages(decode=[contract.DIAGNOSTICS, _ROSOUT, *lifecycle]):
         counts[m.topic] = counts.get(m.topic, 0) + 1
         if m.topic in fast:
             stamp, names, p, v, e = _joint_state(rec, m)
@@ -164,10 +179,18 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
             setpoints.append((m.log_time, _float64(rec, m)))
         elif m.topic == contract.DIAGNOSTICS:
             _diagnostics(m.message, m.log_time, events, counters, last_state)
+        elif m.topic in lifecycle:
+            node = m.topic.rsplit("/", 1)[0]
+            events.append({"log_time_ns": m.log_time, "status": f"{node} lifecycle", "level": "INFO",
+                           "message": f"{m.message.start_state.label} -> {m.message.goal_state.label}"})
+        elif m.topic == _ROSOUT and m.message.level >= _LOG_WARN and m.message.name.startswith(logger_prefix):
+            events.append({"log_time_ns": m.log_time, "status": m.message.name,
+                           "level": _LOG_LEVELS.get(m.message.level, str(m.message.level)), "message": m.message.msg})
         if progress is not None:
             k += 1
             if k % 20000 == 0:
                 progress(min(0.99, rec.bytes_read / total))
+    events.sort(key=lambda e: e["log_time_ns"])
     if not js_stamp:
         raise ValueError(f"{', '.join(map(str, rec.paths))}: no {joint_topic} messages; is this a recording of the suite?")
     stamps = np.array(js_stamp, dtype=np.int64)
@@ -350,24 +373,27 @@ def analyze_runs(runs: Sequence[RecordedRun]) -> dict[str, Any]:
 def load_runs(paths: Sequence[str | Path], overrides: Mapping[str, float] | None = None,
               progress_factory: Callable[[str], Callable[[float], None]] | None = None,
               namespace: str = contract.NAMESPACE) -> list[RecordedRun]:
-    """One run per recording file, except that the files of one split recording form one run."""
+    """One run per recording file or bag directory; the files of one split recording form one run."""
     from sea_control.recording import split_path
 
-    groups: list[list[Path]] = []
+    groups: list[tuple[list[Path], str | None]] = []
     remaining = [Path(p) for p in paths]
     while remaining:
         first = remaining.pop(0)
+        if first.is_dir():  # a bag: its files are one run, named after the directory
+            groups.append(([first], first.name))
+            continue
         group = [first]
         i = 1
         while split_path(first, i) in remaining:
             remaining.remove(split_path(first, i))
             group.append(split_path(first, i))
             i += 1
-        groups.append(group)
+        groups.append((group, None))
     runs: list[RecordedRun] = []
-    for g in groups:
+    for g, bag_name in groups:
         bar = progress_factory(g[0].name) if progress_factory else None
-        run = load_run(g, overrides=overrides, progress=bar, namespace=namespace)
+        run = load_run(g, bag_name, overrides=overrides, progress=bar, namespace=namespace)
         taken = {r.name for r in runs}
         if run.name in taken:  # e.g. two recordings of one scenario: keep both in the report
             run.name = next(f"{run.name}#{i}" for i in range(2, len(runs) + 3) if f"{run.name}#{i}" not in taken)
