@@ -200,8 +200,9 @@ class SeaRecorder(Node):
 
     def _suite_topics(self) -> dict[str, tuple[str, QoSProfile]]:
         """The contract's topics of the recorded namespace: ``{topic: (type, subscription QoS)}``."""
-        def qos(reliable: bool) -> QoSProfile:
-            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth, durability=DurabilityPolicy.VOLATILE,
+        def qos(reliable: bool, latched: bool = False) -> QoSProfile:
+            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
                               reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
 
         ns = self._namespace
@@ -214,7 +215,9 @@ class SeaRecorder(Node):
                   # rcl_lifecycle publishes transition_event reliable and volatile
                   contract.qualified("~/transition_event", ns, contract.DRIVER_NODE): ("lifecycle_msgs/msg/TransitionEvent", qos(True)),
                   contract.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", qos(True)),
-                  _ROSOUT: ("rcl_interfaces/msg/Log", qos(True))}
+                  # rcl's rosout publishers are transient local (depth 1000, lifespan 10 s): a recorder that
+                  # matches late still gets the last 10 s of every node's log
+                  _ROSOUT: ("rcl_interfaces/msg/Log", qos(True, latched=True))}
         return {t: v for t, v in topics.items() if self._wanted(t)}
 
     def _discover(self) -> None:
