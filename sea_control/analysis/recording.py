@@ -246,7 +246,8 @@ def _float64(rec: Recording, m: RecordedMessage) -> float:
 
 def _diagnostics(msg: Any, log_ns: int, events: list[dict[str, Any]], counters: dict[str, dict[str, str]],
                  last: dict[str, tuple[int, str]]) -> None:
-    """Record changes of a status (level, or the wording of a WARN/ERROR) as events; keep its last counters.
+    """Record changes of a status (level, or the wording of a WARN/ERROR) and of a reported ``lifecycle``
+    state as events; keep its last counters.
 
     Numbers in a message do not make a new event ("14 overruns" -> "15 overruns"),
     so a growing counter is one event, not one per report.
@@ -255,6 +256,14 @@ def _diagnostics(msg: Any, log_ns: int, events: list[dict[str, Any]], counters: 
         level = st.level if isinstance(st.level, int) else int.from_bytes(st.level, "little")
         values = {kv.key: kv.value for kv in st.values}
         counters[st.name] = {k: v for k, v in values.items() if k in _COUNTERS}
+        state = values.get("lifecycle")
+        if state is not None:  # the driver reports its lifecycle state in every status: changes are events
+            key = f"{st.name}#lifecycle"
+            before = last.get(key)
+            if before is None or before[1] != state:
+                events.append({"log_time_ns": log_ns, "status": st.name, "level": "INFO",
+                               "message": f"lifecycle {before[1]} -> {state}" if before else f"lifecycle {state}"})
+            last[key] = (0, state)
         wording = _NUMBER.sub("#", st.message)
         previous = last.get(st.name)
         last[st.name] = (level, wording)

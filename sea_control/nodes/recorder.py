@@ -166,8 +166,10 @@ class SeaRecorder(Node):
         self._unregistered: dict[str, str] = {}  # subscribed at start, no channel yet: topic -> type
         for topic, (type_name, qos) in self._suite_topics().items():
             self._subscribe(topic, type_name, qos)
+        self._unmatched = set(self._unregistered)  # subscribed at start, no publisher matched yet
         self._discover()
         self.create_timer(float(p("discovery_period").value), self._discover)
+        self._match_timer = self.create_timer(0.05, self._note_matches)
         self.create_timer(float(p("diagnostics_period").value), self._publish_diagnostics)
         self.get_logger().info(f"recording to {self.output}")
 
@@ -262,6 +264,19 @@ class SeaRecorder(Node):
                                                      callback_group=self._direct)
         reliable = qos.reliability == ReliabilityPolicy.RELIABLE
         self.get_logger().info(f"recording {topic} ({type_name}, {'reliable' if reliable else 'best effort'})")
+
+    def _note_matches(self) -> None:
+        """Log when a topic subscribed at start first matches a publisher: from then on its messages are
+        recorded (a volatile message published earlier, e.g. a transition, never reaches the recorder)."""
+        for topic in list(self._unmatched):
+            sub = self._subs.get(topic)
+            n = sub.get_publisher_count() if sub is not None else 0
+            if n or sub is None:
+                self._unmatched.discard(topic)
+            if n:
+                self.get_logger().info(f"matched {topic} ({n} publisher{'s' if n > 1 else ''})")
+        if not self._unmatched:
+            self._match_timer.cancel()
 
     def _register_channels(self, topics: set[str]) -> None:
         """Channels of subscribed-at-start topics whose first messages arrived, with the offers known now."""

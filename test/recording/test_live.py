@@ -277,7 +277,10 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     ``discovery_period`` is 30 s, so a recorder that only subscribed what its discovery passes find
     (as before) would see the driver's topics long after the run; the suite's topics are subscribed
     at start, and the driver's transitions, its limit fault and the e-stop (in /rosout and
-    /diagnostics) are in the file and in ``sea analyze``'s events.
+    /diagnostics) are in the file and in ``sea analyze``'s events. ``transition_event`` is volatile:
+    a transition published before the driver's publisher matched the recorder is lost, so the
+    transitions are requested once the recorder says it matched (what run_suite.sh must wait for
+    too); the lifecycle state the driver reports in /diagnostics is in the events in any case.
     """
     import json
 
@@ -292,6 +295,8 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     wait_for(lambda: _alive(rec) and "recording to" in rec.output(), 30.0, "the recorder's subscriptions")
     driver = procs("sea_control.nodes.driver", "--ros-args", "-r", "__ns:=/sea", "--params-file",
                    str(config_dir() / "sea_table2_baseline.yaml"))
+    wait_for(lambda: _alive(rec) and "matched /sea/sea_driver/transition_event" in rec.output(), 60.0,
+             "the recorder to match the driver's transition_event")
     lifecycle = "sea_control.nodes.lifecycle_client"
     up = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "60", "configure", "activate")
     assert up.wait(90.0) == 0, up.output() + driver.output()
@@ -305,8 +310,18 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
         probe.node.destroy_subscription(sub)
         probe.node.destroy_publisher(pub)
     assert "emergency stop latched" in _trigger(probe, "/sea/sea_driver/estop")
-    down = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "30", "deactivate")
-    assert down.wait(60.0) == 0, down.output()
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    loop_states: list[str] = []
+    diag = probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: loop_states.extend(
+        s.message for s in m.status if s.name == "sea_driver: loop"), 50)
+    try:
+        down = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "30", "deactivate")
+        assert down.wait(60.0) == 0, down.output()
+        n = len(loop_states)  # the recorder, too, gets a status saying inactive before the driver stops
+        wait_for(lambda: any(m.startswith("inactive") for m in loop_states[n:]), 30.0, "the driver to report inactive")
+    finally:
+        probe.node.destroy_subscription(diag)
     assert driver.stop(signal.SIGINT) == 0, driver.output()
     assert rec.stop(signal.SIGINT) == 0, rec.output()
     assert sea(["analyze", str(out), "--json"]) == 0
@@ -314,6 +329,8 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     transitions = [e["message"] for e in events if e["status"] == "/sea/sea_driver lifecycle"]
     assert transitions == ["unconfigured -> configuring", "configuring -> inactive", "inactive -> activating",
                            "activating -> active", "active -> deactivating", "deactivating -> inactive"], events
+    reported = [e["message"] for e in events if e["status"] == "sea_driver: loop" and e["message"].startswith("lifecycle")]
+    assert "lifecycle active -> inactive" in reported and any(m.endswith("-> active") for m in reported), reported
     logged = [(e["level"], e["message"]) for e in events if e["status"] == "sea.sea_driver"]
     assert any(level == "ERROR" and message.startswith("FAULT: ") for level, message in logged), logged
     assert any(level == "WARN" and message.startswith("EMERGENCY STOP") for level, message in logged), logged
