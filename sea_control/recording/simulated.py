@@ -13,7 +13,8 @@ topic                          per tick               content
 ``/sea/joint_states``          1                      the sample, stamped with its time
 ``/sea/torque_setpoint``       1                      τL,d used at that sample
 ``/sea/motor_command``         1                      τA, stamp of the answered sample
-``/sea/controller_state``      1 / decimation         ``setpoint`` + controller telemetry
+``/sea/controller_state``      1 / decimation         ``setpoint``, ``spring_torque``,
+                                                      ``applied_torque``, telemetry
 ``/sea/passivity_state``       1 / decimation         impedance telemetry (if any)
 ``/diagnostics``               every 0.5 s            ``sea_sim: loop`` (tick count)
 =============================  =====================  ==================================
@@ -99,8 +100,10 @@ def write_sim_recording(result: SimResult, path: str | Path, *, start_ns: int = 
         ctrl = {k[5:]: s[k].tolist() for k in ctrl_keys}
         imp = {k[4:]: s[k].tolist() for k in imp_keys}
         state_names, command_names = list(contract.STATE_JOINTS), list(contract.COMMAND_JOINTS)
-        ctrl_names, imp_names = ["setpoint", *ctrl], list(imp)
-        ctrl_cols, imp_cols = [tau_ld, *ctrl.values()], list(imp.values())
+        # controller_state as the live torque controller lays it out: setpoint, the answered sample's
+        # spring and applied torque, then the controller's telemetry (sea_msgs_py.internals)
+        ctrl_names, imp_names = ["setpoint", "spring_torque", "applied_torque", *ctrl], list(imp)
+        ctrl_cols, imp_cols = [tau_ld, cols[6], cols[5], *ctrl.values()], list(imp.values())
         js_encode, f64_encode = cdr.encode_joint_state, cdr.encode_float64
         diag_every = max(1, int(round(0.5 / result.scenario.dt)))
         report = max(1, n // 200)
