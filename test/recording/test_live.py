@@ -330,7 +330,8 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     assert transitions == ["unconfigured -> configuring", "configuring -> inactive", "inactive -> activating",
                            "activating -> active", "active -> deactivating", "deactivating -> inactive"], events
     reported = [e["message"] for e in events if e["status"] == "sea_driver: loop" and e["message"].startswith("lifecycle")]
-    assert "lifecycle active -> inactive" in reported and any(m.endswith("-> active") for m in reported), reported
+    states = [m.split()[-1] for m in reported]  # "lifecycle active" (first seen), "lifecycle active -> inactive"
+    assert "active" in states and states[-1] == "inactive" and "active" in states[:-1], reported
     logged = [(e["level"], e["message"]) for e in events if e["status"] == "sea.sea_driver"]
     assert any(level == "ERROR" and message.startswith("FAULT: ") for level, message in logged), logged
     assert any(level == "WARN" and message.startswith("EMERGENCY STOP") for level, message in logged), logged
