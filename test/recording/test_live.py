@@ -259,14 +259,24 @@ def test_replay_start_offset_rate_and_clock(procs, tmp_path, probe):
 
 
 def _trigger(probe, service: str) -> str:
+    """Call an idempotent std_srvs/Trigger service; a call is repeated if its answer does not come.
+
+    wait_for_service only says the server was discovered; its response can still be dropped if the
+    server has not matched the client's response reader yet (seen once on a loaded machine).
+    """
     from std_srvs.srv import Trigger
 
     client = probe.node.create_client(Trigger, service)
     try:
         assert client.wait_for_service(timeout_sec=30.0), f"no {service}"
-        future = client.call_async(Trigger.Request())
-        wait_for(future.done, 30.0, f"the answer of {service}")
-        return future.result().message
+        for _ in range(3):
+            future = client.call_async(Trigger.Request())
+            try:
+                wait_for(future.done, 10.0, f"the answer of {service}")
+                return future.result().message
+            except AssertionError:
+                client.remove_pending_request(future)
+        raise AssertionError(f"three calls of {service} went unanswered")
     finally:
         probe.node.destroy_client(client)
 
