@@ -128,7 +128,9 @@ start sea_impedance
 # between foreground commands) and stops what has started.
 steps=(configure)
 if [[ "${SEA_AUTOSTART:-0}" == 1 ]]; then steps+=(activate); fi
-"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 "${steps[@]}" &
+await=()  # the recorder subscribes to the driver's transitions at start; let it see them all
+if [[ "$record" == 1 ]]; then await=(--await-subscriber 20); fi
+"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 "${await[@]}" "${steps[@]}" &
 pids[sea_lifecycle]=$!
 if ! wait "${pids[sea_lifecycle]}"; then
     echo "run_suite: the driver did not reach its start state (see sea_lifecycle's message above)" >&2

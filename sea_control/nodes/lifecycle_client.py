@@ -88,6 +88,15 @@ class LifecycleClient:
             if time.monotonic() >= deadline:
                 raise TimeoutError(f"{client.srv_name} did not answer within {timeout:g} s")
 
+    def await_subscriber(self, timeout: float) -> bool:
+        """Wait until something subscribes to the node's ``transition_event``; False after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while self.node.count_subscribers(f"{self.target}/transition_event") == 0:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.05)
+        return True
+
     def get(self, timeout: float = 10.0) -> str:
         """Label of the current state, e.g. ``"active"``."""
         return self._call(self._get, GetState.Request(), timeout).current_state.label
@@ -133,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sea_lifecycle", description=__doc__.splitlines()[0])
     parser.add_argument("--node", default="/sea/sea_driver", help="fully qualified lifecycle node name")
     parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for each service and step")
+    parser.add_argument("--await-subscriber", type=float, default=0.0, metavar="SECONDS",
+                        help="before the first transition, wait up to SECONDS for a subscriber of the node's "
+                             "transition_event (a recorder), so the recording shows every transition")
     parser.add_argument("steps", nargs="+", help="transitions to request in order (labels, as ros2 lifecycle set), or 'get'")
     opts = parser.parse_args(argv)
     rclpy.init(args=["sea_lifecycle", *ros_args])
@@ -140,6 +152,9 @@ def main(argv: list[str] | None = None) -> int:
     client = LifecycleClient(node, opts.node)
     status = 0
     try:
+        if opts.await_subscriber > 0 and not client.await_subscriber(opts.await_subscriber):
+            print(f"sea_lifecycle: no subscriber of {opts.node}/transition_event after {opts.await_subscriber:g} s; "
+                  "going on (the recording may miss these transitions)", file=sys.stderr)
         for step in opts.steps:
             if step == "get":
                 print(client.get(opts.timeout))

@@ -403,14 +403,16 @@ class SeaRecorder(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run ``sea_recorder`` until SIGINT/SIGTERM (or a write error), then finish the file."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = SeaRecorder()
-    except (RecordingError, ValueError) as err:
-        print(f"sea_recorder: error: {err}", file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
+    # Handlers first: a signal during the (slow) start-up ends the recording once the node is built.
     with stop_on_signals() as stopping:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = SeaRecorder()
+        except (RecordingError, ValueError) as err:
+            print(f"sea_recorder: error: {err}", file=sys.stderr, flush=True)
+            rclpy.try_shutdown()
+            raise SystemExit(2) from None
+
         def stop_when_failed() -> None:
             if node.failed:
                 stopping.set()
@@ -422,7 +424,6 @@ def main(args: list[str] | None = None) -> None:
     node.destroy_node()
     rclpy.try_shutdown()
     raise SystemExit(status)
-
 
 if __name__ == "__main__":
     main()

@@ -42,15 +42,21 @@ def _wait_active(probe, script: Proc) -> list[psutil.Process]:
         wait_for(lambda: _active(probe), 60.0, "run_suite.sh to bring the driver to active", period=0.2)
     except AssertionError as err:
         raise AssertionError(f"{err}; run_suite.sh said:\n{script.output()}") from None
-    return [p for p in psutil.Process(script.popen.pid).children(recursive=True)
-            if any(n in " ".join(p.cmdline()) for n in NODES)]
+    return [p for p in psutil.Process(script.popen.pid).children(recursive=True) if any(n in _cmdline(p) for n in NODES)]
+
+
+def _cmdline(p: psutil.Process) -> str:
+    try:
+        return " ".join(p.cmdline())
+    except psutil.Error:  # exited meanwhile (e.g. sea_lifecycle, a zombie until the script reaps it)
+        return ""
 
 
 def _stop_and_check(script: Proc, nodes: list[psutil.Process]) -> str:
     """SIGTERM the script; when it returns, none of its nodes may be running. Returns its output."""
     script.popen.send_signal(signal.SIGTERM)
     code = script.wait(60.0)
-    alive = [p.cmdline() for p in nodes if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
+    alive = [_cmdline(p) for p in nodes if p.is_running() and p.status() != psutil.STATUS_ZOMBIE]
     output = script.output()
     assert not alive, f"left running when run_suite.sh returned: {alive}\n{output}"
     assert code == 143, output
@@ -62,7 +68,7 @@ def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> 
     script = _start(tmp_path, ros_env, SEA_RECORD_PATH=str(recording))
     try:
         nodes = _wait_active(probe, script)
-        names = " ".join(" ".join(p.cmdline()) for p in nodes)
+        names = " ".join(_cmdline(p) for p in nodes)
         assert all(n in names for n in NODES), names
         wait_for(lambda: recording.exists() and recording.stat().st_size > 50_000, 30.0, "the recording to grow", period=0.2)
         output = _stop_and_check(script, nodes)
@@ -72,8 +78,13 @@ def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> 
     # Recorded by default, finalised on SIGTERM, readable by the plain reader.
     from sea_control.recording import Recording
 
-    topics = {m.topic for m in Recording.open(recording).messages(decode=False)}
+    messages = list(Recording.open(recording).messages(decode=False))
+    topics = {m.topic for m in messages}
     assert {"/sea/joint_states", "/sea/motor_command", "/sea/passivity_state", "/diagnostics"} <= topics
+    # configure and activate, each as two transition events (to the transition state, then the goal):
+    # the script lets the recorder subscribe before it configures.
+    transitions = [m for m in messages if m.topic == "/sea/sea_driver/transition_event"]
+    assert len(transitions) >= 4, f"{len(transitions)} transition events recorded"
 
 
 def test_under_ros2_run_each_node_is_stopped_and_waited_for_in_order(probe, ros_env, tmp_path) -> None:
@@ -82,8 +93,8 @@ def test_under_ros2_run_each_node_is_stopped_and_waited_for_in_order(probe, ros_
     script = _start(tmp_path, ros_env, PATH=path, SEA_RECORD_PATH=str(tmp_path / "run.mcap"))
     try:
         nodes = _wait_active(probe, script)
-        assert any(p.name().startswith("python") and "ros2" in " ".join(p.cmdline()) for p in
-                   psutil.Process(script.popen.pid).children()), "the nodes should run under the ros2 stand-in"
+        assert any("tools/ros2" in _cmdline(p) for p in psutil.Process(script.popen.pid).children()), \
+            "the nodes should run under the ros2 stand-in"
         output = _stop_and_check(script, nodes)
     finally:
         script.stop(signal.SIGTERM, 60.0)
