@@ -14,13 +14,16 @@ import numpy as np
 
 from ..core.scenario import Scenario, load_scenarios
 from ..core.simulator import SimResult, simulate
-from .metrics import table2_row, windowed_l2
+from .metrics import bound_fraction, growth_rate, model_following_error, table2_row, windowed_l2
 
 __all__ = [
     "model_error_windows",
+    "estimate_bounds",
+    "adaptation_summary",
     "is_unstable",
     "run_fig7",
     "run_fig8",
+    "dob_growth_rate",
     "dob_critical_ratio",
     "run_table2",
     "run_fig5",
@@ -30,18 +33,55 @@ __all__ = [
 Progress = Callable[[str], None]
 
 
-def _run_all(path: Path, progress: Progress | None) -> dict[str, SimResult]:
+def _run_all(path: Path, progress: Progress | None, mrac: dict[str, Any] | None = None) -> dict[str, SimResult]:
+    """Run every variant of ``path``; ``mrac`` overrides the MRAC variants' controller keys."""
+    from dataclasses import replace
+
     out = {}
     for name, sc in load_scenarios(path).items():
         if progress:
             progress(name)
+        if mrac and sc.controller_name == "mrac":
+            sc = replace(sc, controller_params={**sc.controller_params, **mrac})
         out[name.split("/")[-1]] = simulate(sc)
     return out
 
 
 def model_error_windows(r: SimResult, window: float = 2.0) -> np.ndarray:
-    """2-s windowed L2 norm of x_A − x_A,m (Figs. 7 and 8)."""
-    return windowed_l2(r["t"], r["theta_a"] - r["ctrl.theta_am"], window)[1]
+    """2-s windowed L2 norm of x_A[k] − x_A,m[k], same sample (Figs. 7 and 8)."""
+    return windowed_l2(r["t"], model_following_error(r["theta_a"], r["ctrl.theta_am"]), window)[1]
+
+
+ESTIMATES = ("j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat")
+
+
+def estimate_bounds(params: dict[str, Any]) -> dict[str, tuple[float, float]]:
+    """The projection box of an MRAC config mapping, per physical estimate.
+
+    μ̂ ≥ 0 is not counted: it is the physical sign of Coulomb friction, and μ̂ = 0
+    is the true value on a friction-free plant, not a sign of drift.
+    """
+    from ..core.config import from_mapping
+    from ..core.controllers import MracConfig
+
+    c = from_mapping(MracConfig, params)
+    return {"j_hat": (c.j_min, c.j_max), "b_hat": (c.b_min, c.b_max), "k_hat": (c.k_min, c.k_max),
+            "mu1_hat": (-np.inf, c.mu_max), "mu2_hat": (-np.inf, c.mu_max)}
+
+
+def adaptation_summary(r: SimResult, window: float = 2.0) -> dict[str, Any]:
+    """An MRAC run's drift report: windowed model-following errors, each estimate's
+    final/min/max and the fraction of samples with any estimate on a projection bound."""
+    w = model_error_windows(r, window)
+    est = {k: r[f"ctrl.{k}"] for k in ESTIMATES}
+    out: dict[str, Any] = {
+        "model_error_windows": w.tolist(),
+        "model_error_window_s": window,
+        "model_error_last_over_first": float(w[-1] / w[0]) if w.size and w[0] > 0 else float("nan"),
+        "estimates": {k: {"final": float(v[-1]), "min": float(v.min()), "max": float(v.max())} for k, v in est.items()},
+        "bound_fraction": bound_fraction(est, estimate_bounds(dict(r.scenario.controller_params))),
+    }
+    return out
 
 
 def is_unstable(r: SimResult) -> bool:
@@ -53,9 +93,9 @@ def is_unstable(r: SimResult) -> bool:
     return bool(not np.all(np.isfinite(u)) or np.max(np.abs(u)) >= r.scenario.plant.torque_limit)
 
 
-def run_fig7(path: Path, progress: Progress | None = None) -> dict[str, Any]:
+def run_fig7(path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None) -> dict[str, Any]:
     """MRAC from wrong initial estimates: windowed error over time and final estimates."""
-    r = next(iter(_run_all(path, progress).values()))
+    r = next(iter(_run_all(path, progress, mrac).values()))
     w = model_error_windows(r)
     true_j = r.scenario.plant.inertia
     return {
@@ -68,9 +108,9 @@ def run_fig7(path: Path, progress: Progress | None = None) -> dict[str, Any]:
     }
 
 
-def run_fig8(path: Path, progress: Progress | None = None) -> dict[str, Any]:
+def run_fig8(path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None) -> dict[str, Any]:
     """DOB vs MRAC for K̂/K = 1..2.5: windowed errors and stability per trial."""
-    runs = _run_all(path, progress)
+    runs = _run_all(path, progress, mrac)
     trials = {}
     for name, r in runs.items():
         w = model_error_windows(r)
@@ -78,17 +118,43 @@ def run_fig8(path: Path, progress: Progress | None = None) -> dict[str, Any]:
     return {"trials": trials, "paper": {"dob_unstable_at": 2.5, "mrac": "bounded, converges to a common behaviour"}, "_results": runs}
 
 
-def dob_critical_ratio(path: Path, ratios: np.ndarray | None = None, progress: Progress | None = None) -> float | None:
-    """Scan K̂/K upward and return the first ratio at which the DOB of ``path``'s base loses stability."""
+def dob_growth_rate(base: Scenario, ratio: float, delay: int | None = None, duration: float = 10.0) -> float:
+    """Growth rate σ [1/s] of the DOB loop of ``base`` with K̂ = ratio·K: the free response
+    to a 0.1 mm initial actuator offset, zero setpoint (see :func:`.metrics.growth_rate`)."""
+    from dataclasses import replace
+
+    sc = _with_controller(base, "dob", {"k_hat": float(ratio * base.plant.stiffness)})
+    sc = replace(sc, setpoint=0.0, initial={"theta_a": 1e-4}, duration=duration,
+                 command_delay=base.command_delay if delay is None else delay)
+    r = simulate(sc)
+    return growth_rate(r["t"], r["theta_a"])
+
+
+def dob_critical_ratio(path: Path, start: float = 1.0, step: float = 0.05, stop: float = 5.0, delay: int | None = None,
+                       progress: Progress | None = None) -> dict[str, float] | None:
+    """Scan K̂/K upward in ``step`` (≤ 0.05) until the DOB's growth rate turns positive.
+
+    Criterion: the free response's exponential growth rate σ (least-squares slope of
+    the log RMS envelope over 0.5-s windows from 1 s to 10 s) crosses zero; no torque
+    limit or time-to-limit enters. Returns the first ratio with σ > 0 (``first_unstable``),
+    the zero crossing interpolated between it and the previous ratio (``critical``) and
+    σ at both; None if σ stays ≤ 0 up to ``stop``.
+    """
+    if not 0 < step <= 0.05:
+        raise ValueError(f"step must be in (0, 0.05], got {step}")
     base = next(iter(load_scenarios(path).values()))
-    k = base.plant.stiffness
-    ratios = np.arange(1.0, 5.01, 0.25) if ratios is None else ratios
-    for ratio in ratios:
-        sc = _with_controller(base, "dob", {"k_hat": float(ratio * k)})
+    prev: tuple[float, float] | None = None
+    for ratio in np.arange(start, stop + step / 2, step):
         if progress:
             progress(f"dob K_hat/K = {ratio:.2f}")
-        if is_unstable(simulate(sc)):
-            return float(ratio)
+        sigma = dob_growth_rate(base, float(ratio), delay)
+        if sigma > 0:
+            if prev is None:
+                return {"critical": float(ratio), "first_unstable": round(float(ratio), 6), "sigma": sigma, "sigma_before": float("nan")}
+            r0, s0 = prev
+            return {"critical": float(r0 + (ratio - r0) * (-s0) / (sigma - s0)), "first_unstable": round(float(ratio), 6),
+                    "sigma": sigma, "sigma_before": s0}
+        prev = (float(ratio), sigma)
     return None
 
 

@@ -168,8 +168,10 @@ class SeaRecorder(Node):
         self._unregistered: dict[str, str] = {}  # subscribed at start, no channel yet: topic -> type
         for topic, (type_name, qos) in self._suite_topics().items():
             self._subscribe(topic, type_name, qos)
+        self._unmatched = set(self._unregistered)  # subscribed at start, no publisher matched yet
         self._discover()
         self.create_timer(float(p("discovery_period").value), self._discover)
+        self._match_timer = self.create_timer(0.05, self._note_matches)
         self.create_timer(float(p("diagnostics_period").value), self._publish_diagnostics)
         self.get_logger().info(f"recording to {self.output}")
 
@@ -202,8 +204,9 @@ class SeaRecorder(Node):
 
     def _suite_topics(self) -> dict[str, tuple[str, QoSProfile]]:
         """The contract's topics of the recorded namespace: ``{topic: (type, subscription QoS)}``."""
-        def qos(reliable: bool) -> QoSProfile:
-            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth, durability=DurabilityPolicy.VOLATILE,
+        def qos(reliable: bool, latched: bool = False) -> QoSProfile:
+            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
                               reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
 
         ns = self._namespace
@@ -216,7 +219,9 @@ class SeaRecorder(Node):
                   # rcl_lifecycle publishes transition_event reliable and volatile
                   contract.qualified("~/transition_event", ns, contract.DRIVER_NODE): ("lifecycle_msgs/msg/TransitionEvent", qos(True)),
                   contract.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", qos(True)),
-                  _ROSOUT: ("rcl_interfaces/msg/Log", qos(True))}
+                  # rcl's rosout publishers are transient local (depth 1000, lifespan 10 s): a recorder that
+                  # matches late still gets the last 10 s of every node's log
+                  _ROSOUT: ("rcl_interfaces/msg/Log", qos(True, latched=True))}
         return {t: v for t, v in topics.items() if self._wanted(t)}
 
     def _discover(self) -> None:
@@ -261,6 +266,19 @@ class SeaRecorder(Node):
                                                      callback_group=self._direct)
         reliable = qos.reliability == ReliabilityPolicy.RELIABLE
         self.get_logger().info(f"recording {topic} ({type_name}, {'reliable' if reliable else 'best effort'})")
+
+    def _note_matches(self) -> None:
+        """Log when a topic subscribed at start first matches a publisher: from then on its messages are
+        recorded (a volatile message published earlier, e.g. a transition, never reaches the recorder)."""
+        for topic in list(self._unmatched):
+            sub = self._subs.get(topic)
+            n = sub.get_publisher_count() if sub is not None else 0
+            if n or sub is None:
+                self._unmatched.discard(topic)
+            if n:
+                self.get_logger().info(f"matched {topic} ({n} publisher{'s' if n > 1 else ''})")
+        if not self._unmatched:
+            self._match_timer.cancel()
 
     def _register_channels(self, topics: set[str]) -> None:
         """Channels of subscribed-at-start topics whose first messages arrived, with the offers known now."""
@@ -385,14 +403,16 @@ class SeaRecorder(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run ``sea_recorder`` until SIGINT/SIGTERM (or a write error), then finish the file."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = SeaRecorder()
-    except (RecordingError, ValueError) as err:
-        print(f"sea_recorder: error: {err}", file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
+    # Handlers first: a signal during the (slow) start-up ends the recording once the node is built.
     with stop_on_signals() as stopping:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = SeaRecorder()
+        except (RecordingError, ValueError) as err:
+            print(f"sea_recorder: error: {err}", file=sys.stderr, flush=True)
+            rclpy.try_shutdown()
+            raise SystemExit(2) from None
+
         def stop_when_failed() -> None:
             if node.failed:
                 stopping.set()
@@ -404,7 +424,6 @@ def main(args: list[str] | None = None) -> None:
     node.destroy_node()
     rclpy.try_shutdown()
     raise SystemExit(status)
-
 
 if __name__ == "__main__":
     main()

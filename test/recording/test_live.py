@@ -259,14 +259,24 @@ def test_replay_start_offset_rate_and_clock(procs, tmp_path, probe):
 
 
 def _trigger(probe, service: str) -> str:
+    """Call an idempotent std_srvs/Trigger service; a call is repeated if its answer does not come.
+
+    wait_for_service only says the server was discovered; its response can still be dropped if the
+    server has not matched the client's response reader yet (seen once on a loaded machine).
+    """
     from std_srvs.srv import Trigger
 
     client = probe.node.create_client(Trigger, service)
     try:
         assert client.wait_for_service(timeout_sec=30.0), f"no {service}"
-        future = client.call_async(Trigger.Request())
-        wait_for(future.done, 30.0, f"the answer of {service}")
-        return future.result().message
+        for _ in range(3):
+            future = client.call_async(Trigger.Request())
+            try:
+                wait_for(future.done, 10.0, f"the answer of {service}")
+                return future.result().message
+            except AssertionError:
+                client.remove_pending_request(future)
+        raise AssertionError(f"three calls of {service} went unanswered")
     finally:
         probe.node.destroy_client(client)
 
@@ -277,7 +287,10 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     ``discovery_period`` is 30 s, so a recorder that only subscribed what its discovery passes find
     (as before) would see the driver's topics long after the run; the suite's topics are subscribed
     at start, and the driver's transitions, its limit fault and the e-stop (in /rosout and
-    /diagnostics) are in the file and in ``sea analyze``'s events.
+    /diagnostics) are in the file and in ``sea analyze``'s events. ``transition_event`` is volatile:
+    a transition published before the driver's publisher matched the recorder is lost, so the
+    transitions are requested once the recorder says it matched (what run_suite.sh must wait for
+    too); the lifecycle state the driver reports in /diagnostics is in the events in any case.
     """
     import json
 
@@ -292,6 +305,8 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     wait_for(lambda: _alive(rec) and "recording to" in rec.output(), 30.0, "the recorder's subscriptions")
     driver = procs("sea_control.nodes.driver", "--ros-args", "-r", "__ns:=/sea", "--params-file",
                    str(config_dir() / "sea_table2_baseline.yaml"))
+    wait_for(lambda: _alive(rec) and "matched /sea/sea_driver/transition_event" in rec.output(), 60.0,
+             "the recorder to match the driver's transition_event")
     lifecycle = "sea_control.nodes.lifecycle_client"
     up = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "60", "configure", "activate")
     assert up.wait(90.0) == 0, up.output() + driver.output()
@@ -305,8 +320,18 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
         probe.node.destroy_subscription(sub)
         probe.node.destroy_publisher(pub)
     assert "emergency stop latched" in _trigger(probe, "/sea/sea_driver/estop")
-    down = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "30", "deactivate")
-    assert down.wait(60.0) == 0, down.output()
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    loop_states: list[str] = []
+    diag = probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: loop_states.extend(
+        s.message for s in m.status if s.name == "sea_driver: loop"), 50)
+    try:
+        down = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "30", "deactivate")
+        assert down.wait(60.0) == 0, down.output()
+        n = len(loop_states)  # the recorder, too, gets a status saying inactive before the driver stops
+        wait_for(lambda: any(m.startswith("inactive") for m in loop_states[n:]), 30.0, "the driver to report inactive")
+    finally:
+        probe.node.destroy_subscription(diag)
     assert driver.stop(signal.SIGINT) == 0, driver.output()
     assert rec.stop(signal.SIGINT) == 0, rec.output()
     assert sea(["analyze", str(out), "--json"]) == 0
@@ -314,6 +339,9 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     transitions = [e["message"] for e in events if e["status"] == "/sea/sea_driver lifecycle"]
     assert transitions == ["unconfigured -> configuring", "configuring -> inactive", "inactive -> activating",
                            "activating -> active", "active -> deactivating", "deactivating -> inactive"], events
+    reported = [e["message"] for e in events if e["status"] == "sea_driver: loop" and e["message"].startswith("lifecycle")]
+    states = [m.split()[-1] for m in reported]  # "lifecycle active" (first seen), "lifecycle active -> inactive"
+    assert "active" in states and states[-1] == "inactive" and "active" in states[:-1], reported
     logged = [(e["level"], e["message"]) for e in events if e["status"] == "sea.sea_driver"]
     assert any(level == "ERROR" and message.startswith("FAULT: ") for level, message in logged), logged
     assert any(level == "WARN" and message.startswith("EMERGENCY STOP") for level, message in logged), logged
