@@ -67,7 +67,9 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
@@ -82,6 +84,7 @@ from sea_control.hardware.errors import BackendError
 from sea_control.hardware.sim_backend import SimBackend
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 
+from .driver_params import WATCHDOG_MAX_S, refusal
 from .process import realtime, run_node
 from .diagnostics import key_values, prefixed, publish_statuses
 from .params import config_values, declare, declare_config, declare_free_form, descriptor, nested_by_prefix
@@ -246,6 +249,7 @@ class SeaDriver(LifecycleNode):
         super().__init__(contract.DRIVER_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
         self._declare_parameters()
         declare_free_form(self, "load")  # the load tree's keys depend on load.type; make_load checks them
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self._plant: SeaPlant | None = None
         self._backend: Backend | None = None
         self._twin: SeaTwin | None = None
@@ -304,11 +308,13 @@ class SeaDriver(LifecycleNode):
                       "virtual bus), 'plant' (core plant directly), 'can' (hardware via can.*)")
         self._declare("rate_hz", 1000.0, "Loop rate [Hz]; read at configure", 1.0, 10000.0)
         self._declare("substeps", 4, "Plant integration substeps per tick (sim backend)", 1, 1000)
-        self._declare("limits.torque", 50.0, "Motor torque clamp |tau_A| <= limit (counted)", 0.0, 1e6)
-        self._declare("limits.deflection", 0.05, "Spring deflection |theta_A - theta_L| beyond which the drive faults", 0.0, 1e6)
-        self._declare("limits.velocity", 2.0, "Actuator/load speed beyond which the drive faults", 0.0, 1e6)
+        self._declare("limits.torque", 50.0, "Motor torque clamp |tau_A| <= limit (counted); tightening applies at once", 0.0, 1e6)
+        self._declare("limits.deflection", 0.05, "Spring deflection |theta_A - theta_L| beyond which the drive faults; "
+                      "tightening applies at once", 0.0, 1e6)
+        self._declare("limits.velocity", 2.0, "Actuator/load speed beyond which the drive faults (below what the drive "
+                      "can report, checked at configure); tightening applies at once", 0.0, 1e6)
         self._declare("watchdog_timeout", 0.02, "Command age [s] (monotonic time since the state it answers was sampled) "
-                      "beyond which torque is zero", 0.0005, 10.0)
+                      "beyond which torque is zero; tightening applies at once", 0.0005, WATCHDOG_MAX_S)
         self._declare("command_source", contract.TORQUE_CONTROLLER_NODE, "The one node allowed to publish motor_command "
                       "(relative to the driver's namespace, or fully qualified); any other publisher on the topic is a "
                       "latched fault (docs/safety.md); read at start")
@@ -324,6 +330,33 @@ class SeaDriver(LifecycleNode):
             self._declare(f"can.encoder.{name}", default, _ENCODER_DESCRIPTIONS[name])
         self._twin_fields = declare_config(self, TwinFaults, "twin")
         self._declare("twin.reply_timeout_s", _TWIN_REPLY_TIMEOUT_S, "Reply timeout of the CAN backend against the twin [s]", 1e-5, 1.0)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Accept a change only where it takes effect (:mod:`.driver_params`); apply tightened bounds at once."""
+        configured = self._thread is not None
+        for p in params:
+            old = self.get_parameter(p.name).value if self.has_parameter(p.name) else None
+            reason = refusal(p.name, old, p.value, configured, BACKENDS)
+            if reason is not None:
+                self.get_logger().warning(f"parameter change refused: {reason}")
+                return SetParametersResult(successful=False, reason=reason)
+        if configured:
+            for p in params:
+                self._apply_bound(p.name, float(p.value))
+        return SetParametersResult(successful=True)
+
+    def _apply_bound(self, name: str, value: float) -> None:
+        """A tightened safety bound, in force from the loop's next tick (each is one attribute store)."""
+        if name == "limits.torque":
+            self._torque_limit = value
+        elif name == "limits.deflection":
+            self._deflection_limit = value
+        elif name == "limits.velocity":
+            self._velocity_limit = value
+        elif name == "watchdog_timeout":
+            self._timeout_ns = int(value * 1e9)
+            self._watchdog_ns = max(self._timeout_ns - (self._period_ns if self._backend_kind != "plant" else 0), 0)
+        self.get_logger().info(f"{name} tightened to {value:g}, in force now")
 
     def _can_config(self, kind: str, stiffness: float, rate: float) -> CanBackendConfig:
         """The CanBackendConfig from can.* (``sim``: virtual channel of this process, twin reply timeout)."""

@@ -16,7 +16,7 @@ from test_driver import Commander, wait_applied
 
 BACKEND = "sea_driver: backend"
 SAFETY = "sea_driver: safety"
-FIXED = {"backend": "sim", "watchdog_timeout": 2.0, "load.type": "fixed", "command_source": "sea_test_probe"}
+FIXED = {"backend": "sim", "watchdog_timeout": 0.5, "load.type": "fixed", "command_source": "sea_test_probe"}
 
 
 def fresh_diag(probe, name: str, predicate, what: str, timeout: float = 10.0) -> dict[str, str]:

@@ -1,6 +1,6 @@
 """The driver alone, commanded by the test: layout, lifecycle, e-stop, limits, malformed commands.
 
-The driver runs on a fixed load with a long watchdog (2 s), so the test can
+The driver runs on a fixed load with a long watchdog (0.5 s, the bound), so the test can
 hold a command by republishing it at 100 Hz with the stamp of the newest state
 (as a controller would) without answering every tick.
 """
@@ -50,7 +50,7 @@ class Commander:
 @pytest.fixture
 def driver(make_suite, probe):
     suite = make_suite("sea_linear_mrac_ipc.yaml", roles=("driver",),
-                       overrides={"driver": {"watchdog_timeout": 2.0, "load.type": "fixed", "limits.torque": TORQUE_LIMIT,
+                       overrides={"driver": {"watchdog_timeout": 0.5, "load.type": "fixed", "limits.torque": TORQUE_LIMIT,
                                              "command_source": "sea_test_probe"}})
     states = probe.record(contract.JOINT_STATES)
     commander = Commander(probe, states)
@@ -112,9 +112,9 @@ def test_invalid_backend_config_is_refused_and_recoverable(driver, probe) -> Non
     assert not result.successful and "range" in result.reason, result.reason
     assert probe.lifecycle("deactivate") and probe.lifecycle("cleanup")
     [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "canbus"})
-    assert result.successful, result.reason
-    assert not probe.lifecycle("configure"), "configure with an unknown backend must fail"
-    assert probe.lifecycle_state() == "unconfigured"
+    assert not result.successful and "not one of sim, plant, can" in result.reason, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"load.motion.amplitude": float("nan")})
+    assert not result.successful and "finite" in result.reason, result.reason
     [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "sim"})
     assert result.successful, result.reason
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
@@ -141,7 +141,7 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     commander.tau = 1.0
     wait_applied(states, 1.0, "valid command applied")
     before = int(probe.diag("sea_driver: commands", after=time.monotonic())["invalid"])
-    commander.tau = None  # the last valid command stays in force (watchdog 2 s)
+    commander.tau = None  # the last valid command stays in force until the watchdog (0.5 s) zeroes it
     stamp = states.latest().header.stamp
     bad = []
     for value in (math.nan, math.inf, -math.inf):
@@ -164,7 +164,7 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     assert int(diag["invalid"]) == before + len(bad)
     assert diag["last_invalid_reason"] and diag["level"] == 1
     seen = [m.effort[0] for m in states.since(start)]
-    assert seen and all(v == 1.0 for v in seen), "an invalid command reached the motor"
+    assert seen and all(v in (1.0, 0.0) for v in seen), "an invalid command reached the motor (1 N valid, 0 the watchdog)"
 
 
 def clear_fault_and_resume(probe, states, commander) -> None:
@@ -202,3 +202,30 @@ def test_deflection_fault_on_a_slow_ramp(driver, probe) -> None:
     assert "deflection" in safety["fault"] and safety["level"] == 2, safety
     wait_applied(states, 0.0, "fault to zero the torque")
     clear_fault_and_resume(probe, states, commander)
+
+
+def test_safety_bounds_tighten_live_and_refuse_to_loosen_while_configured(driver, probe) -> None:
+    """``ros2 param set`` never reports a success that changes nothing (issue 8, item 3)."""
+    _, states, commander = driver
+    commander.tau = 5.0
+    wait_applied(states, 5.0, "5 N applied under the 60 N limit")
+    [result] = probe.set_params(contract.DRIVER_NODE, {"limits.torque": 3.0})
+    assert result.successful, result.reason
+    wait_applied(states, 3.0, "the tightened 3 N clamp in force at once")
+    [result] = probe.set_params(contract.DRIVER_NODE, {"limits.torque": 80.0})
+    assert not result.successful and "loosening a safety bound" in result.reason, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"rate_hz": 500.0})
+    assert not result.successful and "read at configure" in result.reason, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"watchdog_timeout": 10.0})  # beyond the 0.5 s bound
+    assert not result.successful, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"command_source": "someone_else"})
+    assert not result.successful and "read at start" in result.reason, result.reason
+    assert probe.get_params(contract.DRIVER_NODE, ["limits.torque", "rate_hz"]) == {"limits.torque": 3.0, "rate_hz": 1000.0}
+    # Unconfigured, the same changes are taken and checked again at configure.
+    commander.tau = None
+    assert probe.lifecycle("deactivate") and probe.lifecycle("cleanup")
+    results = probe.set_params(contract.DRIVER_NODE, {"limits.torque": TORQUE_LIMIT, "rate_hz": 1000.0})
+    assert all(r.successful for r in results), [r.reason for r in results]
+    assert probe.lifecycle("configure") and probe.lifecycle("activate")
+    commander.tau = 5.0
+    wait_applied(states, 5.0, "5 N applied again under the restored limit")

@@ -23,8 +23,8 @@ from sea_node_harness import Suite, wait_for
 
 PROBE = "sea_test_probe"
 DRIVER = f"{contract.NAMESPACE}/{contract.DRIVER_NODE}"
-HOLD = {"watchdog_timeout": 2.0, "load.type": "fixed", "command_source": PROBE}
-"""Commands stay in force 2 s, so the test's 100 Hz commander holds a torque without answering every tick."""
+HOLD = {"watchdog_timeout": 0.5, "load.type": "fixed", "command_source": PROBE}
+"""Commands stay in force 0.5 s (the bound), so the test's 100 Hz commander holds a torque without answering every tick."""
 
 
 class Commander:
@@ -243,8 +243,8 @@ def test_an_older_command_never_replaces_a_newer_one(make_suite, probe, recorded
     holds(states, 2.0, "the current command applied")
     start = time.monotonic()
     for _ in range(20):
-        recent = states.since(time.monotonic() - 0.5)
-        old = recent[len(recent) // 2].header.stamp  # a state ~0.25 s old: within the 2 s watchdog
+        recent = states.since(time.monotonic() - 0.2)
+        old = recent[len(recent) // 2].header.stamp  # a state ~0.1 s old: within the 0.5 s watchdog
         commander.publish(contract.command_to_msg(9.0, old))
         time.sleep(0.03)
     # Keep-last-1: an old command arriving in the tick of a periodic one is overwritten, so not all 20 count.
@@ -284,7 +284,7 @@ def test_configure_refuses_a_velocity_limit_the_drive_cannot_report(make_suite, 
 def test_a_process_wide_node_remap_does_not_rename_the_command_helper(make_suite, probe, recorded, name: str) -> None:
     suite = make_suite(roles=(), overrides={"driver": HOLD})
     # The suite's params files address /**/sea_driver: a driver renamed otherwise gets the test's values here.
-    driver_with_args(suite, "-r", f"__node:={name}", "-p", f"command_source:={PROBE}", "-p", "watchdog_timeout:=2.0")
+    driver_with_args(suite, "-r", f"__node:={name}", "-p", f"command_source:={PROBE}", "-p", "watchdog_timeout:=0.5")
 
     def graph() -> list[str]:
         return [n for n, ns in probe.node.get_node_names_and_namespaces() if ns == contract.NAMESPACE]
