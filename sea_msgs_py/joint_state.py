@@ -6,7 +6,8 @@
 field       content
 ==========  ==========================================================
 stamp       sample time (system clock) of the measurement
-name        ``["actuator", "load"]``
+name        ``["actuator", "load"]``, each after the node's ``joint_prefix``
+            (e.g. ``left_actuator``), so several SEAs can share one graph
 position    ``[θA, θL]``   [rad or m]
 velocity    ``[θ̇A, θ̇L]``  [rad/s or m/s]
 effort      ``[τA applied, K(θA − θL)]``  [N·m or N]: the motor torque the
@@ -15,7 +16,7 @@ effort      ``[τA applied, K(θA − θL)]``  [N·m or N]: the motor torque the
 ==========  ==========================================================
 
 ``motor_command`` (sensor_msgs/JointState, torque controller -> driver):
-``name = ["actuator"]``, ``effort = [τA]``, ``position`` and ``velocity``
+``name = ["actuator"]`` (with the prefix), ``effort = [τA]``, ``position`` and ``velocity``
 empty; ``stamp`` copied from the ``joint_states`` sample it answers, so the
 driver measures sample->apply latency and ages the command by it.
 
@@ -37,6 +38,7 @@ from sea_control.core.types import SeaState
 __all__ = [
     "STATE_JOINTS",
     "COMMAND_JOINTS",
+    "joint_names",
     "InvalidMessage",
     "stamp_to_ns",
     "ns_to_stamp",
@@ -49,6 +51,13 @@ __all__ = [
 
 STATE_JOINTS: tuple[str, str] = ("actuator", "load")
 COMMAND_JOINTS: tuple[str] = ("actuator",)
+
+
+def joint_names(prefix: str = "") -> tuple[str, str]:
+    """``(actuator, load)`` joint names under ``prefix``; ``""`` gives :data:`STATE_JOINTS`."""
+    if prefix and not prefix.replace("_", "").isalnum():
+        raise ValueError(f"joint prefix {prefix!r}: letters, digits and '_' only")
+    return (f"{prefix}{STATE_JOINTS[0]}", f"{prefix}{STATE_JOINTS[1]}")
 
 
 class InvalidMessage(ValueError):
@@ -74,7 +83,8 @@ def check_finite(values: Sequence[float], what: str) -> None:
             raise InvalidMessage(f"{what}[{i}] is {v!r}, must be finite")
 
 
-def state_to_msg(state: SeaState, stamp_ns: int, msg: JointState | None = None) -> JointState:
+def state_to_msg(state: SeaState, stamp_ns: int, msg: JointState | None = None,
+                 names: tuple[str, str] = STATE_JOINTS) -> JointState:
     """Fill a ``joint_states`` message from a :class:`SeaState`.
 
     ``stamp_ns`` is the sample time on the system clock; pass the previous
@@ -82,7 +92,7 @@ def state_to_msg(state: SeaState, stamp_ns: int, msg: JointState | None = None) 
     """
     if msg is None:
         msg = JointState()
-        msg.name = list(STATE_JOINTS)
+        msg.name = list(names)
     ns_to_stamp(stamp_ns, msg.header.stamp)
     msg.position = [state.theta_a, state.theta_l]
     msg.velocity = [state.omega_a, state.omega_l]
@@ -90,7 +100,7 @@ def state_to_msg(state: SeaState, stamp_ns: int, msg: JointState | None = None) 
     return msg
 
 
-def msg_to_state(msg: JointState) -> SeaState:
+def msg_to_state(msg: JointState, names: tuple[str, str] = STATE_JOINTS) -> SeaState:
     """Check a ``joint_states`` message and convert it; ``t`` is the stamp in seconds.
 
     Raises
@@ -98,8 +108,8 @@ def msg_to_state(msg: JointState) -> SeaState:
     InvalidMessage
         Wrong joint names or order, arrays of the wrong length, NaN/inf.
     """
-    if tuple(msg.name) != STATE_JOINTS:
-        raise InvalidMessage(f"name must be {list(STATE_JOINTS)}, got {list(msg.name)}")
+    if tuple(msg.name) != names:
+        raise InvalidMessage(f"name must be {list(names)}, got {list(msg.name)}")
     for field in ("position", "velocity", "effort"):
         values = getattr(msg, field)
         if len(values) != 2:
@@ -110,17 +120,17 @@ def msg_to_state(msg: JointState) -> SeaState:
     return SeaState(t, p[0], v[0], p[1], v[1], e[0], e[1])
 
 
-def command_to_msg(tau_a: float, stamp: Time, msg: JointState | None = None) -> JointState:
-    """Build a ``motor_command`` answering the state stamped ``stamp``."""
+def command_to_msg(tau_a: float, stamp: Time, msg: JointState | None = None, name: str = COMMAND_JOINTS[0]) -> JointState:
+    """Build a ``motor_command`` answering the state stamped ``stamp`` (``name``: the actuator joint)."""
     if msg is None:
         msg = JointState()
-        msg.name = list(COMMAND_JOINTS)
+        msg.name = [name]
     msg.header.stamp = stamp
     msg.effort = [tau_a]
     return msg
 
 
-def msg_to_command(msg: JointState) -> tuple[float, int]:
+def msg_to_command(msg: JointState, name: str = COMMAND_JOINTS[0]) -> tuple[float, int]:
     """Check a ``motor_command`` and return ``(τA, stamp_ns)``.
 
     Raises
@@ -129,8 +139,8 @@ def msg_to_command(msg: JointState) -> tuple[float, int]:
         Name not ``["actuator"]``, effort not exactly one value, position or
         velocity given, a NaN/inf value.
     """
-    if tuple(msg.name) != COMMAND_JOINTS:
-        raise InvalidMessage(f"name must be {list(COMMAND_JOINTS)}, got {list(msg.name)}")
+    if tuple(msg.name) != (name,):
+        raise InvalidMessage(f"name must be {[name]}, got {list(msg.name)}")
     if len(msg.effort) != 1:
         raise InvalidMessage(f"effort must have exactly 1 entry, got {len(msg.effort)}")
     if len(msg.position) or len(msg.velocity):

@@ -87,7 +87,7 @@ from sea_control.hardware.twin import SeaTwin, TwinFaults
 from .driver_params import WATCHDOG_MAX_S, refusal
 from .process import realtime, run_node
 from .diagnostics import key_values, prefixed, publish_statuses
-from .params import config_values, declare, declare_config, declare_free_form, descriptor, nested_by_prefix
+from .params import config_values, declare, declare_config, declare_free_form, descriptor, joint_names, nested_by_prefix
 from .stats import Histogram
 
 __all__ = ["SeaDriver", "DriverStats", "BACKENDS", "main"]
@@ -249,11 +249,13 @@ class SeaDriver(LifecycleNode):
         super().__init__(contract.DRIVER_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
         self._declare_parameters()
         declare_free_form(self, "load")  # the load tree's keys depend on load.type; make_load checks them
+        self._joints = joint_names(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._plant: SeaPlant | None = None
         self._backend: Backend | None = None
         self._twin: SeaTwin | None = None
         self._backend_kind = "none"
+        self._hardware_id = f"{self.get_fully_qualified_name()} (no backend)"
         self._backend_fault: BackendError | None = None
         self._health: Health = {}
         self._thread: threading.Thread | None = None
@@ -358,6 +360,14 @@ class SeaDriver(LifecycleNode):
             self._watchdog_ns = max(self._timeout_ns - (self._period_ns if self._backend_kind != "plant" else 0), 0)
         self.get_logger().info(f"{name} tightened to {value:g}, in force now")
 
+    def _device_id(self, kind: str, backend: Backend) -> str:
+        """``hardware_id`` of the diagnostics: this device, distinct for every SEA on the graph."""
+        if isinstance(backend, CanBackend):
+            c = backend.config
+            bus = "twin" if kind == "sim" else f"{c.interface}:{c.channel}"
+            return f"{bus} MIT {c.mit_model} id {c.motor_id}, CiA 406 node {c.encoder.node_id} ({self.get_fully_qualified_name()})"
+        return f"plant ({self.get_fully_qualified_name()})"
+
     def _can_config(self, kind: str, stiffness: float, rate: float) -> CanBackendConfig:
         """The CanBackendConfig from can.* (``sim``: virtual channel of this process, twin reply timeout)."""
         values = config_values(self, "can", self._can_fields)
@@ -404,6 +414,7 @@ class SeaDriver(LifecycleNode):
             self.get_logger().error(f"configure refused: {err}")
             return TransitionCallbackReturn.FAILURE
         self._backend_kind = kind
+        self._hardware_id = self._device_id(kind, backend)
         self._twin = twin
         try:
             backend.open()
@@ -641,7 +652,7 @@ class SeaDriver(LifecycleNode):
         unset) only traces the latency: the age is monotonic (:class:`StateTimes`).
         """
         try:
-            tau, stamp_ns = contract.msg_to_command(msg)
+            tau, stamp_ns = contract.msg_to_command(msg, self._joints[0])
         except contract.InvalidMessage as err:
             self._stats.invalid += 1
             self._last_invalid = str(err)
@@ -807,7 +818,7 @@ class SeaDriver(LifecycleNode):
         self._last_tau = tau
         self._last_state = state
         stamp = now  # the sampling instant: the CAN backend's SYNC goes out at the start of exchange()
-        self._msg = contract.state_to_msg(state, stamp, self._msg)
+        self._msg = contract.state_to_msg(state, stamp, self._msg, self._joints)
         self._state_times.add(stamp, mono)
         self._state_pub.publish(self._msg)
         self._previous_stamp = stamp
@@ -833,7 +844,7 @@ class SeaDriver(LifecycleNode):
         lifecycle = "active" if self._active else ("inactive" if self._backend is not None else "unconfigured")
         elapsed = (st.last_tick_ns - st.started_ns) / 1e9 if st.started_ns and st.last_tick_ns else 0.0
         rate = (st.ticks - 1) / elapsed if elapsed > 0 and st.ticks > 1 else 0.0
-        loop = DiagnosticStatus(name="sea_driver: loop", hardware_id=self._backend_kind)
+        loop = DiagnosticStatus(name="sea_driver: loop", hardware_id=self._hardware_id)
         loop.values = key_values(
             lifecycle=lifecycle,
             ticks=st.ticks,
@@ -847,7 +858,7 @@ class SeaDriver(LifecycleNode):
         )
         loop.level, loop.message = (DiagnosticStatus.OK, f"{lifecycle}, {rate:.1f} Hz") if st.overruns == 0 else (
             DiagnosticStatus.WARN, f"{lifecycle}, {rate:.1f} Hz, {st.overruns} overruns")
-        cmd = DiagnosticStatus(name="sea_driver: commands", hardware_id=self._backend_kind)
+        cmd = DiagnosticStatus(name="sea_driver: commands", hardware_id=self._hardware_id)
         answered = st.on_time / st.active_ticks if st.active_ticks else float("nan")
         cmd.values = key_values(
             active_ticks=st.active_ticks,
@@ -882,7 +893,7 @@ class SeaDriver(LifecycleNode):
             cmd.level, cmd.message = DiagnosticStatus.WARN, f"{st.invalid} invalid commands rejected (last: {self._last_invalid})"
         else:
             cmd.level, cmd.message = DiagnosticStatus.OK, "commands fresh" if self._active else "not active: zero torque"
-        safety = DiagnosticStatus(name="sea_driver: safety", hardware_id=self._backend_kind)
+        safety = DiagnosticStatus(name="sea_driver: safety", hardware_id=self._hardware_id)
         safety.values = key_values(estop=self._estop, fault=self._fault or "", torque_limit=getattr(self, "_torque_limit", float("nan")))
         if self._fault:
             safety.level, safety.message = DiagnosticStatus.ERROR, f"FAULT: {self._fault}: zero torque"
@@ -896,7 +907,7 @@ class SeaDriver(LifecycleNode):
         health = self._health
         if self._twin is not None:  # the simulated devices' share of this process's CPU
             health = {**health, "twin_cpu_s": round(self._twin.cpu_seconds, 3), "twin_can_timeouts": self._twin.counts["can_timeouts"]}
-        hw = DiagnosticStatus(name="sea_driver: backend", hardware_id=self._backend_kind)
+        hw = DiagnosticStatus(name="sea_driver: backend", hardware_id=self._hardware_id)
         drive_timeout = self._drive_timeout
         hw.values = key_values(kind=self._backend_kind, drive_can_timeout_s=drive_timeout, **health)
         status = str(health.get("status", "ok"))

@@ -9,7 +9,7 @@ actuator. So (docs/safety.md, "Parameters"):
   driver is configured (clean up first, so configure checks it again, e.g.
   the speed limit against what the drive can report).
 - parameters read at start (``command_source``, ``diagnostics_period``,
-  ``realtime.executor_priority``) are refused once the node runs;
+  ``realtime.executor_priority``, ``joint_prefix``) are refused once the node runs;
 - every other parameter is read at configure: accepted while
   *unconfigured*, refused with that reason once configured.
 - a non-finite number is refused everywhere, and ``backend`` must name one.
@@ -23,7 +23,7 @@ from typing import Any
 __all__ = ["SAFETY_BOUNDS", "READ_AT_START", "WATCHDOG_MAX_S", "refusal"]
 
 SAFETY_BOUNDS = ("limits.torque", "limits.deflection", "limits.velocity", "watchdog_timeout")
-READ_AT_START = ("command_source", "diagnostics_period", "realtime.executor_priority")
+READ_AT_START = ("command_source", "diagnostics_period", "realtime.executor_priority", "joint_prefix")
 WATCHDOG_MAX_S = 0.5
 """Upper bound of ``watchdog_timeout``: the longest a frozen controller's last torque can stay applied."""
 

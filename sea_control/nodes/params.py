@@ -17,9 +17,10 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+import sea_msgs_py as contract
 from sea_control.core.errors import ConfigError
 
-__all__ = ["declare", "declare_config", "declare_free_form", "check_overrides", "config_values", "nested_by_prefix",
+__all__ = ["declare", "declare_config", "declare_free_form", "check_overrides", "joint_names", "config_values", "nested_by_prefix",
            "descriptor"]
 
 # Parameters every rclpy node may be given without declaring them itself.
@@ -92,6 +93,19 @@ def nested_by_prefix(node: Node, prefix: str) -> dict[str, Any] | None:
             d = d.setdefault(part, {})
         d[parts[-1]] = p.value
     return out
+
+
+def joint_names(node: Node) -> tuple[str, str]:
+    """The node's ``(actuator, load)`` joint names from its ``joint_prefix`` parameter (declared as read at start)."""
+    if not node.has_parameter("joint_prefix"):
+        node.declare_parameter("joint_prefix", "", ParameterDescriptor(
+            description="Prefix of the joint names (e.g. 'left_': left_actuator, left_load), so several SEAs share a "
+                        "graph; the same on the three nodes of one SEA; read at start", read_only=True))
+    prefix = str(node.get_parameter("joint_prefix").value)
+    try:
+        return contract.joint_names(prefix)
+    except ValueError as err:
+        raise ConfigError("joint_prefix", str(err)) from None
 
 
 def _overrides(node: Node) -> dict[str, Parameter]:

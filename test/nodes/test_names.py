@@ -21,3 +21,31 @@ def test_nodes_default_to_the_sea_namespace_and_follow_a_remap(probe, ros_env, t
         assert (name, "/") not in probe.node.get_node_names_and_namespaces()
     finally:
         assert proc.stop(signal.SIGTERM) == 0, proc.output()
+
+
+def test_a_joint_prefix_names_the_joints_and_diagnostics_name_the_device(make_suite, probe) -> None:
+    """Issue 8, item 13: a joint-name prefix per SEA, and a per-device hardware_id in diagnostics."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    import sea_msgs_py as contract
+
+    suite = make_suite(roles=("driver",), activate=False, overrides={"driver": {"joint_prefix": "left_"}})
+    seen: list[JointState] = []
+    ids: set[str] = set()
+    sub = probe.node.create_subscription(JointState, "/sea/joint_states", seen.append, contract.STATE_QOS)
+    diag = probe.node.create_subscription(DiagnosticArray, "/diagnostics",
+                                          lambda m: ids.update(s.hardware_id for s in m.status if s.name.startswith("sea_driver")),
+                                          contract.DIAGNOSTICS_QOS)
+    try:
+        assert probe.lifecycle("configure")
+        wait_for(lambda: len(seen) >= 10, 30.0, "10 joint_states")
+        assert list(seen[-1].name) == ["left_actuator", "left_load"]
+        wait_for(lambda: any("twin" in i for i in ids), 10.0, "the configured device's hardware_id")
+        device = next(i for i in ids if "twin" in i)
+        assert "MIT" in device and "CiA 406" in device and "/sea/sea_driver" in device, device
+    finally:
+        probe.node.destroy_subscription(sub)
+        probe.node.destroy_subscription(diag)
+    assert suite.processes["driver"].alive()
+    assert contract.msg_to_state(seen[-1], contract.joint_names("left_"))  # the prefixed layout converts
