@@ -60,6 +60,7 @@
     state_timeout: 0.02
     setpoint_timeout: 0.1
     setpoint_limit: 40.0
+    setpoint_rate_limit: 500.0  # N/s (N m/s): any step inside setpoint_limit stays off limits.torque (docs/controller_safety.md)
     dob:
       j_hat: 0.5
       b_hat: 10.0

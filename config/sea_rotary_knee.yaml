@@ -69,6 +69,7 @@
     state_timeout: 0.02
     setpoint_timeout: 0.1
     setpoint_limit: 40.0
+    setpoint_rate_limit: 500.0  # N/s (N m/s): any step inside setpoint_limit stays off limits.torque (docs/controller_safety.md)
     mrac:
       spring_stiffness: 200.0
       omega_n: 62.83185307179586

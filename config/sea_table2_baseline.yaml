@@ -65,6 +65,7 @@
     state_timeout: 0.02
     setpoint_timeout: 0.1
     setpoint_limit: 40.0
+    setpoint_rate_limit: 500.0  # N/s (N m/s): any step inside setpoint_limit stays off limits.torque (docs/controller_safety.md)
     pi:
       kp_torque: 0.06
       ki_torque: 0.4

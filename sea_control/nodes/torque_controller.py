@@ -33,6 +33,11 @@ Stale and bad inputs, defined safe outputs:
   (zero interaction torque: the SEA follows the load), reported as WARN.
 - setpoint NaN/inf: rejected, counted, the previous one is kept; beyond
   ``setpoint_limit``: clamped and counted.
+- setpoint steps (and the drop to 0 of a stale one): τL,d is ramped at
+  ``setpoint_rate_limit`` (:class:`~sea_control.core.setpoint.SlewLimiter`,
+  counted as ``rate_limited_samples``), so a step inside ``setpoint_limit``
+  stays off the driver's torque clamp; after a hold or a gap the ramp starts
+  from the measured spring torque. Sizing: ``docs/controller_safety.md``.
 - the driver applying a torque of its own (zero while inactive, e-stopped, after
   its watchdog or a fault; the clamped value at ``limits.torque``): recognised
   because the applied torque in ``effort[0]`` matches none of the last 8
@@ -61,6 +66,7 @@ from std_msgs.msg import Float64
 import sea_msgs_py as contract
 from sea_control.core.controllers import CONTROLLER_CONFIGS, SubstitutionDetector, TorqueController, make_controller
 from sea_control.core.errors import ConfigError
+from sea_control.core.setpoint import SlewLimiter
 
 from .diagnostics import publish_statuses, status
 from .params import config_values, declare, declare_config, descriptor
@@ -82,11 +88,14 @@ class SeaTorqueController(Node):
         declare(self, "state_timeout", 0.02, descriptor("A gap between states longer than this [s] (set it to the driver's watchdog_timeout) re-aligns the controller to the measured state and the applied torque", 1e-4, 10.0))
         declare(self, "setpoint_timeout", 0.1, descriptor("A setpoint older than this [s] is replaced by 0 (zero interaction torque); 0 disables", 0.0, 3600.0))
         declare(self, "setpoint_limit", 40.0, descriptor("Clamp on |tau_L,d| [N or N m] (counted)", 0.0, 1e6))
+        declare(self, "setpoint_rate_limit", 500.0, descriptor(
+            "Slew limit on tau_L,d [N/s or N m/s]: a setpoint step is ramped at this rate (docs/controller_safety.md sizes it)", 1.0, 1e9))
         declare(self, "internals_decimation", 10, descriptor("Publish controller_state every n-th sample", 1, 100000, int))
         self._fields = {name: declare_config(self, cls, name) for name, cls in CONTROLLER_CONFIGS.items()}
         self._dt = float(self.get_parameter("dt").value)
         self._dt_ns = int(round(self._dt * 1e9))
-        self._cache({n: self.get_parameter(n).value for n in ("state_timeout", "setpoint_timeout", "setpoint_limit", "internals_decimation")})
+        self._slew = SlewLimiter(float(self.get_parameter("setpoint_rate_limit").value))
+        self._cache({n: self.get_parameter(n).value for n in ("state_timeout", "setpoint_timeout", "setpoint_limit", "setpoint_rate_limit", "internals_decimation")})
         name = self.get_parameter("controller").value
         self._controller: TorqueController = make_controller(name, self._gains(name), self._dt)
         self._name = name
@@ -96,7 +105,7 @@ class SeaTorqueController(Node):
         self._last_stamp_ns: int | None = None
         self._count = {"states": 0, "commands": 0, "invalid_states": 0, "invalid_setpoints": 0,
                        "clamped_setpoints": 0, "state_gaps": 0, "missed_states": 0, "stale_setpoint_samples": 0,
-                       "switches": 0, "rejected_changes": 0, "held_samples": 0}
+                       "switches": 0, "rejected_changes": 0, "held_samples": 0, "rate_limited_samples": 0}
         self._applied = SubstitutionDetector()
         self._held_stamp_ns = -(1 << 62)  # stamp of the last held sample
         self._last_reason = {"state": "", "setpoint": "", "parameter": ""}
@@ -122,6 +131,8 @@ class SeaTorqueController(Node):
             self._setpoint_timeout = float(values["setpoint_timeout"])
         if "setpoint_limit" in values:
             self._setpoint_limit = float(values["setpoint_limit"])
+        if "setpoint_rate_limit" in values:
+            self._slew.rate = float(values["setpoint_rate_limit"])
         if "internals_decimation" in values:
             self._decimation = int(values["internals_decimation"])
 
@@ -229,11 +240,16 @@ class SeaTorqueController(Node):
             self._held_stamp_ns = stamp_ns
             self._count["held_samples"] += 1
             missed = 0
-        tau_ld = self._current_setpoint()
+        if held or gap:  # resume: tau_L,d ramps from the spring torque actually there
+            self._slew.reset(state.tau_l)
+        target = self._current_setpoint()
         if missed:
             self._count["missed_states"] += missed
             for _ in range(missed):
-                controller.step(state, tau_ld)
+                controller.step(state, self._slew.update(target, self._dt))
+        tau_ld = self._slew.update(target, self._dt)
+        if self._slew.limited:
+            self._count["rate_limited_samples"] += 1
         tau = controller.step(state, tau_ld)
         if not math.isfinite(tau):
             self._last_reason["state"] = f"controller produced {tau!r}; not sent, controller re-aligned"

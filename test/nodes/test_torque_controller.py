@@ -282,3 +282,29 @@ def test_state_with_missing_joints_is_rejected(mrac, probe) -> None:
     wait_tracking(states, 5.0, 0.5, timeout=5.0)
 
 
+
+
+@pytest.mark.parametrize("config", ["sea_linear_dob.yaml", "sea_linear_pi.yaml"])
+def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe, config) -> None:
+    """0 -> +setpoint_limit -> -setpoint_limit, published as steps: the controller ramps tau_L,d at
+    setpoint_rate_limit, so the driver clamps no command and nothing faults. Without the rate
+    limit the +40 N step alone gave ~375 N of PI command (19 ticks at the 60 N clamp, offline)."""
+    make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}})
+    internals = probe.record(contract.CONTROLLER_STATE)
+    source = SetpointSource(probe, 0.0)
+    limit = float(probe.get_params(NODE, ["setpoint_limit"])["setpoint_limit"])
+    try:
+        wait_tracking(internals, 0.0, 0.3)
+        before = probe.diag("sea_driver: commands", after=time.monotonic())
+        for target in (limit, -limit):
+            source.value = target
+            wait_tracking(internals, target, 0.05 * limit)
+        after = probe.diag("sea_driver: commands", after=time.monotonic())
+        safety = probe.diag("sea_driver: safety", after=time.monotonic())
+        diag = probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic())
+    finally:
+        source.close()
+        internals.close()
+    assert int(after["clamped"]) == int(before["clamped"]), f"driver clamped {int(after['clamped']) - int(before['clamped'])} commands"
+    assert safety["level"] == 0 and safety["fault"] == "", safety
+    assert int(diag["rate_limited_samples"]) > 100, diag  # the ramps took > 0.1 s at 500 N/s
