@@ -23,6 +23,17 @@ continuous and decays onto the new law.
 
 Stale and bad inputs, defined safe outputs:
 
+- strangers: ``joint_states`` are used only while every publisher on the topic
+  is the node named ``state_source`` (the driver), ``torque_setpoint`` only
+  while every publisher is ``setpoint_source`` (the impedance node; ``ros2
+  param set`` it to the ``-n`` name of ``ros2 topic pub`` to take over).
+  rclpy cannot attribute a sample to its publisher, so while a stranger
+  publishes all samples are dropped: no command (the driver's watchdog zeroes
+  the torque), or τL,d = 0 (ramped). Reported as ERROR naming the node
+  (:class:`~sea_control.nodes.sources.SourceGuard`).
+- a state whose stamp is not newer than the previous one's: dropped, counted.
+- no accepted state for ``STATES_STALE_AFTER`` (driver stopped or dead): ERROR.
+
 - invalid state (wrong joints, wrong lengths, NaN/inf): rejected and counted;
   no command is sent, so the driver's watchdog zeroes the torque.
 - no state for longer than ``state_timeout`` (a gap in the stamps): no command
@@ -71,8 +82,12 @@ from sea_control.core.setpoint import SlewLimiter
 from .diagnostics import publish_statuses, status
 from .params import config_values, declare, declare_config, descriptor
 from .process import run_node
+from .sources import SourceGuard
 
 __all__ = ["SeaTorqueController", "main"]
+
+#: No accepted joint_states for this long [s] is reported as an ERROR (driver stopped or dead).
+STATES_STALE_AFTER = 0.2
 
 
 class SeaTorqueController(Node):
@@ -90,6 +105,10 @@ class SeaTorqueController(Node):
         declare(self, "setpoint_limit", 40.0, descriptor("Clamp on |tau_L,d| [N or N m] (counted)", 0.0, 1e6))
         declare(self, "setpoint_rate_limit", 500.0, descriptor(
             "Slew limit on tau_L,d [N/s or N m/s]: a setpoint step is ramped at this rate (docs/controller_safety.md sizes it)", 1.0, 1e9))
+        declare(self, "state_source", contract.DRIVER_NODE, ParameterDescriptor(
+            description="Node name whose joint_states are accepted; while any other node publishes joint_states, no sample is used (no command: the driver's watchdog zeroes the torque)"))
+        declare(self, "setpoint_source", contract.IMPEDANCE_NODE, ParameterDescriptor(
+            description="Node name whose torque_setpoint is accepted (e.g. the -n name of ros2 topic pub); while any other node publishes on it, tau_L,d = 0"))
         declare(self, "internals_decimation", 10, descriptor("Publish controller_state every n-th sample", 1, 100000, int))
         self._fields = {name: declare_config(self, cls, name) for name, cls in CONTROLLER_CONFIGS.items()}
         self._dt = float(self.get_parameter("dt").value)
@@ -105,19 +124,25 @@ class SeaTorqueController(Node):
         self._last_stamp_ns: int | None = None
         self._count = {"states": 0, "commands": 0, "invalid_states": 0, "invalid_setpoints": 0,
                        "clamped_setpoints": 0, "state_gaps": 0, "missed_states": 0, "stale_setpoint_samples": 0,
-                       "switches": 0, "rejected_changes": 0, "held_samples": 0, "rate_limited_samples": 0}
+                       "switches": 0, "rejected_changes": 0, "held_samples": 0, "rate_limited_samples": 0,
+                       "dropped_states": 0, "dropped_setpoints": 0, "out_of_order_states": 0}
         self._applied = SubstitutionDetector()
         self._held_stamp_ns = -(1 << 62)  # stamp of the last held sample
         self._last_reason = {"state": "", "setpoint": "", "parameter": ""}
         self._setpoint_stale = True
         self._command_msg: JointState | None = None
         self._internals_msg: JointState | None = None
+        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value)
+        self._setpoint_guard = SourceGuard(self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value)
+        self._last_state_arrival: float | None = None
+        self._reported: dict[str, int] = {}  # counts at the previous diagnostics
         self._cmd_pub = self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
         self._internals_pub = self.create_publisher(JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
         self.create_subscription(Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS)
         self.create_timer(0.5, self._publish_diagnostics)
+        self.create_timer(0.05, self._refresh_sources)
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f"controller {name} ready")
         gc.collect()
@@ -135,6 +160,10 @@ class SeaTorqueController(Node):
             self._slew.rate = float(values["setpoint_rate_limit"])
         if "internals_decimation" in values:
             self._decimation = int(values["internals_decimation"])
+        if "state_source" in values and hasattr(self, "_state_guard"):
+            self._state_guard.set_accepted(str(values["state_source"]))
+        if "setpoint_source" in values and hasattr(self, "_setpoint_guard"):
+            self._setpoint_guard.set_accepted(str(values["setpoint_source"]))
 
     def _gains(self, name: str, changes: dict[str, Any] | None = None) -> dict[str, Any]:
         return config_values(self, name, self._fields[name], changes)
@@ -181,7 +210,15 @@ class SeaTorqueController(Node):
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ inputs
+    def _refresh_sources(self) -> None:
+        """Reread the input topics' publishers (a stranger replacing a dead source keeps the count)."""
+        self._state_guard.refresh()
+        self._setpoint_guard.refresh()
+
     def _on_setpoint(self, msg: Float64) -> None:
+        if not self._setpoint_guard.accept():  # a second source: no sample can be attributed
+            self._count["dropped_setpoints"] += 1
+            return
         value = msg.data
         if not math.isfinite(value):
             self._count["invalid_setpoints"] += 1
@@ -198,7 +235,7 @@ class SeaTorqueController(Node):
     def _current_setpoint(self) -> float:
         timeout = self._setpoint_timeout
         arrival = self._setpoint_arrival
-        stale = arrival is None or (timeout > 0.0 and time.monotonic() - arrival > timeout)
+        stale = arrival is None or (timeout > 0.0 and time.monotonic() - arrival > timeout) or not self._setpoint_guard.trusted
         self._setpoint_stale = stale
         if stale:
             self._count["stale_setpoint_samples"] += 1
@@ -207,14 +244,22 @@ class SeaTorqueController(Node):
 
     def _on_state(self, msg: JointState) -> None:
         """One sample: validate, (switch or re-align if due), step, publish the command at once."""
+        if not self._state_guard.accept():  # a stranger publishes states: none can be trusted
+            self._count["dropped_states"] += 1
+            return
         try:
             state = contract.msg_to_state(msg)
         except contract.InvalidMessage as err:
             self._count["invalid_states"] += 1
             self._last_reason["state"] = str(err)
             return
-        self._count["states"] += 1
         stamp_ns = contract.stamp_to_ns(msg.header.stamp)
+        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+            self._count["out_of_order_states"] += 1  # a replayed or spoofed sample: not answered
+            self._last_reason["state"] = f"stamp {stamp_ns} not after the previous {self._last_stamp_ns}"
+            return
+        self._count["states"] += 1
+        self._last_state_arrival = time.monotonic()
         controller = self._controller
         elapsed = stamp_ns - self._last_stamp_ns if self._last_stamp_ns is not None else 0
         gap = elapsed > self._state_timeout_ns
@@ -266,21 +311,36 @@ class SeaTorqueController(Node):
 
     # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
+        """ERROR for untrusted or missing states and a conflicting setpoint source; WARN for the rest."""
         c = self._count
-        problems = []
+        errors, warnings = [], []
+        now = time.monotonic()
+        age = now - self._last_state_arrival if self._last_state_arrival is not None else math.inf
+        if age > STATES_STALE_AFTER:
+            since = f"for {age:.1f} s" if math.isfinite(age) else "yet"
+            errors.append(f"no joint_states from {self._state_guard.accepted} {since}: no commands sent")
+        for guard, dropped in ((self._state_guard, "dropped_states"), (self._setpoint_guard, "dropped_setpoints")):
+            new = c[dropped] - self._reported.get(dropped, 0)
+            self._reported[dropped] = c[dropped]
+            if guard.strangers or new:
+                errors.append(guard.describe() if guard.strangers else f"{new} samples of {guard.topic} dropped (from {guard.last_stranger})")
+        if c["out_of_order_states"] > self._reported.get("out_of_order_states", 0):
+            warnings.append(f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})")
+        self._reported["out_of_order_states"] = c["out_of_order_states"]
         if c["invalid_states"]:
-            problems.append(f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})")
+            warnings.append(f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})")
         if c["invalid_setpoints"] or c["clamped_setpoints"]:
-            problems.append(f"{c['invalid_setpoints']} invalid / {c['clamped_setpoints']} clamped setpoints (last: {self._last_reason['setpoint']})")
+            warnings.append(f"{c['invalid_setpoints']} invalid / {c['clamped_setpoints']} clamped setpoints (last: {self._last_reason['setpoint']})")
         if self._setpoint_stale:
-            problems.append("setpoint stale or missing: using 0")
-        level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        held = self._last_stamp_ns is not None and self._last_stamp_ns - self._held_stamp_ns < 100_000_000  # within 0.1 s
-        message = "; ".join(problems) or f"{self._name} running" + (
-            "; held: the driver applies its own torque (inactive, e-stop, watchdog or limit)" if held else "")
+            warnings.append("setpoint stale or missing: using 0")
+        if self._last_stamp_ns is not None and self._last_stamp_ns - self._held_stamp_ns < 100_000_000:  # within 0.1 s
+            warnings.append("held: the driver applies its own torque (inactive, e-stop, watchdog or limit)")
+        level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
+        message = "; ".join(errors + warnings) or f"{self._name} running"
         st = status("sea_torque_controller", level, message, controller=self._name, setpoint=self._setpoint,
                     setpoint_stale=self._setpoint_stale, last_rejected_change=self._last_reason["parameter"],
-                    last_command=self._controller.last_command, **c)
+                    last_command=self._controller.last_command, state_age_s=age,
+                    state_publishers=" ".join(self._state_guard.publishers), setpoint_publishers=" ".join(self._setpoint_guard.publishers), **c)
         publish_statuses(self, self._diag_pub, st)
 
 

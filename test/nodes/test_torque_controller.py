@@ -15,6 +15,7 @@ import time
 from typing import Callable
 
 import pytest
+import rclpy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -24,6 +25,7 @@ from sea_node_harness import Suite, wait_for
 NODE = contract.TORQUE_CONTROLLER_NODE
 SETPOINT_LIMIT = 8.0
 STATE_TIMEOUT_NS = 20_000_000  # state_timeout in the config files
+PROBE_SOURCE = {"setpoint_source": "sea_test_probe"}  # the documented take-over: the probe is the setpoint source
 FIRST_KEY = {"pi": "omega_d", "dob": "disturbance", "mrac": "j_hat"}  # telemetry only that controller has
 
 
@@ -32,6 +34,7 @@ class SetpointSource:
 
     def __init__(self, probe, value: float | None = None) -> None:
         self.value = value
+        self._probe = probe
         self._pub = probe.publisher(contract.TORQUE_SETPOINT, Float64, contract.SETPOINT_QOS)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -48,6 +51,7 @@ class SetpointSource:
     def close(self) -> None:
         self._stop.set()
         self._thread.join()
+        self._probe.node.destroy_publisher(self._pub)  # a left-over publisher is a second setpoint source
 
 
 def spring_torque(internals, seconds: float = 0.3) -> float | None:
@@ -108,7 +112,7 @@ def step_at_change(internals, changed: Callable[[dict[str, float]], bool], after
 
 @pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
 def test_closed_loop_tracks_setpoint(make_suite, probe, config) -> None:
-    suite = make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}})
+    suite = make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
     states = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 5.0)
     try:
@@ -127,7 +131,7 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
     """While the driver holds zero torque, the controller holds its law (no wind-up); after
     clearing, control resumes from zero. Without the hold, the cascaded PI's integrators
     wind up over the 1.5 s and the first command is clamped at limits.torque (60 N)."""
-    make_suite("sea_linear_pi.yaml", roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}})
+    make_suite("sea_linear_pi.yaml", roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
     internals = probe.record(contract.CONTROLLER_STATE, maxlen=20000)
     source = SetpointSource(probe, 5.0)
     try:
@@ -153,7 +157,7 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
 @pytest.fixture
 def mrac(probe, ros_env):
     suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
-                  overrides={"driver": {"load.type": "fixed"}, "controller": {"setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5}})
+                  overrides={"driver": {"load.type": "fixed"}, "controller": {"setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5, **PROBE_SOURCE}})
     states = probe.record(contract.CONTROLLER_STATE, maxlen=20000)
     source = SetpointSource(probe, 5.0)
     wait_tracking(states, 5.0, 0.25)
@@ -257,31 +261,72 @@ def test_setpoint_limits_nan_and_staleness(mrac, probe) -> None:
     wait_tracking(states, 5.0, 0.25)
 
 
-def test_state_with_missing_joints_is_rejected(mrac, probe) -> None:
-    _, states, _ = mrac
-    before = int(probe.diag("sea_torque_controller", after=time.monotonic())["invalid_states"])
+def controller_diag(probe, accept: Callable[[dict], bool], what: str, timeout: float = 10.0) -> dict:
+    """The first fresh controller status ``accept`` takes."""
+    seen: list[dict] = []
+
+    def fresh() -> dict | None:
+        seen.append(probe.diag(NODE, after=time.monotonic() - 0.01))
+        return seen[-1] if accept(seen[-1]) else None
+    try:
+        return wait_for(fresh, timeout, what, period=0.1)
+    except AssertionError as err:
+        raise AssertionError(f"{err}; last status: {seen[-1] if seen else None}") from None
+
+
+def test_states_from_a_stranger_are_dropped_and_reported(mrac, probe) -> None:
+    """Plausible joint_states from a second publisher (here the probe, stamped now): the controller
+    uses no sample while it publishes (no command: the driver's watchdog zeroes the torque), reports
+    ERROR naming it, and resumes once it is gone. Before: it answered every spoofed state."""
+    _, internals, _ = mrac
     pub = probe.publisher(contract.JOINT_STATES, JointState, contract.STATE_QOS)
-    wait_for(lambda: pub.get_subscription_count() >= 1, 10.0, "bad-state publisher matched")
-    bad = JointState(name=["actuator"], position=[0.0], velocity=[0.0], effort=[0.0])
-    nan = JointState(name=["actuator", "load"], position=[math.nan, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
+    fake = JointState(name=["actuator", "load"], position=[0.0, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
+    stop = threading.Event()
 
-    def counted() -> dict | None:
-        # Keep-last-1 on the controller: the driver's 1 kHz samples may overwrite some bad ones.
-        for msg in (bad, nan):
-            msg.header.stamp = contract.ns_to_stamp(time.time_ns())
-            pub.publish(msg)
-        d = probe.diag("sea_torque_controller", after=time.monotonic() - 0.01)
-        return d if int(d["invalid_states"]) >= before + 3 else None
+    def spoof() -> None:
+        while not stop.wait(0.002):
+            fake.header.stamp = contract.ns_to_stamp(time.time_ns())
+            pub.publish(fake)
+    thread = threading.Thread(target=spoof, daemon=True)
+    thread.start()
+    try:
+        diag = controller_diag(probe, lambda d: "sea_test_probe" in d["message"] and int(d["dropped_states"]) > 100,
+                               "the stranger named in the controller's diagnostics")
+        assert diag["level"] == 2, diag
+        commands = int(diag["commands"])
+        later = controller_diag(probe, lambda d: int(d["dropped_states"]) > int(diag["dropped_states"]) + 100, "more dropped states")
+        assert int(later["commands"]) == commands, "commands were sent while a stranger published states"
+        assert probe.diag("sea_driver: commands", after=time.monotonic())["watchdog_tripped"] == "True"
+    finally:
+        stop.set()
+        thread.join()
+        probe.node.destroy_publisher(pub)
+    resumed = controller_diag(probe, lambda d: d["level"] == 0, "the controller to report OK once the stranger left")
+    assert int(resumed["commands"]) > commands
+    wait_tracking(internals, 5.0, 0.5, timeout=10.0)
 
-    diag = wait_for(counted, 10.0, "invalid states counted", period=0.02)
-    assert diag["level"] == 1 and "invalid states" in diag["message"]
-    probe.node.destroy_publisher(pub)
-    commands = int(diag["commands"])
-    wait_for(lambda: int(probe.diag("sea_torque_controller", after=time.monotonic())["commands"]) > commands + 100, 5.0,
-             "control to go on with the valid samples")
-    wait_tracking(states, 5.0, 0.5, timeout=5.0)
 
-
+def test_a_second_setpoint_source_sets_zero_and_is_reported(mrac, probe) -> None:
+    """Another node publishing torque_setpoint besides the accepted one (setpoint_source): tau_L,d
+    goes to 0 (ramped) while both publish, ERROR names the stranger; control returns to the
+    accepted source afterwards. Before: the two streams mixed (+-60 N bursts at >= 1 kHz)."""
+    _, internals, source = mrac
+    intruder = rclpy.create_node("sea_test_intruder", namespace=contract.NAMESPACE, context=probe.context)
+    pub = intruder.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
+    stop = threading.Event()
+    thread = threading.Thread(target=lambda: [pub.publish(Float64(data=-8.0)) for _ in iter(lambda: stop.wait(0.001), True)], daemon=True)
+    thread.start()
+    try:
+        diag = controller_diag(probe, lambda d: "sea_test_intruder" in d["message"], "the second source named in diagnostics")
+        assert diag["level"] == 2 and int(diag["dropped_setpoints"]) > 0, diag
+        wait_tracking(internals, 0.0, 0.3)  # neither stream is used: zero interaction torque
+        assert min(contract.msg_to_internals(m)["setpoint"] for m in internals.since(time.monotonic() - 0.3)) > -0.5
+    finally:
+        stop.set()
+        thread.join()
+        intruder.destroy_node()
+    controller_diag(probe, lambda d: d["level"] == 0, "OK once the second source left")
+    wait_tracking(internals, 5.0, 0.5)
 
 
 @pytest.mark.parametrize("config", ["sea_linear_dob.yaml", "sea_linear_pi.yaml"])
@@ -289,7 +334,7 @@ def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe,
     """0 -> +setpoint_limit -> -setpoint_limit, published as steps: the controller ramps tau_L,d at
     setpoint_rate_limit, so the driver clamps no command and nothing faults. Without the rate
     limit the +40 N step alone gave ~375 N of PI command (19 ticks at the 60 N clamp, offline)."""
-    make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}})
+    make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
     internals = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 0.0)
     limit = float(probe.get_params(NODE, ["setpoint_limit"])["setpoint_limit"])
