@@ -9,10 +9,12 @@ observed physical energy E_P falls from E_U to E_L.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
 from .config import from_mapping, require
+from .controllers.base import BUMPLESS_TIME_CONSTANT
 from .params import check_ranges, param
 from .signals import Signal, make_signal
 from .types import SeaState
@@ -32,7 +34,9 @@ class ImpedanceConfig:
     e_upper: float = param(0.05, "E_U: upper limit of the iPC interpolation region [J]", 0.0, 1e9)
     e_initial: float = param(0.0, "E_P(0): initial physical interaction energy [J]", -1e9, 1e9)
     ipc_enabled: bool = param(True, "Apply the iPC (Eq. 30); off renders Z_d regardless of E_P")
-    reference: Any = dataclasses.field(default=0.0, metadata={})
+    # A signal spec, not a scalar parameter: a factory default keeps it out of the ROS
+    # parameters declared from the scalar fields (the node declares ``reference.*`` itself).
+    reference: Any = dataclasses.field(default_factory=float, metadata={})
 
     def __post_init__(self) -> None:
         check_ranges(self)
@@ -83,6 +87,12 @@ class ImpedanceController:
 
     Z_d here is a spring-damper, τL,d = K'_d(θL,d − θL) + B'_d(θ̇L,d − θ̇L), with
     K'_d = K_d + f(E_P)(K_d* − K_d) and B'_d likewise.
+
+    A live change of K_d, B_d, K_d* or B_d* is bumpless: the gains used move to
+    the new values with the time constant the torque controllers' bumpless
+    transfer uses (``BUMPLESS_TIME_CONSTANT``, 50 ms), so τL,d does not step by
+    ΔK·(θL,d − θL) in one tick; the gains in use always lie between the old and
+    the new ones.
     """
 
     def __init__(self, config: ImpedanceConfig, dt: float = 1e-3) -> None:
@@ -90,14 +100,21 @@ class ImpedanceController:
         self.config = config
         self._reference: Signal = make_signal(config.reference)
         self.observer = PassivityObserver(config.e_initial)
+        self._blend = 1.0 - math.exp(-dt / BUMPLESS_TIME_CONSTANT)
+        self.gains = self._targets()  # (K_d, B_d, K_d*, B_d*) in use
         self.f = 0.0
         self.k_rendered = config.stiffness
         self.b_rendered = config.damping
         self.tau_ld = 0.0
         self.tau_prime = 0.0
 
+    def _targets(self) -> tuple[float, float, float, float]:
+        c = self.config
+        return (c.stiffness, c.damping, c.stiffness_star, c.damping_star)
+
     def reset(self) -> None:
         self.observer.reset(self.config.e_initial)
+        self.gains = self._targets()
         self.f = 0.0
         self.tau_ld = 0.0
 
@@ -111,6 +128,9 @@ class ImpedanceController:
     def step(self, state: SeaState) -> float:
         """One sample: observe E_P, blend the impedance, return τL,d."""
         c = self.config
+        a = self._blend  # bumpless gain changes: first-order approach to the configured gains
+        k_d, b_d, k_star, b_star = self.gains = tuple(
+            target if abs(target - g) <= 1e-9 * max(abs(target), 1.0) else g + a * (target - g) for g, target in zip(self.gains, self._targets()))
         t = state.t
         th_ld, om_ld = self._reference.value(t), self._reference.rate(t)
         # Eq. (23): τ'_L = τL − τ_ref, with τ_ref the torque the reference path asks for
@@ -118,8 +138,8 @@ class ImpedanceController:
         self.tau_prime = state.tau_l - (self.k_rendered * th_ld + self.b_rendered * om_ld)
         e_p = self.observer.update(self.tau_prime, state.theta_l)
         self.f = ipc_blend(e_p, c.e_lower, c.e_upper) if c.ipc_enabled else 0.0
-        self.k_rendered = c.stiffness + self.f * (c.stiffness_star - c.stiffness)  # Eq. (30)
-        self.b_rendered = c.damping + self.f * (c.damping_star - c.damping)
+        self.k_rendered = k_d + self.f * (k_star - k_d)  # Eq. (30)
+        self.b_rendered = b_d + self.f * (b_star - b_d)
         self.tau_ld = self.k_rendered * (th_ld - state.theta_l) + self.b_rendered * (om_ld - state.omega_l)  # Eq. (22)
         return self.tau_ld
 

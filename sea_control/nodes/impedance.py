@@ -19,13 +19,20 @@ state received.
 
 An invalid state (layout, NaN/inf) is rejected and counted; no setpoint is
 published for it (the torque controller then holds the last setpoint until its
-``setpoint_timeout``).
+``setpoint_timeout``). States are used only while every publisher of
+``joint_states`` is the node ``state_source`` (the driver; see
+:class:`~sea_control.nodes.sources.SourceGuard`) and only if newer than the
+previous one; diagnostics report ERROR when a stranger publishes states, when
+no state came for ``STATES_STALE_AFTER`` (driver stopped or dead) and when a
+second node publishes on ``torque_setpoint``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import gc
+import math
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -45,8 +52,12 @@ from sea_control.core.types import SeaState
 from .diagnostics import publish_statuses, status
 from .params import config_values, declare, declare_config, descriptor
 from .process import run_node
+from .sources import SourceGuard
 
 __all__ = ["SeaImpedance", "REFERENCE_SIGNALS", "main"]
+
+#: No accepted joint_states for this long [s] is reported as an ERROR (driver stopped or dead).
+STATES_STALE_AFTER = 0.2
 
 REFERENCE_SIGNALS: dict[str, type] = {"constant": Constant, "sine": Sine, "offset_cosine": OffsetCosine, "multisine": Multisine}
 _REFERENCE_FIELDS: dict[str, tuple[float, str]] = {
@@ -73,11 +84,18 @@ class SeaImpedance(Node):
         declare(self, "realtime.cpu", -1, descriptor("CPU to pin the executor thread to (-1: off; refused -> warning); read at start", -1, 1023, int))
         declare(self, "dt", 1e-3, ParameterDescriptor(description="Sample period [s] (the driver's tick)", read_only=True))
         declare(self, "internals_decimation", 10, descriptor("Publish passivity_state every n-th sample", 1, 100000, int))
+        declare(self, "state_source", contract.DRIVER_NODE, ParameterDescriptor(
+            description="Node name whose joint_states are accepted; while any other node publishes joint_states, no setpoint is published"))
         config = from_mapping(ImpedanceConfig, {**config_values(self, "", self._fields), "reference": self._reference_spec()})
         self._law = ImpedanceController(config, float(self.get_parameter("dt").value))
         self._t0: float | None = None
         self._decimation = int(self.get_parameter("internals_decimation").value)
-        self._count = {"states": 0, "setpoints": 0, "invalid_states": 0, "rejected_changes": 0}
+        self._count = {"states": 0, "setpoints": 0, "invalid_states": 0, "rejected_changes": 0, "dropped_states": 0, "out_of_order_states": 0}
+        self._reported: dict[str, int] = {}  # counts at the previous diagnostics
+        self._last_stamp_ns: int | None = None
+        self._last_state_arrival: float | None = None
+        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value)
+        self._output_guard = SourceGuard(self, contract.TORQUE_SETPOINT, contract.IMPEDANCE_NODE)  # a second source of our output
         self._last_reason = {"state": "", "parameter": ""}
         self._setpoint_msg = Float64()
         self._internals_msg: JointState | None = None
@@ -86,6 +104,7 @@ class SeaImpedance(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
         self.create_timer(0.5, self._publish_diagnostics)
+        self.create_timer(0.05, self._state_guard.refresh)
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f"impedance ready: {config}")
         gc.collect()
@@ -123,16 +142,28 @@ class SeaImpedance(Node):
         for p in params:
             if p.name == "internals_decimation":
                 self._decimation = int(p.value)
+            elif p.name == "state_source":
+                self._state_guard.set_accepted(str(p.value))
         return SetParametersResult(successful=True)
 
     def _on_state(self, msg: JointState) -> None:
         """One sample: validate, observe E_P, blend, publish τL,d at once."""
+        if not self._state_guard.accept():  # a stranger publishes states: none can be trusted
+            self._count["dropped_states"] += 1
+            return
         try:
             state = contract.msg_to_state(msg)
         except contract.InvalidMessage as err:
             self._count["invalid_states"] += 1
             self._last_reason["state"] = str(err)
             return
+        stamp_ns = contract.stamp_to_ns(msg.header.stamp)
+        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+            self._count["out_of_order_states"] += 1  # replayed or spoofed: E_P must not integrate it
+            self._last_reason["state"] = f"stamp {stamp_ns} not after the previous {self._last_stamp_ns}"
+            return
+        self._last_stamp_ns = stamp_ns
+        self._last_state_arrival = time.monotonic()
         if self._t0 is None:
             self._t0 = state.t
         s = state
@@ -146,12 +177,31 @@ class SeaImpedance(Node):
             self._internals_pub.publish(self._internals_msg)
 
     def _publish_diagnostics(self) -> None:
+        """ERROR for untrusted or missing states and a second torque_setpoint source; WARN for the rest."""
         c = self._count
         cfg = self._law.config
-        level = DiagnosticStatus.WARN if c["invalid_states"] else DiagnosticStatus.OK
-        message = f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})" if c["invalid_states"] else "running"
+        errors, warnings = [], []
+        age = time.monotonic() - self._last_state_arrival if self._last_state_arrival is not None else math.inf
+        if age > STATES_STALE_AFTER:
+            since = f"for {age:.1f} s" if math.isfinite(age) else "yet"
+            errors.append(f"no joint_states from {self._state_guard.accepted} {since}: no setpoints published")
+        new = c["dropped_states"] - self._reported.get("dropped_states", 0)
+        if self._state_guard.strangers or new:
+            errors.append(self._state_guard.describe() if self._state_guard.strangers else
+                          f"{new} samples of {self._state_guard.topic} dropped (from {self._state_guard.last_stranger})")
+        self._output_guard.refresh()
+        if self._output_guard.strangers:
+            errors.append(f"second torque_setpoint source {self._output_guard.last_stranger}: the controller accepts only one")
+        if c["out_of_order_states"] > self._reported.get("out_of_order_states", 0):
+            warnings.append(f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})")
+        if c["invalid_states"]:
+            warnings.append(f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})")
+        self._reported.update(dropped_states=c["dropped_states"], out_of_order_states=c["out_of_order_states"])
+        level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
+        message = "; ".join(errors + warnings) or "running"
         st = status("sea_impedance", level, message, energy=self._law.energy, f=self._law.f, ipc_enabled=cfg.ipc_enabled,
-                    stiffness_rendered=self._law.k_rendered, last_rejected_change=self._last_reason["parameter"], **c)
+                    stiffness_rendered=self._law.k_rendered, last_rejected_change=self._last_reason["parameter"],
+                    state_age_s=age, state_publishers=" ".join(self._state_guard.publishers), **c)
         publish_statuses(self, self._diag_pub, st)
 
 
