@@ -34,6 +34,9 @@ class ImpedanceConfig:
     e_upper: float = param(0.05, "E_U: upper limit of the iPC interpolation region [J]", 0.0, 1e9)
     e_initial: float = param(0.0, "E_P(0): initial physical interaction energy [J]", -1e9, 1e9)
     ipc_enabled: bool = param(True, "Apply the iPC (Eq. 30); off renders Z_d regardless of E_P")
+    degraded_interval: float = param(
+        0.0035, "A sample interval longer than this [s] (late or missing samples) is integrated conservatively and starts degraded_hold", 1e-6, 10.0)
+    degraded_hold: float = param(0.5, "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; 0: only the conservative integral", 0.0, 60.0)
     # A signal spec, not a scalar parameter: a factory default keeps it out of the ROS
     # parameters declared from the scalar fields (the node declares ``reference.*`` itself).
     reference: Any = dataclasses.field(default_factory=float, metadata={})
@@ -73,11 +76,17 @@ class PassivityObserver:
         self.energy = e_initial
         self._last: tuple[float, float] | None = None
 
-    def update(self, tau_prime: float, theta_l: float) -> float:
-        """Add one sample (τ'_L, θL) and return E_P."""
+    def update(self, tau_prime: float, theta_l: float, conservative: bool = False) -> float:
+        """Add one sample (τ'_L, θL) and return E_P.
+
+        ``conservative`` (samples were late or missing, so the path between the two is not
+        seen): the interval is charged with the end torque that gives the lower E_P, which
+        bounds the energy from below for any path along which τ'_L moves monotonically.
+        """
         if self._last is not None:
             tau0, th0 = self._last
-            self.energy -= 0.5 * (tau_prime + tau0) * (theta_l - th0)
+            d = theta_l - th0
+            self.energy -= max(tau_prime * d, tau0 * d) if conservative else 0.5 * (tau_prime + tau0) * d
         self._last = (tau_prime, theta_l)
         return self.energy
 
@@ -100,7 +109,9 @@ class ImpedanceController:
         self.config = config
         self._reference: Signal = make_signal(config.reference)
         self.observer = PassivityObserver(config.e_initial)
-        self._blend = 1.0 - math.exp(-dt / BUMPLESS_TIME_CONSTANT)
+        self._t_last: float | None = None
+        self._degraded_until = -math.inf
+        self.degraded_intervals = 0
         self.gains = self._targets()  # (K_d, B_d, K_d*, B_d*) in use
         self.f = 0.0
         self.k_rendered = config.stiffness
@@ -114,6 +125,8 @@ class ImpedanceController:
 
     def reset(self) -> None:
         self.observer.reset(self.config.e_initial)
+        self._t_last = None
+        self._degraded_until = -math.inf
         self.gains = self._targets()
         self.f = 0.0
         self.tau_ld = 0.0
@@ -128,16 +141,24 @@ class ImpedanceController:
     def step(self, state: SeaState) -> float:
         """One sample: observe E_P, blend the impedance, return τL,d."""
         c = self.config
-        a = self._blend  # bumpless gain changes: first-order approach to the configured gains
+        t = state.t
+        elapsed = max(0.0, t - self._t_last) if self._t_last is not None else self.dt  # from the sample stamps
+        self._t_last = t
+        degraded = elapsed > c.degraded_interval
+        if degraded:
+            self.degraded_intervals += 1
+            self._degraded_until = t + c.degraded_hold
+        a = 1.0 - math.exp(-elapsed / BUMPLESS_TIME_CONSTANT)  # bumpless gain changes: first-order approach
         k_d, b_d, k_star, b_star = self.gains = tuple(
             target if abs(target - g) <= 1e-9 * max(abs(target), 1.0) else g + a * (target - g) for g, target in zip(self.gains, self._targets()))
-        t = state.t
         th_ld, om_ld = self._reference.value(t), self._reference.rate(t)
         # Eq. (23): τ'_L = τL − τ_ref, with τ_ref the torque the reference path asks for
         # (ideal tracking, using the impedance rendered at the previous sample).
         self.tau_prime = state.tau_l - (self.k_rendered * th_ld + self.b_rendered * om_ld)
-        e_p = self.observer.update(self.tau_prime, state.theta_l)
+        e_p = self.observer.update(self.tau_prime, state.theta_l, conservative=degraded)
         self.f = ipc_blend(e_p, c.e_lower, c.e_upper) if c.ipc_enabled else 0.0
+        if c.ipc_enabled and t < self._degraded_until:
+            self.f = 1.0  # the loop is degraded: render the passive Z_d* until it has recovered
         self.k_rendered = k_d + self.f * (k_star - k_d)  # Eq. (30)
         self.b_rendered = b_d + self.f * (b_star - b_d)
         self.tau_ld = self.k_rendered * (th_ld - state.theta_l) + self.b_rendered * (om_ld - state.omega_l)  # Eq. (22)

@@ -196,12 +196,17 @@ class SeaImpedance(Node):
             warnings.append(f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})")
         if c["invalid_states"]:
             warnings.append(f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})")
+        degraded = self._law.degraded_intervals
+        if degraded > self._reported.get("degraded_intervals", 0):
+            warnings.append(f"degraded timing: {degraded - self._reported.get('degraded_intervals', 0)} sample intervals longer than "
+                            f"{cfg.degraded_interval * 1e3:g} ms since the last report; rendering Z_d* meanwhile")
+        self._reported["degraded_intervals"] = degraded
         self._reported.update(dropped_states=c["dropped_states"], out_of_order_states=c["out_of_order_states"])
         level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
         message = "; ".join(errors + warnings) or "running"
         st = status("sea_impedance", level, message, energy=self._law.energy, f=self._law.f, ipc_enabled=cfg.ipc_enabled,
                     stiffness_rendered=self._law.k_rendered, last_rejected_change=self._last_reason["parameter"],
-                    state_age_s=age, state_publishers=" ".join(self._state_guard.publishers), **c)
+                    degraded_intervals=degraded, state_age_s=age, state_publishers=" ".join(self._state_guard.publishers), **c)
         publish_statuses(self, self._diag_pub, st)
 
 

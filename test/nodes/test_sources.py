@@ -69,7 +69,7 @@ def test_driver_death_is_an_error_in_controller_and_impedance(make_suite, probe)
 
 def test_impedance_drops_states_from_a_stranger_and_reports_a_second_setpoint_source(make_suite, probe) -> None:
     make_suite(roles=("driver", "impedance"))
-    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] == 0 and int(d["setpoints"]) > 100, "the impedance node running")
+    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] < 2 and int(d["setpoints"]) > 100, "the impedance node running")
     fake = JointState(name=["actuator", "load"], position=[0.01, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
     spoofer = Spoofer(probe.node, contract.JOINT_STATES, fake, contract.STATE_QOS)
     try:
@@ -81,7 +81,8 @@ def test_impedance_drops_states_from_a_stranger_and_reports_a_second_setpoint_so
         assert int(later["setpoints"]) == int(diag["setpoints"]), "setpoints were computed from a stranger's states"
     finally:
         spoofer.close()
-    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] == 0, "OK once the stranger left")
+    # Not ERROR any more (a loaded machine may still WARN about degraded timing).
+    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] < 2 and "sea_test_probe" not in d["message"], "no ERROR once the stranger left")
 
     intruder = rclpy.create_node("sea_test_intruder", namespace=contract.NAMESPACE, context=probe.context)
     second = Spoofer(intruder, contract.TORQUE_SETPOINT, Float64(data=3.0), contract.SETPOINT_QOS, 0.01)
@@ -92,4 +93,4 @@ def test_impedance_drops_states_from_a_stranger_and_reports_a_second_setpoint_so
     finally:
         second.close()
         intruder.destroy_node()
-    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] == 0, "OK once the second source left")
+    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"], "no ERROR once the second source left")

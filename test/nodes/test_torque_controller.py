@@ -301,7 +301,8 @@ def test_states_from_a_stranger_are_dropped_and_reported(mrac, probe) -> None:
         stop.set()
         thread.join()
         probe.node.destroy_publisher(pub)
-    resumed = controller_diag(probe, lambda d: d["level"] == 0, "the controller to report OK once the stranger left")
+    # Not ERROR any more; WARN "held" may remain a moment (the watchdog tripped meanwhile).
+    resumed = controller_diag(probe, lambda d: d["level"] < 2 and "sea_test_probe" not in d["message"], "no ERROR once the stranger left")
     assert int(resumed["commands"]) > commands
     wait_tracking(internals, 5.0, 0.5, timeout=10.0)
 
@@ -325,7 +326,7 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(mrac, probe) -> None
         stop.set()
         thread.join()
         intruder.destroy_node()
-    controller_diag(probe, lambda d: d["level"] == 0, "OK once the second source left")
+    controller_diag(probe, lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"], "no ERROR once the second source left")
     wait_tracking(internals, 5.0, 0.5)
 
 
