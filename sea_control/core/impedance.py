@@ -35,7 +35,7 @@ class ImpedanceConfig:
     e_initial: float = param(0.0, "E_P(0): initial physical interaction energy [J]", -1e9, 1e9)
     ipc_enabled: bool = param(True, "Apply the iPC (Eq. 30); off renders Z_d regardless of E_P")
     degraded_interval: float = param(
-        0.0035, "A sample interval longer than this [s] (late or missing samples) is integrated conservatively and starts degraded_hold", 1e-6, 10.0)
+        0.01, "A sample interval longer than this [s] (late or missing samples) is integrated conservatively and starts degraded_hold", 1e-6, 10.0)
     degraded_hold: float = param(0.5, "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; 0: only the conservative integral", 0.0, 60.0)
     # A signal spec, not a scalar parameter: a factory default keeps it out of the ROS
     # parameters declared from the scalar fields (the node declares ``reference.*`` itself).
