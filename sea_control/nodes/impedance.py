@@ -104,7 +104,7 @@ class SeaImpedance(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
         self.create_timer(0.5, self._publish_diagnostics)
-        self.create_timer(0.05, self._state_guard.refresh)
+        self.create_timer(0.02, self._state_guard.refresh)  # the window a stranger's samples may get through
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f"impedance ready: {config}")
         gc.collect()

@@ -7,17 +7,15 @@ callbacks that take message info at all. So identity is checked on the ROS
 graph instead: a topic is *trusted* while every publisher on it belongs to the
 accepted node (by node name; an endpoint whose node is not yet known counts as
 a stranger). Samples cannot be sorted once a stranger publishes, so a node
-must then drop them all. :class:`SourceGuard` answers that per sample at the
-cost of one ``count_publishers`` (~8 us) and rereads the publishers' names
-when the count changes and every ``period`` seconds (a node that died and a
-stranger that took its place keep the count). The graph itself is not secured
+must then drop them all. :class:`SourceGuard` answers that per sample from
+the publishers read by :meth:`SourceGuard.refresh`, which the node calls from
+a timer every 20 ms (~50 us a topic): a stranger's samples can be used for up
+to that long after it appeared. The graph itself is not secured
 by this: a stranger can take the accepted node's name. See
 docs/controller_safety.md (SROS2 enclaves).
 """
 
 from __future__ import annotations
-
-import time
 
 from rclpy.node import Node
 
@@ -27,13 +25,10 @@ __all__ = ["SourceGuard"]
 class SourceGuard:
     """Publishers of ``topic`` against the one accepted node ``accepted`` (a node name, any namespace)."""
 
-    def __init__(self, node: Node, topic: str, accepted: str, period: float = 0.05) -> None:
+    def __init__(self, node: Node, topic: str, accepted: str) -> None:
         self._node = node
         self.topic = node.resolve_topic_name(topic)
         self.accepted = accepted
-        self._period = period
-        self._count = -1
-        self._checked = -float("inf")
         self.publishers: list[str] = []  # fully qualified node names of the publishers, as last read
         self.strangers: list[str] = []
         self.stranger_seen = 0  # graph reads that found a stranger
@@ -49,8 +44,6 @@ class SourceGuard:
     def refresh(self) -> bool:
         """Reread the topic's publishers from the graph; return whether the topic is trusted."""
         infos = self._node.get_publishers_info_by_topic(self.topic)
-        self._count = len(infos)
-        self._checked = time.monotonic()
         names = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos]
         self.publishers = names
         self.strangers = [n for n, i in zip(names, infos) if i.node_name != self.accepted]
@@ -61,9 +54,13 @@ class SourceGuard:
         return self.trusted
 
     def accept(self) -> bool:
-        """Per sample: may this sample be used? False while any stranger publishes on the topic."""
-        if self._node.count_publishers(self.topic) != self._count or time.monotonic() - self._checked > self._period:
-            return self.refresh()
+        """Per sample: may this sample be used? False while any stranger publishes on the topic.
+
+        Answers from the last :meth:`refresh` (the owner calls it every 20 ms from a
+        timer): a graph query per sample inside a subscription callback starved the
+        EventsExecutor's delivery of that subscription (a restarted controller got no
+        joint_states at all).
+        """
         return self.trusted
 
     def describe(self) -> str:

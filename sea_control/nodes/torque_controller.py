@@ -88,6 +88,8 @@ __all__ = ["SeaTorqueController", "main"]
 
 #: No accepted joint_states for this long [s] is reported as an ERROR (driver stopped or dead).
 STATES_STALE_AFTER = 0.2
+#: Period [s] of the graph check of the input topics' publishers (the window a stranger's samples may get through).
+SOURCE_CHECK_PERIOD = 0.02
 
 
 class SeaTorqueController(Node):
@@ -142,7 +144,7 @@ class SeaTorqueController(Node):
         self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
         self.create_subscription(Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS)
         self.create_timer(0.5, self._publish_diagnostics)
-        self.create_timer(0.05, self._refresh_sources)
+        self.create_timer(SOURCE_CHECK_PERIOD, self._refresh_sources)
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f"controller {name} ready")
         gc.collect()
@@ -213,7 +215,9 @@ class SeaTorqueController(Node):
     def _refresh_sources(self) -> None:
         """Reread the input topics' publishers (a stranger replacing a dead source keeps the count)."""
         self._state_guard.refresh()
-        self._setpoint_guard.refresh()
+        trusted = self._setpoint_guard.trusted
+        if not self._setpoint_guard.refresh() and trusted:
+            self._setpoint_arrival = None  # the newest setpoint may be the stranger's: discard it
 
     def _on_setpoint(self, msg: Float64) -> None:
         if not self._setpoint_guard.accept():  # a second source: no sample can be attributed

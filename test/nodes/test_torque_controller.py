@@ -318,8 +318,9 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(mrac, probe) -> None
     thread = threading.Thread(target=lambda: [pub.publish(Float64(data=-8.0)) for _ in iter(lambda: stop.wait(0.001), True)], daemon=True)
     thread.start()
     try:
-        diag = controller_diag(probe, lambda d: "sea_test_intruder" in d["message"], "the second source named in diagnostics")
-        assert diag["level"] == 2 and int(diag["dropped_setpoints"]) > 0, diag
+        diag = controller_diag(probe, lambda d: "sea_test_intruder" in d["message"] and int(d["dropped_setpoints"]) > 0,
+                               "the second source named in diagnostics")
+        assert diag["level"] == 2, diag
         wait_tracking(internals, 0.0, 0.3)  # neither stream is used: zero interaction torque
         assert min(contract.msg_to_internals(m)["setpoint"] for m in internals.since(time.monotonic() - 0.3)) > -0.5
     finally:
