@@ -47,8 +47,8 @@ Stale and bad inputs, defined safe outputs:
 - setpoint steps (and the drop to 0 of a stale one): τL,d is ramped at
   ``setpoint_rate_limit`` (:class:`~sea_control.core.setpoint.SlewLimiter`,
   counted as ``rate_limited_samples``), so a step inside ``setpoint_limit``
-  stays off the driver's torque clamp; after a hold or a gap the ramp starts
-  from the measured spring torque. Sizing: ``docs/controller_safety.md``.
+  stays off the driver's torque clamp. The ramp runs on through holds and gaps
+  (resuming is the bumpless transfer's job). Sizing: ``docs/controller_safety.md``.
 - the driver applying a torque of its own (zero while inactive, e-stopped, after
   its watchdog or a fault; the clamped value at ``limits.torque``): recognised
   because the applied torque in ``effort[0]`` matches none of the last 8
@@ -289,8 +289,6 @@ class SeaTorqueController(Node):
             self._held_stamp_ns = stamp_ns
             self._count["held_samples"] += 1
             missed = 0
-        if held or gap:  # resume: tau_L,d ramps from the spring torque actually there
-            self._slew.reset(state.tau_l)
         target = self._current_setpoint()
         if missed:
             self._count["missed_states"] += missed
