@@ -94,3 +94,38 @@ def test_impedance_drops_states_from_a_stranger_and_reports_a_second_setpoint_so
         second.close()
         intruder.destroy_node()
     fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"], "no ERROR once the second source left")
+
+
+def test_setpoint_take_over_as_documented_with_ros2_topic_pub(make_suite, probe) -> None:
+    """docs/controller_safety.md: ``ros2 param set ... setpoint_source my_setpoint`` then
+    ``ros2 topic pub -n my_setpoint -r 50 /sea/torque_setpoint ...`` (a node of that name in ``/``,
+    system-default QoS, as ros2topic's pub verb creates). At 50 Hz the setpoint holds; at the verb's
+    default 1 Hz it is stale (0) most of the time (setpoint_timeout 0.1 s), hence the documented rate."""
+    from rclpy.qos import QoSProfile
+
+    make_suite(roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}})
+    [result] = probe.set_params(contract.TORQUE_CONTROLLER_NODE, {"setpoint_source": "my_setpoint"})
+    assert result.successful, result.reason
+    internals = probe.record(contract.CONTROLLER_STATE)
+    cli = rclpy.create_node("my_setpoint", context=probe.context)
+    try:
+        for period, stale_expected in ((0.02, False), (1.0, True)):
+            pub = Spoofer(cli, f"{contract.NAMESPACE}/torque_setpoint", Float64(data=5.0), QoSProfile(depth=10), period)
+            try:
+                first = fresh_diag(probe, contract.TORQUE_CONTROLLER_NODE, lambda d: "my_setpoint" in d["setpoint_publishers"]
+                                   and (stale_expected or d["setpoint_stale"] == "False"), "the CLI node's setpoint in use")
+                later = fresh_diag(probe, contract.TORQUE_CONTROLLER_NODE, lambda d: int(d["states"]) > int(first["states"]) + 2000, "2 s of states")
+            finally:
+                pub.close()
+            stale = int(later["stale_setpoint_samples"]) - int(first["stale_setpoint_samples"])
+            if stale_expected:
+                assert stale > 1000, f"at 1 Hz only {stale} of ~2000 samples were stale"
+            else:
+                # A hiccup of the test process's publishing thread can let a sample go stale on a
+                # loaded machine; at 1 Hz more than half of them are.
+                assert stale < 100, (stale, later["message"])
+                recent = [contract.msg_to_internals(m)["setpoint"] for m in internals.since(time.monotonic() - 0.5)]
+                assert recent and sum(v > 4.9 for v in recent) > 0.9 * len(recent), recent[:5]
+    finally:
+        internals.close()
+        cli.destroy_node()
