@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
-from sea_node_harness import Suite, wait_for
+from sea_node_harness import wait_for
 
 NODE = contract.TORQUE_CONTROLLER_NODE
 SETPOINT_LIMIT = 8.0
@@ -154,17 +154,38 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
         internals.close()
 
 
-@pytest.fixture
-def mrac(probe, ros_env):
-    suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
-                  overrides={"driver": {"load.type": "fixed"}, "controller": {"setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5, **PROBE_SOURCE}})
+def _tracking(make_suite, probe, controller: str):
+    make_suite("sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
+               overrides={"driver": {"load.type": "fixed"},
+                          "controller": {"controller": controller, "setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5, **PROBE_SOURCE}})
     states = probe.record(contract.CONTROLLER_STATE, maxlen=20000)
     source = SetpointSource(probe, 5.0)
-    wait_tracking(states, 5.0, 0.25)
-    yield suite, states, source
+    try:
+        wait_tracking(states, 5.0, 0.25)
+    except BaseException:
+        source.close()
+        states.close()
+        raise
+    return states, source
+
+
+@pytest.fixture
+def mrac(make_suite, probe):
+    """Driver + MRAC tracking 5 N on the fixed load."""
+    states, source = _tracking(make_suite, probe, "mrac")
+    yield None, states, source
     source.close()
     states.close()
-    suite.stop()
+
+
+@pytest.fixture
+def steady(make_suite, probe):
+    """Driver + cascaded PI tracking 5 N: its integral action holds the operating point steady, so a
+    refused change can be shown to leave the running loop untouched (the live MRAC drifts slowly)."""
+    states, source = _tracking(make_suite, probe, "pi")
+    yield None, states, source
+    source.close()
+    states.close()
 
 
 def test_valid_gain_change_is_bumpless_and_observable(mrac, probe) -> None:
@@ -228,8 +249,8 @@ def test_controller_switch_is_bumpless(mrac, probe) -> None:
     ],
     ids=["wrong-type", "out-of-range", "core-rejects", "idle-controller", "unknown-controller"],
 )
-def test_invalid_change_is_refused_with_reason_and_changes_nothing(mrac, probe, change, reason_has) -> None:
-    _, states, _ = mrac
+def test_invalid_change_is_refused_with_reason_and_changes_nothing(steady, probe, change, reason_has) -> None:
+    _, states, _ = steady
     names = [*change, "controller"]
     before = probe.get_params(NODE, names)
     level = steady_torque(states)
@@ -242,8 +263,8 @@ def test_invalid_change_is_refused_with_reason_and_changes_nothing(mrac, probe, 
     wait_tracking(states, level, 0.15, timeout=5.0)  # the running controller is untouched
 
 
-def test_setpoint_limits_nan_and_staleness(mrac, probe) -> None:
-    _, states, source = mrac
+def test_setpoint_limits_nan_and_staleness(steady, probe) -> None:
+    _, states, source = steady
     diag = probe.diag("sea_torque_controller", after=time.monotonic())
     clamped, invalid = int(diag["clamped_setpoints"]), int(diag["invalid_setpoints"])
     source.value = 1e6  # beyond the limit: clamped to setpoint_limit
@@ -274,11 +295,11 @@ def controller_diag(probe, accept: Callable[[dict], bool], what: str, timeout: f
         raise AssertionError(f"{err}; last status: {seen[-1] if seen else None}") from None
 
 
-def test_states_from_a_stranger_are_dropped_and_reported(mrac, probe) -> None:
+def test_states_from_a_stranger_are_dropped_and_reported(steady, probe) -> None:
     """Plausible joint_states from a second publisher (here the probe, stamped now): the controller
     uses no sample while it publishes (no command: the driver's watchdog zeroes the torque), reports
     ERROR naming it, and resumes once it is gone. Before: it answered every spoofed state."""
-    _, internals, _ = mrac
+    _, internals, _ = steady
     pub = probe.publisher(contract.JOINT_STATES, JointState, contract.STATE_QOS)
     fake = JointState(name=["actuator", "load"], position=[0.0, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
     stop = threading.Event()
@@ -307,11 +328,11 @@ def test_states_from_a_stranger_are_dropped_and_reported(mrac, probe) -> None:
     wait_tracking(internals, 5.0, 0.5, timeout=10.0)
 
 
-def test_a_second_setpoint_source_sets_zero_and_is_reported(mrac, probe) -> None:
+def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> None:
     """Another node publishing torque_setpoint besides the accepted one (setpoint_source): tau_L,d
     goes to 0 (ramped) while both publish, ERROR names the stranger; control returns to the
     accepted source afterwards. Before: the two streams mixed (+-60 N bursts at >= 1 kHz)."""
-    _, internals, source = mrac
+    _, internals, source = steady
     intruder = rclpy.create_node("sea_test_intruder", namespace=contract.NAMESPACE, context=probe.context)
     pub = intruder.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
     stop = threading.Event()
