@@ -31,7 +31,6 @@ class SourceGuard:
         self.accepted = accepted
         self.publishers: list[str] = []  # fully qualified node names of the publishers, as last read
         self.strangers: list[str] = []
-        self.stranger_seen = 0  # graph reads that found a stranger
         self.last_stranger = ""
         self.trusted = False
         self.refresh()
@@ -48,7 +47,6 @@ class SourceGuard:
         self.publishers = names
         self.strangers = [n for n, i in zip(names, infos) if i.node_name != self.accepted]
         if self.strangers:
-            self.stranger_seen += 1
             self.last_stranger = ", ".join(sorted(set(self.strangers)))
         self.trusted = bool(infos) and not self.strangers
         return self.trusted
