@@ -9,10 +9,12 @@ observed physical energy E_P falls from E_U to E_L.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
 from .config import from_mapping, require
+from .controllers.base import BUMPLESS_TIME_CONSTANT
 from .params import check_ranges, param
 from .signals import Signal, make_signal
 from .types import SeaState
@@ -32,7 +34,12 @@ class ImpedanceConfig:
     e_upper: float = param(0.05, "E_U: upper limit of the iPC interpolation region [J]", 0.0, 1e9)
     e_initial: float = param(0.0, "E_P(0): initial physical interaction energy [J]", -1e9, 1e9)
     ipc_enabled: bool = param(True, "Apply the iPC (Eq. 30); off renders Z_d regardless of E_P")
-    reference: Any = dataclasses.field(default=0.0, metadata={})
+    degraded_interval: float = param(
+        0.01, "A sample interval longer than this [s] (late or missing samples) is integrated conservatively and starts degraded_hold", 1e-6, 10.0)
+    degraded_hold: float = param(0.5, "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; 0: only the conservative integral", 0.0, 60.0)
+    # A signal spec, not a scalar parameter: a factory default keeps it out of the ROS
+    # parameters declared from the scalar fields (the node declares ``reference.*`` itself).
+    reference: Any = dataclasses.field(default_factory=float, metadata={})
 
     def __post_init__(self) -> None:
         check_ranges(self)
@@ -69,11 +76,17 @@ class PassivityObserver:
         self.energy = e_initial
         self._last: tuple[float, float] | None = None
 
-    def update(self, tau_prime: float, theta_l: float) -> float:
-        """Add one sample (τ'_L, θL) and return E_P."""
+    def update(self, tau_prime: float, theta_l: float, conservative: bool = False) -> float:
+        """Add one sample (τ'_L, θL) and return E_P.
+
+        ``conservative`` (samples were late or missing, so the path between the two is not
+        seen): the interval is charged with the end torque that gives the lower E_P, which
+        bounds the energy from below for any path along which τ'_L moves monotonically.
+        """
         if self._last is not None:
             tau0, th0 = self._last
-            self.energy -= 0.5 * (tau_prime + tau0) * (theta_l - th0)
+            d = theta_l - th0
+            self.energy -= max(tau_prime * d, tau0 * d) if conservative else 0.5 * (tau_prime + tau0) * d
         self._last = (tau_prime, theta_l)
         return self.energy
 
@@ -83,6 +96,12 @@ class ImpedanceController:
 
     Z_d here is a spring-damper, τL,d = K'_d(θL,d − θL) + B'_d(θ̇L,d − θ̇L), with
     K'_d = K_d + f(E_P)(K_d* − K_d) and B'_d likewise.
+
+    A live change of K_d, B_d, K_d* or B_d* is bumpless: the gains used move to
+    the new values with the time constant the torque controllers' bumpless
+    transfer uses (``BUMPLESS_TIME_CONSTANT``, 50 ms), so τL,d does not step by
+    ΔK·(θL,d − θL) in one tick; the gains in use always lie between the old and
+    the new ones.
     """
 
     def __init__(self, config: ImpedanceConfig, dt: float = 1e-3) -> None:
@@ -90,14 +109,25 @@ class ImpedanceController:
         self.config = config
         self._reference: Signal = make_signal(config.reference)
         self.observer = PassivityObserver(config.e_initial)
+        self._t_last: float | None = None
+        self._degraded_until = -math.inf
+        self.degraded_intervals = 0
+        self.gains = self._targets()  # (K_d, B_d, K_d*, B_d*) in use
         self.f = 0.0
         self.k_rendered = config.stiffness
         self.b_rendered = config.damping
         self.tau_ld = 0.0
         self.tau_prime = 0.0
 
+    def _targets(self) -> tuple[float, float, float, float]:
+        c = self.config
+        return (c.stiffness, c.damping, c.stiffness_star, c.damping_star)
+
     def reset(self) -> None:
         self.observer.reset(self.config.e_initial)
+        self._t_last = None
+        self._degraded_until = -math.inf
+        self.gains = self._targets()
         self.f = 0.0
         self.tau_ld = 0.0
 
@@ -112,14 +142,25 @@ class ImpedanceController:
         """One sample: observe E_P, blend the impedance, return τL,d."""
         c = self.config
         t = state.t
+        elapsed = max(0.0, t - self._t_last) if self._t_last is not None else self.dt  # from the sample stamps
+        self._t_last = t
+        degraded = elapsed > c.degraded_interval
+        if degraded:
+            self.degraded_intervals += 1
+            self._degraded_until = t + c.degraded_hold
+        a = 1.0 - math.exp(-elapsed / BUMPLESS_TIME_CONSTANT)  # bumpless gain changes: first-order approach
+        k_d, b_d, k_star, b_star = self.gains = tuple(
+            target if abs(target - g) <= 1e-9 * max(abs(target), 1.0) else g + a * (target - g) for g, target in zip(self.gains, self._targets()))
         th_ld, om_ld = self._reference.value(t), self._reference.rate(t)
         # Eq. (23): τ'_L = τL − τ_ref, with τ_ref the torque the reference path asks for
         # (ideal tracking, using the impedance rendered at the previous sample).
         self.tau_prime = state.tau_l - (self.k_rendered * th_ld + self.b_rendered * om_ld)
-        e_p = self.observer.update(self.tau_prime, state.theta_l)
+        e_p = self.observer.update(self.tau_prime, state.theta_l, conservative=degraded)
         self.f = ipc_blend(e_p, c.e_lower, c.e_upper) if c.ipc_enabled else 0.0
-        self.k_rendered = c.stiffness + self.f * (c.stiffness_star - c.stiffness)  # Eq. (30)
-        self.b_rendered = c.damping + self.f * (c.damping_star - c.damping)
+        if c.ipc_enabled and t < self._degraded_until:
+            self.f = 1.0  # the loop is degraded: render the passive Z_d* until it has recovered
+        self.k_rendered = k_d + self.f * (k_star - k_d)  # Eq. (30)
+        self.b_rendered = b_d + self.f * (b_star - b_d)
         self.tau_ld = self.k_rendered * (th_ld - state.theta_l) + self.b_rendered * (om_ld - state.omega_l)  # Eq. (22)
         return self.tau_ld
 
