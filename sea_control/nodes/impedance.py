@@ -50,7 +50,7 @@ from sea_control.core.signals import Constant, Multisine, OffsetCosine, Sine
 from sea_control.core.types import SeaState
 
 from .diagnostics import publish_statuses, status
-from .params import config_values, declare, declare_config, descriptor
+from .params import config_values, declare, declare_config, descriptor, joint_names
 from .process import run_node
 from .sources import SourceGuard
 
@@ -77,6 +77,7 @@ class SeaImpedance(Node):
     def __init__(self) -> None:
         super().__init__(contract.IMPEDANCE_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
         self._fields = declare_config(self, ImpedanceConfig, "")
+        self._joints = joint_names(self)
         declare(self, "reference.type", "constant", ParameterDescriptor(description=f"Reference path theta_L,d: one of {', '.join(REFERENCE_SIGNALS)}"))
         for name, (default, text) in _REFERENCE_FIELDS.items():
             declare(self, f"reference.{name}", default, descriptor(text))
@@ -152,7 +153,7 @@ class SeaImpedance(Node):
             self._count["dropped_states"] += 1
             return
         try:
-            state = contract.msg_to_state(msg)
+            state = contract.msg_to_state(msg, self._joints)
         except contract.InvalidMessage as err:
             self._count["invalid_states"] += 1
             self._last_reason["state"] = str(err)

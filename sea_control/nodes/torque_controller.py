@@ -80,7 +80,7 @@ from sea_control.core.errors import ConfigError
 from sea_control.core.setpoint import SlewLimiter
 
 from .diagnostics import publish_statuses, status
-from .params import config_values, declare, declare_config, descriptor
+from .params import config_values, declare, declare_config, descriptor, joint_names
 from .process import run_node
 from .sources import SourceGuard
 
@@ -113,6 +113,7 @@ class SeaTorqueController(Node):
             description="Node name whose torque_setpoint is accepted (e.g. the -n name of ros2 topic pub); while any other node publishes on it, tau_L,d = 0"))
         declare(self, "internals_decimation", 10, descriptor("Publish controller_state every n-th sample", 1, 100000, int))
         self._fields = {name: declare_config(self, cls, name) for name, cls in CONTROLLER_CONFIGS.items()}
+        self._joints = joint_names(self)
         self._dt = float(self.get_parameter("dt").value)
         self._dt_ns = int(round(self._dt * 1e9))
         self._slew = SlewLimiter(float(self.get_parameter("setpoint_rate_limit").value))
@@ -252,7 +253,7 @@ class SeaTorqueController(Node):
             self._count["dropped_states"] += 1
             return
         try:
-            state = contract.msg_to_state(msg)
+            state = contract.msg_to_state(msg, self._joints)
         except contract.InvalidMessage as err:
             self._count["invalid_states"] += 1
             self._last_reason["state"] = str(err)
@@ -302,7 +303,7 @@ class SeaTorqueController(Node):
             self._last_reason["state"] = f"controller produced {tau!r}; not sent, controller re-aligned"
             controller.continue_from(state.tau_a, state)
             return
-        self._command_msg = contract.command_to_msg(tau, msg.header.stamp, self._command_msg)
+        self._command_msg = contract.command_to_msg(tau, msg.header.stamp, self._command_msg, self._joints[0])
         self._cmd_pub.publish(self._command_msg)
         self._applied.sent(tau)
         self._count["commands"] += 1

@@ -89,17 +89,19 @@ def test_twin_faults_take_the_error_path_and_recover(driver_with, probe) -> None
     # Recovery: fix the cause, configure again, activate.
     [result] = probe.set_params(contract.DRIVER_NODE, {"twin.silent_drive": False})
     assert result.successful, result.reason
-    # A bus-off during operation, 3000 SYNCs (3 s) after configure (policy: fault).
-    [result] = probe.set_params(contract.DRIVER_NODE, {"twin.bus_off_at": 3000})
+    # A bus-off during operation, 8000 SYNCs (8 s) after configure (policy: fault): late enough that
+    # a loaded machine has activated, applied the command and reported a clean safety status by then.
+    [result] = probe.set_params(contract.DRIVER_NODE, {"twin.bus_off_at": 8000})
     assert result.successful, result.reason
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
     commander.tau = 2.0
     wait_applied(states, 2.0, "recovered driver to apply the command")
-    assert probe.diag(SAFETY, after=time.monotonic())["level"] == 0
+    safety = probe.diag(SAFETY, after=time.monotonic())
+    assert safety["level"] == 0, safety
 
     # The bus-off faults the backend: zero torque and exit motor mode are sent, the driver
     # leaves active through the error path and stops publishing samples.
-    wait_for(lambda: probe.lifecycle_state() == "unconfigured", 15.0, "bus-off to take the error path", period=0.1)
+    wait_for(lambda: probe.lifecycle_state() == "unconfigured", 25.0, "bus-off to take the error path", period=0.1)
     diag = fresh_diag(probe, BACKEND, lambda d: d["level"] == 2, "bus-off in diagnostics")
     assert "BusOffError" in diag["message"] and "bus-off" in diag["message"], diag["message"]
     assert int(diag["faults"]) == 1 and int(diag["bus_off_events"]) == 1 and diag["lifecycle"] == "closed"
@@ -113,8 +115,10 @@ def test_twin_faults_take_the_error_path_and_recover(driver_with, probe) -> None
     assert result.successful, result.reason
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
     wait_applied(states, 2.0, "driver to resume after the bus-off fault")
-    assert probe.diag(BACKEND, after=time.monotonic())["level"] == 0
-    assert probe.diag(SAFETY, after=time.monotonic())["level"] == 0
+    backend = probe.diag(BACKEND, after=time.monotonic())
+    assert backend["level"] == 0, backend
+    safety = probe.diag(SAFETY, after=time.monotonic())
+    assert safety["level"] == 0, safety
 
 
 def test_can_backend_without_hardware_fails_configure_with_a_hint(driver_with, probe) -> None:

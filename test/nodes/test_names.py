@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 
 import pytest
 
@@ -49,3 +50,31 @@ def test_a_joint_prefix_names_the_joints_and_diagnostics_name_the_device(make_su
         probe.node.destroy_subscription(diag)
     assert suite.processes["driver"].alive()
     assert contract.msg_to_state(seen[-1], contract.joint_names("left_"))  # the prefixed layout converts
+
+
+def test_a_prefixed_sea_closes_its_loop(make_suite, probe) -> None:
+    """Driver and controller with joint_prefix 'left_' track a setpoint."""
+    import sea_msgs_py as contract
+    from test_torque_controller import PROBE_SOURCE, SetpointSource, wait_tracking
+
+    left = {"joint_prefix": "left_"}
+    make_suite("sea_linear_pi.yaml", roles=("driver", "controller"),
+               overrides={"driver": {**left, "load.type": "fixed"}, "controller": {**left, **PROBE_SOURCE}})
+    internals = probe.record(contract.CONTROLLER_STATE)
+    source = SetpointSource(probe, 4.0)
+    try:
+        wait_tracking(internals, 4.0, 0.5)
+    finally:
+        source.close()
+        internals.close()
+
+
+def test_a_controller_with_another_prefix_rejects_the_states(make_suite, probe) -> None:
+    """A controller without the driver's prefix takes its states for another SEA's: invalid, no command."""
+    make_suite("sea_linear_pi.yaml", roles=("driver", "controller"),
+               overrides={"driver": {"joint_prefix": "left_", "load.type": "fixed"}})
+    def invalid() -> dict | None:
+        d = probe.diag("sea_torque_controller", after=time.monotonic() - 0.01)
+        return d if int(d["invalid_states"]) > 100 else None
+    diag = wait_for(invalid, 20.0, "the controller to reject left_ states")
+    assert "actuator" in diag["message"] or "invalid" in diag["message"], diag["message"]
