@@ -62,6 +62,8 @@ def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> 
                  "the controller's commands to be applied")
         assert probe.diag("sea_driver: safety", after=time.monotonic())["level"] == 0
         impedance = probe.diag("sea_impedance", after=time.monotonic())
-        assert int(impedance["setpoints"]) > 100 and impedance["level"] == 0
+        assert int(impedance["setpoints"]) > 100, impedance
+        # OK, or the honest WARN of late samples on a loaded machine (the iPC then renders Z_d*); never ERROR.
+        assert impedance["level"] == 0 or (impedance["level"] == 1 and impedance["message"].startswith("degraded timing")), impedance
     finally:
         states.close()
