@@ -18,6 +18,7 @@ import os
 import signal
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any, Iterable
@@ -35,7 +36,7 @@ import sea_msgs_py as contract
 from ros_support import REPO, Proc, SpunNode, ros_environment, wait_for
 from sea_control.nodes.lifecycle_client import ATTEMPT_TIMEOUT, LifecycleClient
 
-__all__ = ["REPO", "CONFIG", "ros_environment", "wait_for", "Probe", "Recorder", "NodeProcess", "Suite", "nested"]
+__all__ = ["REPO", "CONFIG", "ros_environment", "wait_for", "Probe", "Recorder", "Commander", "NodeProcess", "Suite", "nested"]
 
 CONFIG = REPO / "config"
 READY_TIMEOUT = 90.0  # generous: the machine may be shared with other busy sessions
@@ -187,6 +188,33 @@ def _wait_done(future: Any, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while not future.done() and time.monotonic() < deadline:
         time.sleep(0.005)
+
+
+class Commander:
+    """Publishes ``tau`` at 100 Hz from ``node``, stamped with the newest joint_states stamp."""
+
+    def __init__(self, node, states) -> None:
+        self.tau: float | None = None
+        self._states = states
+        self._pub = node.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
+        self._node = node
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.wait(0.01):
+            latest = self._states.latest()
+            if self.tau is not None and latest is not None:
+                self._pub.publish(contract.command_to_msg(self.tau, latest.header.stamp))
+
+    def publish(self, msg: JointState) -> None:
+        self._pub.publish(msg)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self._node.destroy_publisher(self._pub)
 
 
 class NodeProcess(Proc):

@@ -12,7 +12,8 @@ import pytest
 
 import sea_msgs_py as contract
 from sea_node_harness import Suite, wait_for
-from test_driver import Commander, wait_applied
+from sea_node_harness import Commander
+from test_driver import wait_applied
 
 BACKEND = "sea_driver: backend"
 SAFETY = "sea_driver: safety"
@@ -36,7 +37,7 @@ def driver_with(probe, ros_env):
         suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver",), overrides={"driver": {**FIXED, **overrides}},
                       activate=activate)
         states = probe.record(contract.JOINT_STATES)
-        commander = Commander(probe, states)
+        commander = Commander(probe.node, states)
         made.append((suite, states, commander))
         return suite, states, commander
 

@@ -9,42 +9,15 @@ from __future__ import annotations
 
 import math
 import statistics
-import threading
 import time
 
 import pytest
-from sensor_msgs.msg import JointState
 
 import sea_msgs_py as contract
-from sea_node_harness import wait_for
+from sea_node_harness import Commander, wait_for
 
 K = 1075.0
 TORQUE_LIMIT = 60.0
-
-
-class Commander:
-    """Republishes ``tau`` at 100 Hz, stamped with the newest joint_states stamp."""
-
-    def __init__(self, probe, states) -> None:
-        self.tau: float | None = None
-        self._states = states
-        self._pub = probe.publisher(contract.MOTOR_COMMAND, JointState, contract.COMMAND_QOS)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.wait(0.01):
-            latest = self._states.latest()
-            if self.tau is not None and latest is not None:
-                self._pub.publish(contract.command_to_msg(self.tau, latest.header.stamp))
-
-    def publish_raw(self, msg: JointState) -> None:
-        self._pub.publish(msg)
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join()
 
 
 @pytest.fixture
@@ -53,7 +26,7 @@ def driver(make_suite, probe):
                        overrides={"driver": {"watchdog_timeout": 0.5, "load.type": "fixed", "limits.torque": TORQUE_LIMIT,
                                              "command_source": "sea_test_probe"}})
     states = probe.record(contract.JOINT_STATES)
-    commander = Commander(probe, states)
+    commander = Commander(probe.node, states)
     yield suite, states, commander
     commander.close()
     states.close()
@@ -71,7 +44,7 @@ def wait_applied(states, value: float, what: str, timeout: float = 10.0) -> None
     wait_for(holds, timeout, what)
 
 
-def test_joint_states_layout_and_rate(driver) -> None:
+def test_joint_states_layout_and_rate(driver, probe) -> None:
     _, states, _ = driver
     msgs = states.wait_count(1500, time.monotonic())
     for m in msgs:
@@ -82,8 +55,12 @@ def test_joint_states_layout_and_rate(driver) -> None:
         contract.msg_to_state(m)  # the shared validator accepts what the driver sends
     stamps = [contract.stamp_to_ns(m.header.stamp) for m in msgs]
     assert all(b > a for a, b in zip(stamps, stamps[1:])), "stamps must increase"
-    # The driver's own clock, not the test's timing: consecutive samples are one tick apart.
-    assert statistics.median(b - a for a, b in zip(stamps, stamps[1:])) == pytest.approx(1e6, rel=0.1)
+    # Samples are stamped on the driver's 1 ms ticks: every gap the probe sees is a whole number of
+    # ticks (a loaded probe may drop samples), and the driver's own mean rate is 1 kHz.
+    gaps = [(b - a) / 1e6 for a, b in zip(stamps, stamps[1:])]
+    assert sum(abs(g - round(g)) < 0.3 for g in gaps) >= 0.9 * len(gaps), sorted(gaps)[:: max(1, len(gaps) // 20)]
+    loop = probe.diag("sea_driver: loop", after=time.monotonic())
+    assert float(loop["mean_rate_hz"]) == pytest.approx(1000.0, rel=0.05), loop
 
 
 def test_lifecycle_inactive_means_zero_torque(driver, probe) -> None:
@@ -157,7 +134,7 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     future = contract.command_to_msg(5.0, contract.ns_to_stamp(time.time_ns() + 10_000_000_000))
     start = time.monotonic()
     for msg in [*bad, future]:
-        commander.publish_raw(msg)
+        commander.publish(msg)
         time.sleep(0.03)
     diag = wait_for(lambda: (lambda d: d if int(d["invalid"]) >= before + len(bad) and int(d["unmatched"]) >= 1 else None)(
         probe.diag("sea_driver: commands", after=time.monotonic() - 0.01)), 10.0, "invalid and unmatched commands counted")

@@ -10,48 +10,19 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import threading
 import time
 
 import pytest
 from lifecycle_msgs.srv import ChangeState
-from sensor_msgs.msg import JointState
 
 import sea_msgs_py as contract
 from ros_support import Proc, SpunNode
-from sea_node_harness import Suite, wait_for
+from sea_node_harness import Commander, Suite, wait_for
 
 PROBE = "sea_test_probe"
 DRIVER = f"{contract.NAMESPACE}/{contract.DRIVER_NODE}"
 HOLD = {"watchdog_timeout": 0.5, "load.type": "fixed", "command_source": PROBE}
 """Commands stay in force 0.5 s (the bound), so the test's 100 Hz commander holds a torque without answering every tick."""
-
-
-class Commander:
-    """Publishes ``tau`` at 100 Hz from ``node``, stamped with the newest joint_states stamp."""
-
-    def __init__(self, node, states) -> None:
-        self.tau: float | None = None
-        self._states = states
-        self._pub = node.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
-        self._node = node
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def _run(self) -> None:
-        while not self._stop.wait(0.01):
-            latest = self._states.latest()
-            if self.tau is not None and latest is not None:
-                self._pub.publish(contract.command_to_msg(self.tau, latest.header.stamp))
-
-    def publish(self, msg: JointState) -> None:
-        self._pub.publish(msg)
-
-    def close(self) -> None:
-        self._stop.set()
-        self._thread.join()
-        self._node.destroy_publisher(self._pub)
 
 
 @pytest.fixture
