@@ -8,7 +8,6 @@ hold a command by republishing it at 100 Hz with the stamp of the newest state
 from __future__ import annotations
 
 import math
-import statistics
 import time
 
 import pytest
