@@ -27,11 +27,12 @@ demo: setup
 reproduce: setup
 	$(VENV)/bin/sea reproduce --out out/reproduce
 
-# The whole suite (every shipped config drives the CAN twin, backend: sim), then the node
-# tests again with every driver on the bus-less plant backend.
+# The whole suite (every shipped config drives the CAN twin, backend: sim), then the driver,
+# whole-suite and closed-loop node tests again with every driver on the bus-less plant backend.
+PLANT_PASS := test/nodes/test_driver.py test/nodes/test_suite.py test/nodes/test_torque_controller.py test/nodes/test_impedance.py
 test: setup
 	$(PY) -m pytest -q test
-	SEA_TEST_BACKEND=plant $(PY) -m pytest -q test/nodes
+	SEA_TEST_BACKEND=plant $(PY) -m pytest -q $(PLANT_PASS)
 
 bench: setup
 	$(PY) bench/bench_core.py
