@@ -4,7 +4,8 @@ On each valid state it calls ``controller.step(state, tau_ld)`` and publishes
 ``motor_command`` at once, stamped with the state's stamp. Samples it missed
 (the state subscription keeps only the newest) are made up for by stepping
 the law once per missed driver tick with the newest measurement, so the
-controller's clock stays the driver's (counted as ``missed_states``). The desired load
+controller's clock stays the driver's (counted as ``missed_states``); those
+catch-up steps do not adapt (``adapt=False``): each measurement is adapted on once. The desired load
 torque τL,d is the newest ``torque_setpoint``.
 
 Parameters: ``controller`` (``mrac``, ``dob`` or ``pi``) and, for every
@@ -233,7 +234,7 @@ class SeaTorqueController(Node):
         if missed:
             self._count["missed_states"] += missed
             for _ in range(missed):
-                controller.step(state, tau_ld)
+                controller.step(state, tau_ld, adapt=False)  # a repeated measurement: no adaptation
         tau = controller.step(state, tau_ld)
         if not math.isfinite(tau):
             self._last_reason["state"] = f"controller produced {tau!r}; not sent, controller re-aligned"

@@ -57,9 +57,16 @@ class TorqueController(ABC, Generic[C]):
         """Build from a plain mapping (YAML, ROS parameters); unknown keys and bad values raise."""
         return cls(from_mapping(cls.config_type, params), dt)
 
-    def step(self, state: SeaState, tau_ld: float) -> float:
-        """One control cycle: the actuator torque command for this sample."""
-        u = self._compute(state, tau_ld)
+    def step(self, state: SeaState, tau_ld: float, adapt: bool = True) -> float:
+        """One control cycle: the actuator torque command for this sample.
+
+        ``adapt=False`` marks a catch-up step for a driver tick whose sample was
+        missed, stepped with a repeat of a measurement that is (or was) also
+        stepped with ``adapt=True``: dynamic states (reference model, filters,
+        integrators) advance one tick, adapted parameters do not, so that each
+        measurement is adapted on once.
+        """
+        u = self._compute(state, tau_ld) if adapt else self._catch_up(state, tau_ld)
         if self._bump_pending:
             self._bump = self.last_command - u
             self._bump_pending = False
@@ -126,6 +133,10 @@ class TorqueController(ABC, Generic[C]):
     @abstractmethod
     def _compute(self, state: SeaState, tau_ld: float) -> float:
         """The control law proper."""
+
+    def _catch_up(self, state: SeaState, tau_ld: float) -> float:
+        """A step that advances dynamic states but adapts nothing (default: the law itself)."""
+        return self._compute(state, tau_ld)
 
     def _align(self, state: SeaState) -> None:
         """Initialise internal states from a measured state (default: reset)."""

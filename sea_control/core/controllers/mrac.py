@@ -227,8 +227,12 @@ class Mrac(TorqueController[MracConfig]):
         self._frozen_steps = 0
 
     def _align(self, state: SeaState) -> None:
-        self._reset()
-        self.model.set_state(state.theta_a, state.omega_a)
+        # Take-over or a state gap: like a hold (the commands before it were not this law's),
+        # so the adapted φ̂ is kept and Eq. (17) frozen as in _hold_align. A fresh controller
+        # still starts from φ0; a non-finite φ̂ (nothing should produce one) falls back to φ0.
+        if not all(math.isfinite(p) for p in self.phi):
+            self.phi = list(self._phi0)
+        self._hold_align(state)
 
     def _hold_align(self, state: SeaState) -> None:
         # The reference model restarts at the measured state and φ̂ is kept. Eq. (17) is
@@ -239,7 +243,10 @@ class Mrac(TorqueController[MracConfig]):
         self._frozen_steps = 2
         self._history.clear()  # the stored regressors produced commands that were not applied
 
-    def _compute(self, state: SeaState, tau_ld: float) -> float:
+    def _catch_up(self, state: SeaState, tau_ld: float) -> float:
+        return self._compute(state, tau_ld, adapt=False)
+
+    def _compute(self, state: SeaState, tau_ld: float, adapt: bool = True) -> float:
         th_a, om_a, th_l = state.theta_a, state.omega_a, state.theta_l
         th_ad = tau_ld / self.config.spring_stiffness + th_l  # θA,d = K⁻¹ τL,d + θL (Sec. II-A)
         e1 = th_a - self.model.position  # e = X − Xm (Eq. 10)
@@ -250,7 +257,13 @@ class Mrac(TorqueController[MracConfig]):
         # Eq. (7) with K̂ = M − L1: τA = −L1 θA − L2 θ̇A + M θA,d + μ̂1 f1 + μ̂2 f2 − K̂ θL = w·φ
         tau = w[0] * phi[0] + w[1] * phi[1] + w[2] * phi[2] + w[3] * phi[3] + w[4] * phi[4]
         s = self._pe1 * e1 + self._pe2 * e2  # B̂ᵀ P e
-        if self._frozen_steps:  # held (see _hold_align)
+        if not adapt:
+            # Catch-up step (base.step): the measurement is a repeat, and no command of this
+            # tick reaches the plant. Eq. (17) is not run, and the delay-aligned history
+            # restarts: the errors that answer these ticks answer a command held by the driver,
+            # not w·φ of the stored regressors.
+            self._history.clear()
+        elif self._frozen_steps:  # held (see _hold_align)
             self._frozen_steps -= 1
         elif self._robust:
             self._adapt_robust(w, th_a, om_a)
