@@ -36,15 +36,16 @@ def test_estimates_survive_a_state_gap(robust: str) -> None:
 
 
 @pytest.mark.parametrize("robust", ["none", "sigma"])
-def test_no_adaptation_on_the_first_samples_after_a_gap(robust: str) -> None:
-    """The first errors after a gap answer the driver's held/zero torque, not w·φ (Eq. 7): Eq. (17) is frozen."""
+def test_no_adaptation_while_the_command_decays_from_the_torque_applied_in_a_gap(robust: str) -> None:
+    """After a gap the command is w·φ (Eq. 7) plus a bumpless offset from the applied torque: its errors
+    answer the offset, not φ̂, so Eq. (17) stays frozen until the offset has decayed (5 × 50 ms)."""
     c = _adapted(robust)
     phi = list(c.phi)
-    c.continue_from(0.0, _state(0.003, 0.02))
-    c.step(_state(0.0031, 0.03), 5.0)  # an error the law would adapt on
-    c.step(_state(0.0033, 0.04), 5.0)
+    c.continue_from(0.0, _state(0.003, 0.02))  # the driver applied 0 (watchdog); the law asks ~5 N
+    for k in range(250):
+        c.step(_state(0.003 + 1e-5 * k, 0.03), 5.0)  # errors the law would adapt on
     assert c.phi == phi
-    for _ in range(3):
+    for k in range(10):
         c.step(_state(0.0036, 0.05), 5.0)
     assert c.phi != phi  # and adaptation resumes
 

@@ -71,7 +71,7 @@ from ..friction import friction_basis
 from ..params import check_ranges, param
 from ..reference_model import ReferenceModel
 from ..types import SeaState
-from .base import TorqueController
+from .base import BUMPLESS_TIME_CONSTANT, TorqueController
 
 __all__ = ["MracConfig", "Mrac", "ROBUST_MODES"]
 
@@ -236,11 +236,13 @@ class Mrac(TorqueController[MracConfig]):
 
     def _hold_align(self, state: SeaState) -> None:
         # The reference model restarts at the measured state and φ̂ is kept. Eq. (17) is
-        # frozen for this step and the next: the next sample's error answers a command
-        # held near the applied torque, not w·φ (Eq. 7), and would drive φ̂ away.
+        # frozen until the bumpless offset has decayed (5 time constants: < 1 % left) and for
+        # the step before it: meanwhile the applied command is w·φ (Eq. 7) plus that offset
+        # from the held torque, so the error answers the offset, not φ̂. Adapting on it moved
+        # B̂ by tens of N s/m in single events on the live CAN twin (after watchdog trips).
         self.model.set_state(state.theta_a, state.omega_a)
         self.error = (0.0, 0.0)
-        self._frozen_steps = 2
+        self._frozen_steps = 2 + int(round(5.0 * BUMPLESS_TIME_CONSTANT / self.dt))
         self._history.clear()  # the stored regressors produced commands that were not applied
 
     def _catch_up(self, state: SeaState, tau_ld: float) -> float:
