@@ -1,6 +1,6 @@
 """The driver alone, commanded by the test: layout, lifecycle, e-stop, limits, malformed commands.
 
-The driver runs on a fixed load with a long watchdog (2 s), so the test can
+The driver runs on a fixed load with a long watchdog (0.5 s, the bound), so the test can
 hold a command by republishing it at 100 Hz with the stamp of the newest state
 (as a controller would) without answering every tick.
 """
@@ -50,7 +50,8 @@ class Commander:
 @pytest.fixture
 def driver(make_suite, probe):
     suite = make_suite("sea_linear_mrac_ipc.yaml", roles=("driver",),
-                       overrides={"driver": {"watchdog_timeout": 2.0, "load.type": "fixed", "limits.torque": TORQUE_LIMIT}})
+                       overrides={"driver": {"watchdog_timeout": 0.5, "load.type": "fixed", "limits.torque": TORQUE_LIMIT,
+                                             "command_source": "sea_test_probe"}})
     states = probe.record(contract.JOINT_STATES)
     commander = Commander(probe, states)
     yield suite, states, commander
@@ -111,9 +112,9 @@ def test_invalid_backend_config_is_refused_and_recoverable(driver, probe) -> Non
     assert not result.successful and "range" in result.reason, result.reason
     assert probe.lifecycle("deactivate") and probe.lifecycle("cleanup")
     [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "canbus"})
-    assert result.successful, result.reason
-    assert not probe.lifecycle("configure"), "configure with an unknown backend must fail"
-    assert probe.lifecycle_state() == "unconfigured"
+    assert not result.successful and "not one of sim, plant, can" in result.reason, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"load.motion.amplitude": float("nan")})
+    assert not result.successful and "finite" in result.reason, result.reason
     [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "sim"})
     assert result.successful, result.reason
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
@@ -140,7 +141,7 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     commander.tau = 1.0
     wait_applied(states, 1.0, "valid command applied")
     before = int(probe.diag("sea_driver: commands", after=time.monotonic())["invalid"])
-    commander.tau = None  # the last valid command stays in force (watchdog 2 s)
+    commander.tau = None  # the last valid command stays in force until the watchdog (0.5 s) zeroes it
     stamp = states.latest().header.stamp
     bad = []
     for value in (math.nan, math.inf, -math.inf):
@@ -151,32 +152,80 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     two_efforts.effort = [5.0, 5.0]
     with_position = contract.command_to_msg(5.0, stamp)
     with_position.position = [0.1]
+    bad += [wrong_name, two_efforts, with_position]
+    # Well-formed, but answering no state the driver published: counted as unmatched, never applied.
     future = contract.command_to_msg(5.0, contract.ns_to_stamp(time.time_ns() + 10_000_000_000))
-    bad += [wrong_name, two_efforts, with_position, future]
     start = time.monotonic()
-    for msg in bad:
+    for msg in [*bad, future]:
         commander.publish_raw(msg)
         time.sleep(0.03)
-    diag = wait_for(lambda: (lambda d: d if int(d["invalid"]) >= before + len(bad) else None)(
-        probe.diag("sea_driver: commands", after=time.monotonic() - 0.01)), 10.0, "invalid commands counted")
+    diag = wait_for(lambda: (lambda d: d if int(d["invalid"]) >= before + len(bad) and int(d["unmatched"]) >= 1 else None)(
+        probe.diag("sea_driver: commands", after=time.monotonic() - 0.01)), 10.0, "invalid and unmatched commands counted")
     assert int(diag["invalid"]) == before + len(bad)
     assert diag["last_invalid_reason"] and diag["level"] == 1
     seen = [m.effort[0] for m in states.since(start)]
-    assert seen and all(v == 1.0 for v in seen), "an invalid command reached the motor"
+    assert seen and all(v in (1.0, 0.0) for v in seen), "an invalid command reached the motor (1 N valid, 0 the watchdog)"
 
 
-def test_torque_clamp_and_deflection_fault(driver, probe) -> None:
+def clear_fault_and_resume(probe, states, commander) -> None:
+    commander.tau = 1.0
+    wait_for(lambda: probe.trigger(contract.CLEAR_ESTOP_SERVICE).success, 10.0, "fault to clear once within limits", period=0.2)
+    wait_applied(states, 1.0, "commands applied after clearing the fault")
+
+
+def test_torque_clamp_and_speed_fault(driver, probe) -> None:
     _, states, commander = driver
     commander.tau = 1000.0
     start = time.monotonic()
-    # 60 N on a 1075 N/m spring against a fixed load deflects it 56 mm > 50 mm: the drive faults.
+    # 60 N steps the 0.5 kg actuator against the 1075 N/m spring: it passes limits.velocity
+    # (0.9 m/s) within a few ms, long before the spring deflects 50 mm. (With the old 2 m/s
+    # limit, above the 1 m/s the AK80-9 reply can report, this never tripped.)
     safety = wait_for(lambda: (lambda d: d if d["fault"] else None)(probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)),
-                      10.0, "deflection fault")
-    assert "deflection" in safety["fault"] and safety["level"] == 2
+                      10.0, "speed fault")
+    assert "speed" in safety["fault"] and safety["level"] == 2, safety
     seen = [m.effort[0] for m in states.since(start)]
     assert max(seen) == TORQUE_LIMIT, "the clamp must hold whatever the controller sends"
     assert int(probe.diag("sea_driver: commands", after=time.monotonic())["clamped"]) > 0
     wait_applied(states, 0.0, "fault to zero the torque")
-    commander.tau = 1.0
-    wait_for(lambda: probe.trigger(contract.CLEAR_ESTOP_SERVICE).success, 10.0, "fault to clear once within limits", period=0.2)
-    wait_applied(states, 1.0, "commands applied after clearing the fault")
+    clear_fault_and_resume(probe, states, commander)
+
+
+def test_deflection_fault_on_a_slow_ramp(driver, probe) -> None:
+    _, states, commander = driver
+    # From 1 N up by 1 N every 20 ms (50 N/s): the spring follows at ~0.05 m/s, far below
+    # limits.velocity, and deflects past 50 mm once the force passes 0.05 m * 1075 N/m = 53.75 N.
+    for step in range(2, 59):
+        commander.tau = float(step)
+        time.sleep(0.02)
+    safety = wait_for(lambda: (lambda d: d if d["fault"] else None)(probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)),
+                      10.0, "deflection fault")
+    assert "deflection" in safety["fault"] and safety["level"] == 2, safety
+    wait_applied(states, 0.0, "fault to zero the torque")
+    clear_fault_and_resume(probe, states, commander)
+
+
+def test_safety_bounds_tighten_live_and_refuse_to_loosen_while_configured(driver, probe) -> None:
+    """``ros2 param set`` never reports a success that changes nothing (issue 8, item 3)."""
+    _, states, commander = driver
+    commander.tau = 5.0
+    wait_applied(states, 5.0, "5 N applied under the 60 N limit")
+    [result] = probe.set_params(contract.DRIVER_NODE, {"limits.torque": 3.0})
+    assert result.successful, result.reason
+    wait_applied(states, 3.0, "the tightened 3 N clamp in force at once")
+    [result] = probe.set_params(contract.DRIVER_NODE, {"limits.torque": 80.0})
+    assert not result.successful and "loosening a safety bound" in result.reason, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"rate_hz": 500.0})
+    assert not result.successful and "read at configure" in result.reason, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"watchdog_timeout": 10.0})  # beyond the 0.5 s bound
+    assert not result.successful, result.reason
+    [result] = probe.set_params(contract.DRIVER_NODE, {"command_source": "someone_else"})
+    assert not result.successful and "read at start" in result.reason, result.reason
+    assert probe.get_params(contract.DRIVER_NODE, ["limits.torque", "rate_hz"]) == {"limits.torque": 3.0, "rate_hz": 1000.0}
+    # Unconfigured, the same changes are taken and checked again at configure.
+    commander.tau = None
+    assert probe.lifecycle("deactivate") and probe.lifecycle("cleanup")
+    results = probe.set_params(contract.DRIVER_NODE, {"limits.torque": TORQUE_LIMIT, "rate_hz": 1000.0})
+    assert all(r.successful for r in results), [r.reason for r in results]
+    assert probe.lifecycle("configure") and probe.lifecycle("activate")
+    commander.tau = 5.0
+    wait_applied(states, 5.0, "5 N applied again under the restored limit")
