@@ -54,6 +54,11 @@ and no bounded Δ can make φ̃ grow without bound (no drift). Inside the dead
 zone only the leakage acts, which pulls φ towards φ0 and keeps V bounded.
 The price is a bias of φ towards φ0 proportional to λ, small when λ is small
 compared with the adaptation rate (docs/mrac_robustness.md).
+
+Irregular live sampling (every law): a state gap or take-over (``continue_from``)
+keeps φ̂ like a hold; after either, Eq. (17) is frozen while the command decays
+from the held torque; catch-up steps for missed ticks (``step(..., adapt=False)``)
+advance the reference model only, so each measurement is adapted on once.
 """
 
 from __future__ import annotations
