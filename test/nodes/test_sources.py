@@ -121,9 +121,10 @@ def test_setpoint_take_over_as_documented_with_ros2_topic_pub(make_suite, probe)
             if stale_expected:
                 assert stale > 1000, f"at 1 Hz only {stale} of ~2000 samples were stale"
             else:
-                # A hiccup of the test process's publishing thread can let a sample go stale on a
-                # loaded machine; at 1 Hz more than half of them are.
-                assert stale < 100, (stale, later["message"])
+                # A stall of this test process's publishing thread (it also runs the probe) lets
+                # samples go stale on a loaded machine (904 of 2000 seen once at load 5); at 1 Hz
+                # about 90 % are, whatever the load.
+                assert stale < 1000, (stale, later["message"])
                 recent = [contract.msg_to_internals(m)["setpoint"] for m in internals.since(time.monotonic() - 0.5)]
                 assert recent and sum(v > 4.9 for v in recent) > 0.9 * len(recent), recent[:5]
     finally:

@@ -63,6 +63,7 @@ def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> 
         impedance = probe.diag("sea_impedance", after=time.monotonic())
         assert int(impedance["setpoints"]) > 100, impedance
         # OK, or the honest WARN of late samples on a loaded machine (the iPC then renders Z_d*); never ERROR.
-        assert impedance["level"] == 0 or (impedance["level"] == 1 and impedance["message"].startswith("degraded timing")), impedance
+        assert impedance["level"] == 0 or (impedance["level"] == 1 and impedance["message"].startswith("degraded timing")), (
+            impedance["level"], impedance["message"], impedance["energy"])
     finally:
         states.close()

@@ -166,7 +166,9 @@ def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dic
     sub = probe.node.create_subscription(JointState, "/sea/passivity_state", on_state,
                                          QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT))
     try:
-        imp = procs("sea_control.nodes.impedance", "--ros-args", "-r", "__ns:=/sea", "-p", "internals_decimation:=1")
+        # The replay publishes the driver's joint_states: the impedance node must accept it as their source.
+        imp = procs("sea_control.nodes.impedance", "--ros-args", "-r", "__ns:=/sea", "-p", "internals_decimation:=1",
+                    "-p", "state_source:=sea_replay")
         wait_for(lambda: _alive(imp) and sub.get_publisher_count() >= 1, 30.0, "the impedance node's passivity_state")
         replay = procs("sea_control.nodes.replay", "--ros-args", "-p", f"input:=[{path}]", "-p", "topics:=[/sea/joint_states]",
                        "-p", "rate:=0.1", "-p", "wait_for_subscribers:=1", "-p", "start_paused:=true")
