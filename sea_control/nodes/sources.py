@@ -17,6 +17,8 @@ docs/controller_safety.md (SROS2 enclaves).
 
 from __future__ import annotations
 
+import time
+
 from rclpy.node import Node
 
 __all__ = ["SourceGuard"]
@@ -33,6 +35,7 @@ class SourceGuard:
         self.strangers: list[str] = []
         self.last_stranger = ""
         self.trusted = False
+        self._read_at = 0.0
         self.refresh()
 
     def set_accepted(self, name: str) -> None:
@@ -42,6 +45,7 @@ class SourceGuard:
 
     def refresh(self) -> bool:
         """Reread the topic's publishers from the graph; return whether the topic is trusted."""
+        self._read_at = time.monotonic()
         infos = self._node.get_publishers_info_by_topic(self.topic)
         names = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos]
         self.publishers = names
@@ -57,8 +61,12 @@ class SourceGuard:
         Answers from the last :meth:`refresh` (the owner calls it every 20 ms from a
         timer): a graph query per sample inside a subscription callback starved the
         EventsExecutor's delivery of that subscription (a restarted controller got no
-        joint_states at all).
+        joint_states at all). One exception: while no publisher is known yet (start-up,
+        or the source restarted) a sample proves one exists, so the graph is read again,
+        at most every 5 ms: the first samples of the accepted source are not dropped.
         """
+        if not self.trusted and not self.publishers and time.monotonic() - self._read_at > 0.005:
+            self.refresh()
         return self.trusted
 
     def describe(self) -> str:

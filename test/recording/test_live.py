@@ -305,8 +305,9 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     out = tmp_path / "lifecycle.mcap"
     rec = _recorder(procs, out, "discovery_period:=30.0")
     wait_for(lambda: _alive(rec) and "recording to" in rec.output(), 30.0, "the recorder's subscriptions")
+    # The probe plays the (runaway) controller: the driver's one accepted commander.
     driver = procs("sea_control.nodes.driver", "--ros-args", "-r", "__ns:=/sea", "--params-file",
-                   str(config_dir() / "sea_table2_baseline.yaml"))
+                   str(config_dir() / "sea_table2_baseline.yaml"), "-p", "command_source:=/recording_test_probe")
     wait_for(lambda: _alive(rec) and "matched /sea/sea_driver/transition_event" in rec.output(), 60.0,
              "the recorder to match the driver's transition_event")
     lifecycle = "sea_control.nodes.lifecycle_client"
@@ -318,6 +319,7 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
                                          lambda m: pub.publish(contract.command_to_msg(60.0, m.header.stamp)), contract.STATE_QOS)
     try:
         wait_for(lambda: _alive(driver) and "FAULT:" in driver.output(), 30.0, "the driver's limit fault")
+        assert "beyond limit" in driver.output(), driver.output()  # the limit, not a commander fault
     finally:
         probe.node.destroy_subscription(sub)
         probe.node.destroy_publisher(pub)
