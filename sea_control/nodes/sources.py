@@ -21,7 +21,10 @@ import time
 
 from rclpy.node import Node
 
-__all__ = ["SourceGuard"]
+__all__ = ["SourceGuard", "CLEAN_READS"]
+
+CLEAN_READS = 5
+"""Graph reads in a row without a stranger before a topic that had one is trusted again (~100 ms)."""
 
 
 class SourceGuard:
@@ -36,11 +39,14 @@ class SourceGuard:
         self.last_stranger = ""
         self.trusted = False
         self._read_at = 0.0
+        self._clean_reads = 0
         self.refresh()
 
     def set_accepted(self, name: str) -> None:
         """Accept ``name`` from now on (a parameter change)."""
         self.accepted = name
+        self.last_stranger = ""
+        self._clean_reads = 0
         self.refresh()
 
     def refresh(self) -> bool:
@@ -52,7 +58,12 @@ class SourceGuard:
         self.strangers = [n for n, i in zip(names, infos) if i.node_name != self.accepted]
         if self.strangers:
             self.last_stranger = ", ".join(sorted(set(self.strangers)))
-        self.trusted = bool(infos) and not self.strangers
+            self._clean_reads = 0
+        else:
+            self._clean_reads += 1
+        # Trust returns only after CLEAN_READS reads without a stranger: the graph can briefly list
+        # a publishing stranger's endpoint as gone (a stranger's -8 N leaked for 2 ticks once).
+        self.trusted = bool(infos) and self._clean_reads >= (1 if not self.last_stranger else CLEAN_READS)
         return self.trusted
 
     def accept(self) -> bool:
