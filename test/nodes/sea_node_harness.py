@@ -21,7 +21,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import psutil
 import yaml
@@ -36,7 +36,7 @@ import sea_msgs_py as contract
 from ros_support import REPO, Proc, SpunNode, ros_environment, wait_for
 from sea_control.nodes.lifecycle_client import ATTEMPT_TIMEOUT, LifecycleClient
 
-__all__ = ["REPO", "CONFIG", "ros_environment", "wait_for", "Probe", "Recorder", "Commander", "NodeProcess", "Suite", "nested"]
+__all__ = ["REPO", "CONFIG", "ros_environment", "wait_for", "Probe", "Recorder", "Commander", "fresh_diag", "NodeProcess", "Suite", "nested"]
 
 CONFIG = REPO / "config"
 READY_TIMEOUT = 90.0  # generous: the machine may be shared with other busy sessions
@@ -188,6 +188,19 @@ def _wait_done(future: Any, timeout: float) -> None:
     deadline = time.monotonic() + timeout
     while not future.done() and time.monotonic() < deadline:
         time.sleep(0.005)
+
+
+def fresh_diag(probe, name: str, accept: Callable[[dict], bool], what: str, timeout: float = 10.0) -> dict:
+    """The first status ``name`` received from now on that ``accept`` takes (the last one seen on failure)."""
+    seen: list[dict] = []
+
+    def check() -> dict | None:
+        seen.append(probe.diag(name, after=time.monotonic() - 0.01))
+        return seen[-1] if accept(seen[-1]) else None
+    try:
+        return wait_for(check, timeout, what, period=0.1)
+    except AssertionError as err:
+        raise AssertionError(f"{err}; last status: {seen[-1] if seen else None}") from None
 
 
 class Commander:

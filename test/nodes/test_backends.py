@@ -11,21 +11,12 @@ import time
 import pytest
 
 import sea_msgs_py as contract
-from sea_node_harness import Suite, wait_for
-from sea_node_harness import Commander
+from sea_node_harness import Commander, Suite, fresh_diag, wait_for
 from test_driver import wait_applied
 
 BACKEND = "sea_driver: backend"
 SAFETY = "sea_driver: safety"
 FIXED = {"backend": "sim", "watchdog_timeout": 0.5, "load.type": "fixed", "command_source": "sea_test_probe"}
-
-
-def fresh_diag(probe, name: str, predicate, what: str, timeout: float = 10.0) -> dict[str, str]:
-    """The first ``name`` status received from now on that satisfies ``predicate``."""
-    def check():
-        d = probe.diag(name, after=time.monotonic() - 0.01)
-        return d if predicate(d) else None
-    return wait_for(check, timeout, what, period=0.1)
 
 
 @pytest.fixture

@@ -10,27 +10,13 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Callable
 
 import rclpy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
-from sea_node_harness import wait_for
-
-
-def fresh_diag(probe, name: str, accept: Callable[[dict], bool], what: str, timeout: float = 10.0) -> dict:
-    """The first status ``name`` received from now on that ``accept`` takes (the last one seen on failure)."""
-    seen: list[dict] = []
-
-    def check() -> dict | None:
-        seen.append(probe.diag(name, after=time.monotonic() - 0.01))
-        return seen[-1] if accept(seen[-1]) else None
-    try:
-        return wait_for(check, timeout, what, period=0.1)
-    except AssertionError as err:
-        raise AssertionError(f"{err}; last status: {seen[-1] if seen else None}") from None
+from sea_node_harness import fresh_diag
 
 
 class Spoofer:

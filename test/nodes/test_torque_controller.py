@@ -20,7 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
-from sea_node_harness import wait_for
+from sea_node_harness import fresh_diag, wait_for
 
 NODE = contract.TORQUE_CONTROLLER_NODE
 SETPOINT_LIMIT = 8.0
@@ -284,15 +284,7 @@ def test_setpoint_limits_nan_and_staleness(steady, probe) -> None:
 
 def controller_diag(probe, accept: Callable[[dict], bool], what: str, timeout: float = 10.0) -> dict:
     """The first fresh controller status ``accept`` takes."""
-    seen: list[dict] = []
-
-    def fresh() -> dict | None:
-        seen.append(probe.diag(NODE, after=time.monotonic() - 0.01))
-        return seen[-1] if accept(seen[-1]) else None
-    try:
-        return wait_for(fresh, timeout, what, period=0.1)
-    except AssertionError as err:
-        raise AssertionError(f"{err}; last status: {seen[-1] if seen else None}") from None
+    return fresh_diag(probe, NODE, accept, what, timeout)
 
 
 def test_states_from_a_stranger_are_dropped_and_reported(steady, probe) -> None:
