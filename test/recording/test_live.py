@@ -315,6 +315,8 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     assert up.wait(90.0) == 0, up.output() + driver.output()
     # Full torque answering every sample (a runaway controller): the spring passes its deflection or speed limit.
     pub = probe.node.create_publisher(JointState, "/sea/motor_command", contract.COMMAND_QOS)
+    # The fault comes within a few ms of full torque: the recorder must have matched this publisher first.
+    wait_for(lambda: pub.get_subscription_count() >= 2, 30.0, "the driver and the recorder to match the probe's commands")
     sub = probe.node.create_subscription(JointState, "/sea/joint_states",
                                          lambda m: pub.publish(contract.command_to_msg(60.0, m.header.stamp)), contract.STATE_QOS)
     try:
