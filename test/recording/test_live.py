@@ -165,6 +165,11 @@ def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dic
 
     sub = probe.node.create_subscription(JointState, "/sea/passivity_state", on_state,
                                          QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    statuses: list[dict[str, str]] = []
+    diag = probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: statuses.extend(
+        {kv.key: kv.value for kv in st.values} for st in m.status if st.name == "sea_impedance"), 50)
     try:
         # The replay publishes the driver's joint_states: the impedance node must accept it as their source.
         imp = procs("sea_control.nodes.impedance", "--ros-args", "-r", "__ns:=/sea", "-p", "internals_decimation:=1",
@@ -173,12 +178,17 @@ def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dic
         replay = procs("sea_control.nodes.replay", "--ros-args", "-p", f"input:=[{path}]", "-p", "topics:=[/sea/joint_states]",
                        "-p", "rate:=0.1", "-p", "wait_for_subscribers:=1", "-p", "start_paused:=true")
         wait_for(lambda: _alive(replay) and probe.node.count_publishers("/sea/joint_states") >= 1, 30.0, "the replay's publisher")
+        # The node uses states only from its state_source, checked on the graph: resume once its own graph
+        # shows the replay by name (its diagnostics list the publishers it sees), or the first samples are dropped.
+        wait_for(lambda: any("/sea_replay" in st.get("state_publishers", "") for st in statuses), 30.0,
+                 "the impedance node to see the replay as its state source")
         _resume(probe)
         assert replay.wait(60.0) == 0, replay.output()
         wait_for(lambda: last_stamp in outputs, 5.0, "the answer to the last sample")
         imp.stop(signal.SIGTERM)
     finally:
         probe.node.destroy_subscription(sub)
+        probe.node.destroy_subscription(diag)
     return outputs
 
 
