@@ -33,6 +33,15 @@
   </transport_descriptors>
   <participant profile_name="sea_localhost" is_default_profile="true">
     <rtps>
+      <!-- A participant that dies (SIGKILL) is dropped after 3 s instead of Fast DDS's 20 s:
+           until then a restarted node's shared-memory port could still be the dead one's for the
+           writers that served it, and the driver still counted the dead controller's publisher. -->
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>3</sec></leaseDuration>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
       <useBuiltinTransports>false</useBuiltinTransports>
       <userTransports>
         <transport_id>sea_shm</transport_id>
