@@ -17,14 +17,9 @@ docs/controller_safety.md (SROS2 enclaves).
 
 from __future__ import annotations
 
-import time
-
 from rclpy.node import Node
 
-__all__ = ["SourceGuard", "CLEAN_READS"]
-
-CLEAN_READS = 5
-"""Graph reads in a row without a stranger before a topic that had one is trusted again (~100 ms)."""
+__all__ = ["SourceGuard"]
 
 
 class SourceGuard:
@@ -38,32 +33,22 @@ class SourceGuard:
         self.strangers: list[str] = []
         self.last_stranger = ""
         self.trusted = False
-        self._read_at = 0.0
-        self._clean_reads = 0
         self.refresh()
 
     def set_accepted(self, name: str) -> None:
         """Accept ``name`` from now on (a parameter change)."""
         self.accepted = name
-        self.last_stranger = ""
-        self._clean_reads = 0
         self.refresh()
 
     def refresh(self) -> bool:
         """Reread the topic's publishers from the graph; return whether the topic is trusted."""
-        self._read_at = time.monotonic()
         infos = self._node.get_publishers_info_by_topic(self.topic)
         names = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos]
         self.publishers = names
         self.strangers = [n for n, i in zip(names, infos) if i.node_name != self.accepted]
         if self.strangers:
             self.last_stranger = ", ".join(sorted(set(self.strangers)))
-            self._clean_reads = 0
-        else:
-            self._clean_reads += 1
-        # Trust returns only after CLEAN_READS reads without a stranger: the graph can briefly list
-        # a publishing stranger's endpoint as gone (a stranger's -8 N leaked for 2 ticks once).
-        self.trusted = bool(infos) and self._clean_reads >= (1 if not self.last_stranger else CLEAN_READS)
+        self.trusted = bool(infos) and not self.strangers
         return self.trusted
 
     def accept(self) -> bool:
@@ -72,12 +57,8 @@ class SourceGuard:
         Answers from the last :meth:`refresh` (the owner calls it every 20 ms from a
         timer): a graph query per sample inside a subscription callback starved the
         EventsExecutor's delivery of that subscription (a restarted controller got no
-        joint_states at all). One exception: while no publisher is known yet (start-up,
-        or the source restarted) a sample proves one exists, so the graph is read again,
-        at most every 5 ms: the first samples of the accepted source are not dropped.
+        joint_states at all).
         """
-        if not self.trusted and not self.publishers and time.monotonic() - self._read_at > 0.005:
-            self.refresh()
         return self.trusted
 
     def describe(self) -> str:

@@ -309,7 +309,8 @@ def test_states_from_a_stranger_are_dropped_and_reported(steady, probe) -> None:
         commands = int(diag["commands"])
         later = controller_diag(probe, lambda d: int(d["dropped_states"]) > int(diag["dropped_states"]) + 100, "more dropped states")
         assert int(later["commands"]) == commands, "commands were sent while a stranger published states"
-        assert probe.diag("sea_driver: commands", after=time.monotonic())["watchdog_tripped"] == "True"
+        # No command: the driver's watchdog zeroes the torque (reported by its next statuses).
+        fresh_diag(probe, "sea_driver: commands", lambda d: d["watchdog_tripped"] == "True", "the driver's watchdog to trip")
     finally:
         stop.set()
         thread.join()
