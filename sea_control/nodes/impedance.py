@@ -95,7 +95,6 @@ class SeaImpedance(Node):
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
         self._last_stamp_ns: int | None = None
         self._last_state_arrival: float | None = None
-        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value)
         self._output_guard = SourceGuard(self, contract.TORQUE_SETPOINT, contract.IMPEDANCE_NODE)  # a second source of our output
         self._last_reason = {"state": "", "parameter": ""}
         self._setpoint_msg = Float64()
@@ -103,7 +102,8 @@ class SeaImpedance(Node):
         self._setpoint_pub = self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
         self._internals_pub = self.create_publisher(JointState, contract.PASSIVITY_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
+        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
+        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value, states)
         self.create_timer(0.5, self._publish_diagnostics)
         self.create_timer(0.02, self._state_guard.refresh)  # the window a stranger's samples may get through
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -186,10 +186,9 @@ class SeaImpedance(Node):
         if age > STATES_STALE_AFTER:
             since = f"for {age:.1f} s" if math.isfinite(age) else "yet"
             errors.append(f"no joint_states from {self._state_guard.accepted} {since}: no setpoints published")
-        new = c["dropped_states"] - self._reported.get("dropped_states", 0)
-        if self._state_guard.strangers or new:
-            errors.append(self._state_guard.describe() if self._state_guard.strangers else
-                          f"{new} samples of {self._state_guard.topic} dropped (from {self._state_guard.last_stranger})")
+        entry = self._state_guard.report(c["dropped_states"] - self._reported.get("dropped_states", 0))
+        if entry:
+            (errors if entry[0] else warnings).append(entry[1])
         self._output_guard.refresh()
         if self._output_guard.strangers:
             errors.append(f"second torque_setpoint source {self._output_guard.last_stranger}: the controller accepts only one")

@@ -136,15 +136,15 @@ class SeaTorqueController(Node):
         self._setpoint_stale = True
         self._command_msg: JointState | None = None
         self._internals_msg: JointState | None = None
-        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value)
-        self._setpoint_guard = SourceGuard(self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value)
         self._last_state_arrival: float | None = None
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
         self._cmd_pub = self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
         self._internals_pub = self.create_publisher(JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
-        self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
-        self.create_subscription(Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS)
+        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
+        setpoints = self.create_subscription(Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS)
+        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value, states)
+        self._setpoint_guard = SourceGuard(self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value, setpoints)
         self.create_timer(0.5, self._publish_diagnostics)
         self.create_timer(SOURCE_CHECK_PERIOD, self._refresh_sources)
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -241,7 +241,7 @@ class SeaTorqueController(Node):
     def _current_setpoint(self) -> float:
         timeout = self._setpoint_timeout
         arrival = self._setpoint_arrival
-        stale = arrival is None or (timeout > 0.0 and time.monotonic() - arrival > timeout) or not self._setpoint_guard.trusted
+        stale = arrival is None or (timeout > 0.0 and time.monotonic() - arrival > timeout) or not self._setpoint_guard.accept()
         self._setpoint_stale = stale
         if stale:
             self._count["stale_setpoint_samples"] += 1
@@ -324,10 +324,10 @@ class SeaTorqueController(Node):
             since = f"for {age:.1f} s" if math.isfinite(age) else "yet"
             errors.append(f"no joint_states from {self._state_guard.accepted} {since}: no commands sent")
         for guard, dropped in ((self._state_guard, "dropped_states"), (self._setpoint_guard, "dropped_setpoints")):
-            new = c[dropped] - self._reported.get(dropped, 0)
+            entry = guard.report(c[dropped] - self._reported.get(dropped, 0))
             self._reported[dropped] = c[dropped]
-            if guard.strangers or new:
-                errors.append(guard.describe() if guard.strangers else f"{new} samples of {guard.topic} dropped (from {guard.last_stranger})")
+            if entry:
+                (errors if entry[0] else warnings).append(entry[1])
         if c["out_of_order_states"] > self._reported.get("out_of_order_states", 0):
             warnings.append(f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})")
         self._reported["out_of_order_states"] = c["out_of_order_states"]

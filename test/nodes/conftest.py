@@ -24,12 +24,12 @@ def probe(ros_domain: DomainLease) -> Iterator[Probe]:
 
 
 @pytest.fixture
-def make_suite(probe, ros_env):
+def make_suite(probe, ros_env, tmp_path):
     """Factory: ``make_suite(config, roles=..., overrides=...)``; every suite is stopped after the test."""
     suites: list[Suite] = []
 
     def make(config: str = "sea_linear_mrac_ipc.yaml", **kwargs) -> Suite:
-        suite = Suite(probe, ros_env, config, **kwargs)
+        suite = Suite(probe, ros_env, config, log_dir=tmp_path, **kwargs)
         suites.append(suite)
         return suite
 

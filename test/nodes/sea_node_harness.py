@@ -245,10 +245,11 @@ class Suite:
     """Some of the suite's nodes, started from a config file plus per-test overrides."""
 
     def __init__(self, probe: Probe, env: dict[str, str], config: str, roles: Iterable[str] = ("driver", "controller", "impedance"),
-                 overrides: dict[str, dict[str, Any]] | None = None, activate: bool = True) -> None:
+                 overrides: dict[str, dict[str, Any]] | None = None, activate: bool = True, log_dir: Path | None = None) -> None:
         self.probe = probe
         self.env = env
-        self.tmp = Path(tempfile.mkdtemp(prefix="sea_suite_"))
+        # Logs and override files: under the test's tmp_path (pytest keeps the last three runs).
+        self.tmp = Path(tempfile.mkdtemp(prefix="suite_", dir=log_dir))
         self.files = [CONFIG / config]
         backend = os.environ.get("SEA_TEST_BACKEND")  # run the whole node suite on another backend
         if backend:

@@ -20,13 +20,13 @@ FIXED = {"backend": "sim", "watchdog_timeout": 0.5, "load.type": "fixed", "comma
 
 
 @pytest.fixture
-def driver_with(probe, ros_env):
+def driver_with(probe, ros_env, tmp_path):
     """Factory: the driver alone from the linear config plus ``overrides``; a Commander on its states."""
     made: list[tuple[Suite, object, Commander]] = []
 
     def make(overrides: dict, activate: bool = True):
         suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver",), overrides={"driver": {**FIXED, **overrides}},
-                      activate=activate)
+                      activate=activate, log_dir=tmp_path)
         states = probe.record(contract.JOINT_STATES)
         commander = Commander(probe.node, states)
         made.append((suite, states, commander))

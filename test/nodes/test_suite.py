@@ -60,13 +60,13 @@ def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> 
         wait_for(lambda: sum(1 for m in states.since(time.monotonic() - 0.5) if m.effort[0] != 0.0) > 100, 20.0,
                  "the controller's commands to be applied")
         assert probe.diag("sea_driver: safety", after=time.monotonic())["level"] == 0
-        # The status after the one that covers start-up: the impedance node drops the driver's first
-        # samples while the ROS graph does not yet name their publisher (reported once, as ERROR).
-        probe.diag("sea_impedance", after=time.monotonic())
+        # Start-up included: samples dropped while the graph does not yet name their publisher are a
+        # WARN (discovery), not the ERROR of a stranger.
         impedance = probe.diag("sea_impedance", after=time.monotonic())
         assert int(impedance["setpoints"]) > 100, impedance
-        # OK, or the honest WARN of late samples on a loaded machine (the iPC then renders Z_d*); never ERROR.
-        assert impedance["level"] == 0 or (impedance["level"] == 1 and impedance["message"].startswith("degraded timing")), (
-            impedance["level"], impedance["message"], impedance["energy"])
+        # OK, or the honest WARNs of late samples on a loaded machine (the iPC then renders Z_d*) and of
+        # discovery; never ERROR.
+        warns = [w for w in impedance["message"].split("; ") if not w.startswith("degraded timing") and "identified" not in w]
+        assert impedance["level"] == 0 or (impedance["level"] == 1 and not warns), (impedance["level"], impedance["message"], impedance["energy"])
     finally:
         states.close()

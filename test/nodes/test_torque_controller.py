@@ -309,9 +309,8 @@ def test_states_from_a_stranger_are_dropped_and_reported(steady, probe) -> None:
         commands = int(diag["commands"])
         later = controller_diag(probe, lambda d: int(d["dropped_states"]) > int(diag["dropped_states"]) + 100, "more dropped states")
         assert int(later["commands"]) == commands, "commands were sent while a stranger published states"
-        # (The driver's watchdog trip is not asserted here: in 3 of 7 loaded CI runs the driver's
-        # statuses reported fresh commands while this controller's own count showed none. Open, in
-        # the closing note of 2026-12-15; the watchdog itself is tested in test_suite.py.)
+        # No command: the driver's watchdog zeroes the torque (reported by its next statuses).
+        fresh_diag(probe, "sea_driver: commands", lambda d: d["watchdog_tripped"] == "True", "the driver's watchdog to trip")
     finally:
         stop.set()
         thread.join()
@@ -325,8 +324,12 @@ def test_states_from_a_stranger_are_dropped_and_reported(steady, probe) -> None:
 def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> None:
     """Another node publishing torque_setpoint besides the accepted one (setpoint_source): tau_L,d
     goes to 0 (ramped) while both publish, ERROR names the stranger; control returns to the
-    accepted source afterwards. Before: the two streams mixed (+-60 N bursts at >= 1 kHz)."""
+    accepted source afterwards. Before: the two streams mixed (+-60 N bursts at >= 1 kHz); then,
+    with the graph check alone, the intruder's first samples got through until the next check
+    (up to 20 ms: tau_L,d ramped towards -8 N). The matched-writer count refuses them at once."""
     _, internals, source = steady
+    every_sample(probe, True)
+    start = time.time_ns()
     intruder = rclpy.create_node("sea_test_intruder", namespace=contract.NAMESPACE, context=probe.context)
     pub = intruder.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
     stop = threading.Event()
@@ -337,11 +340,14 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> No
                                "the second source named in diagnostics")
         assert diag["level"] == 2, diag
         wait_tracking(internals, 0.0, 0.3)  # neither stream is used: zero interaction torque
-        assert min(contract.msg_to_internals(m)["setpoint"] for m in internals.since(time.monotonic() - 0.3)) > -0.5
+        # From 5 N down to 0 N, never towards the intruder's -8 N: none of its samples was used.
+        setpoints = [contract.msg_to_internals(m)["setpoint"] for m in internals.stamped_after(start)]
+        assert min(setpoints) > -0.05, min(setpoints)
     finally:
         stop.set()
         thread.join()
         intruder.destroy_node()
+        every_sample(probe, False)
     controller_diag(probe, lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"], "no ERROR once the second source left")
     wait_tracking(internals, 5.0, 0.5)
 
