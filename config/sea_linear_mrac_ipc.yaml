@@ -91,7 +91,7 @@
       # Robust adaptation (docs/mrac_robustness.md): sigma-modification, delay-aligned
       # gradient and a dead zone sized from the CAN twin's quanta (7.6 um, 0.49 mm/s).
       robust: sigma
-      command_delay: 2  # 1 tick by design + 1 CAN exchange (the plant backend: 1)
+      command_delay: 2  # the driver's 1 tick plus a late answer now and then (docs/mrac_robustness.md)
       leakage: 0.02
       dead_zone_sigmas: 3.0
       sensor_position_rms: 2.2e-6

@@ -56,7 +56,7 @@ def _summary(name: str, r, full: bool = False) -> dict:  # type: ignore[no-untyp
 
 def _cmd_sim(args: argparse.Namespace) -> int:
     from .core.scenario import load_scenarios
-    from .core.simulator import simulate
+    from .hardware.lockstep import simulate_scenario
 
     if args.internals_decimation < 1:
         raise SeaError(f"--internals-decimation must be >= 1, got {args.internals_decimation}")
@@ -70,7 +70,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     rows = []
     for name, sc in scenarios.items():
         bar = ProgressBar(f"simulate {name}") if sc.duration >= 60.0 else None
-        result = simulate(sc, progress=bar)
+        result = simulate_scenario(sc, progress=bar)
         if bar is not None:
             bar.done()
         row = _summary(name, result, full=args.json)

@@ -24,15 +24,19 @@ from .loads import Load, make_load
 from .plant import PlantParams
 from .signals import make_signal
 
-__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "scenario_from_params_file", "MAX_COMMAND_DELAY"]
+__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "scenario_from_params_file", "MAX_COMMAND_DELAY", "SIM_BACKENDS"]
 
 #: Largest command delay [ticks] a scenario may ask for (the live loop runs at 1-3).
 MAX_COMMAND_DELAY = 10
 
 
 
-_TOP_KEYS = {"name", "description", "duration", "dt", "substeps", "command_delay", "plant", "load",
+_TOP_KEYS = {"name", "description", "duration", "dt", "substeps", "command_delay", "backend", "can", "plant", "load",
              "controller", "setpoint", "impedance", "initial", "variants", "paper"}
+
+#: ``plant``: the core plant stepped directly; ``twin``: the driver's CAN backend against the
+#: twin on a virtual bus, in lockstep (:func:`sea_control.hardware.lockstep.simulate_scenario`).
+SIM_BACKENDS = ("plant", "twin")
 
 
 @dataclass(frozen=True)
@@ -53,6 +57,8 @@ class Scenario:
     initial: Mapping[str, float] = field(default_factory=dict)
     description: str = ""
     paper: Mapping[str, Any] = field(default_factory=dict)
+    backend: str = "plant"
+    can: Mapping[str, Any] = field(default_factory=dict)  # the driver's can.* block (backend twin)
 
 
 def _deep_merge(base: dict, over: Mapping) -> dict:
@@ -84,6 +90,12 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
     delay = spec.get("command_delay", 1)
     require(isinstance(delay, int) and not isinstance(delay, bool) and 0 <= delay <= MAX_COMMAND_DELAY,
             "command_delay", f"must be an integer number of ticks in 0..{MAX_COMMAND_DELAY}, got {delay!r}")
+    backend = spec.get("backend", "plant")
+    require(backend in SIM_BACKENDS, "backend", f"must be one of {', '.join(SIM_BACKENDS)}, got {backend!r}")
+    require(backend == "plant" or delay >= 1, "command_delay",
+            "must be >= 1 with backend twin (the driver applies a command at the exchange after its sample)")
+    can = spec.get("can") or {}
+    require(isinstance(can, Mapping), "can", "must be a mapping (the driver's can.* block)")
     plant = from_mapping(PlantParams, spec.get("plant"), prefix="plant")
     load = make_load(spec.get("load"))
     ctrl = dict(spec["controller"] or {})
@@ -121,12 +133,16 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
         initial=initial,
         description=str(spec.get("description", "")),
         paper=dict(spec.get("paper") or {}),
+        backend=backend,
+        can=dict(can),
     )
 
 
-#: Command delay [ticks] of each driver backend: the loop applies an answer at the next
-#: tick; the CAN exchange (``sim``, ``can``) adds one.
-BACKEND_DELAY = {"plant": 1, "sim": 2, "can": 2}
+#: How ``sea sim`` runs a params file of each driver backend: the CAN backends (``sim``, and
+#: ``can``, whose drive the twin models) through the twin. The driver applies an answer at the
+#: exchange after its sample (1 tick) on every backend; on the twin a command then acts over the
+#: period after that exchange, as on an AK drive (checked with an impulse, test/hardware).
+SIM_BACKEND_OF = {"plant": "plant", "sim": "twin", "can": "twin"}
 
 _NODES = ("sea_driver", "sea_torque_controller", "sea_impedance")
 
@@ -139,8 +155,9 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
     """A scenario mapping from a live params file (``config/sea_*.yaml``), its blocks as they are.
 
     Plant and load from ``sea_driver`` (torque limit: the smaller of the plant's and the
-    driver's ``limits.torque``, which the driver clamps to), the command delay of its
-    backend (:data:`BACKEND_DELAY`), the running ``controller`` with its block from
+    driver's ``limits.torque``, which the driver clamps to), its backend as
+    :data:`SIM_BACKEND_OF` says (``sim``/``can``: the CAN path against the twin, with
+    the ``can`` block), the running ``controller`` with its block from
     ``sea_torque_controller``, and ``sea_impedance`` as the impedance (node-level
     ``realtime`` dropped). Simulates the configuration about to run on hardware.
     """
@@ -154,8 +171,8 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
         raise ConfigError(f"/**/{missing[0]}", "a params file needs the driver, torque controller and impedance sections")
     drv, ctl, imp = nodes["sea_driver"], nodes["sea_torque_controller"], dict(nodes["sea_impedance"])
     backend = drv.get("backend", "sim")
-    if backend not in BACKEND_DELAY:
-        raise ConfigError("sea_driver.backend", f"unknown backend {backend!r} (choose from {', '.join(BACKEND_DELAY)})")
+    if backend not in SIM_BACKEND_OF:
+        raise ConfigError("sea_driver.backend", f"unknown backend {backend!r} (choose from {', '.join(SIM_BACKEND_OF)})")
     plant = dict(drv.get("plant") or {})
     limit = (drv.get("limits") or {}).get("torque")
     if limit is not None:
@@ -164,7 +181,8 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
     imp.pop("realtime", None)
     return {
         "name": name, "duration": duration, "dt": 1.0 / float(drv.get("rate_hz", 1000.0)),
-        "substeps": int(drv.get("substeps", 4)), "command_delay": BACKEND_DELAY[backend],
+        "substeps": int(drv.get("substeps", 4)), "command_delay": 1,
+        "backend": SIM_BACKEND_OF[backend], "can": dict(drv.get("can") or {}),
         "plant": plant, "load": drv.get("load"), "controller": {"type": kind, **dict(ctl.get(kind) or {})},
         "impedance": imp, "description": f"live params file {name} (backend {backend})",
     }

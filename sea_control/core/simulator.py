@@ -3,15 +3,20 @@
 Each 1 kHz tick does what the live suite does, in the same order: sample the
 plant, run the impedance controller (if any) and the torque controller on that
 sample, and apply the command ``command_delay`` ticks later: 0 applies it at once,
-1 at the next tick as the driver does, 2-3 models the CAN exchange and a missed
-answer of the live loop (up to :data:`~.scenario.MAX_COMMAND_DELAY`).
+1 at the next tick as the driver does, 2-3 models late answers of the live loop
+(up to :data:`~.scenario.MAX_COMMAND_DELAY`).
+
+Given a ``backend`` (anything with the driver backends' ``exchange(tau) -> SeaState``,
+e.g. the CAN backend against the twin: :mod:`sea_control.hardware.lockstep`), each
+tick is one exchange instead, so the samples carry the wire's quantisation and
+timing; ``command_delay`` 1 is then the driver's own tick.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -20,8 +25,15 @@ from .impedance import ImpedanceController
 from .plant import SeaPlant
 from .scenario import Scenario
 from .signals import make_signal
+from .types import SeaState
 
-__all__ = ["SimResult", "simulate", "build_plant"]
+__all__ = ["Exchanger", "SimResult", "simulate", "build_plant"]
+
+
+class Exchanger(Protocol):
+    """A backend the simulator can step: apply ``tau`` over the next period, return this tick's sample."""
+
+    def exchange(self, tau: float) -> SeaState: ...
 
 
 @dataclass
@@ -54,12 +66,18 @@ def build_plant(sc: Scenario) -> SeaPlant:
     return plant
 
 
-def simulate(sc: Scenario, progress: Callable[[float], None] | None = None) -> SimResult:
-    """Run one scenario to its end and return all signals."""
+def simulate(sc: Scenario, progress: Callable[[float], None] | None = None,
+             backend: Exchanger | None = None, plant: SeaPlant | None = None) -> SimResult:
+    """Run one scenario to its end and return all signals.
+
+    ``backend`` (with the ``plant`` it drives) replaces stepping the plant directly:
+    the command computed from tick k's sample goes out at exchange k + ``command_delay``.
+    """
     import time
 
     wall0 = time.perf_counter()
-    plant = build_plant(sc)
+    if plant is None:
+        plant = build_plant(sc)
     plant.tabulate_load(sc.duration + 2 * sc.dt)
     ctrl: TorqueController = make_controller(sc.controller_name, sc.controller_params, sc.dt)
     imp = ImpedanceController(sc.impedance, sc.dt) if sc.impedance is not None else None
@@ -73,11 +91,13 @@ def simulate(sc: Scenario, progress: Callable[[float], None] | None = None) -> S
     rows: list[tuple] = []
     ctrl_rows: list[tuple] = []
     imp_rows: list[tuple] = []
-    # Commands in flight, oldest first: the plant applies pending[0] (zero before the first arrives).
-    pending = deque([0.0] * sc.command_delay)
+    # Commands in flight, oldest first: the plant applies pending[0] (zero before the first
+    # arrives); a backend's exchange applies what it is given over the period after it.
+    pending = deque([0.0] * (sc.command_delay - (backend is not None)))
     report_every = max(1, n // 100)
+    sent = 0.0
     for k in range(n):
-        s = plant.measure()
+        s = plant.measure() if backend is None else backend.exchange(sent)
         tau_ld = imp.step(s) if imp is not None else setpoints[k]
         u = ctrl.step(s, tau_ld)
         rows.append((*s, tau_ld, u))
@@ -86,9 +106,11 @@ def simulate(sc: Scenario, progress: Callable[[float], None] | None = None) -> S
             imp_rows.append(tuple(imp.telemetry().values()))
         if pending:
             pending.append(u)
-            plant.step(pending.popleft())
-        else:
+            u = pending.popleft()
+        if backend is None:
             plant.step(u)
+        else:
+            sent = u
         if progress is not None and k % report_every == 0:
             progress(k / n)
     signals = dict(zip(cols, np.array(rows).T))

@@ -12,8 +12,10 @@ The sample is the state at the SYNC, before this tick's torque acts (the
 torque acts over the next period, as on real hardware), so ``tau_a`` of the
 sample is the torque commanded in the previous tick: as the driver asked,
 clamped to the drive's MIT range, zero when not enabled. The wire's 12-bit
-quantisation is not in it (the drive applies the nearest grid value below:
-within 8.8 mN·m on an AK80-9, and -4.4 mN·m for a commanded zero).
+quantisation is not in it (one code is 8.8 mN·m on an AK80-9; a commanded zero
+is sent as the code nearest zero, 4.4 mN·m off). With
+``torque_error_feedback`` (default) each frame carries the previous frame's
+quantisation error, so the torque on the wire averages to ``tau_a``.
 
 Fault reactions (see :meth:`CanBackend.health` for the counter names):
 
@@ -79,6 +81,7 @@ from .mit_protocol import (
     MitReply,
     MitSpecial,
     command_message,
+    decode_command,
     decode_reply,
     encode_command,
     special_message,
@@ -176,6 +179,10 @@ class CanBackend(Backend):
         self._reply: MitReply | None = None
         self._tpdo: EncoderSample | None = None
         self._pending_torque = 0.0
+        self._torque_residual = 0.0  # N·m at the motor not yet sent (torque_error_feedback)
+        self._reply_half_codes = (
+            (0.5 * self._limits.step("position"), 0.5 * self._limits.step("velocity")) if self.config.mit_reply_truncated else (0.0, 0.0)
+        )
         self._fault: BackendFault | None = None
         self._last_fault = ""
         self._frame_state = BusHealthState.ACTIVE
@@ -407,11 +414,17 @@ class CanBackend(Backend):
         if not math.isfinite(tau):
             self._counts["rejected.non_finite"] += 1
             tau = 0.0
-        encoded = encode_command(MitCommand(0.0, 0.0, 0.0, 0.0, tau * self.config.transmission), self._limits)
-        if encoded.clamped:
-            self._counts["clamped.torque"] += 1
         lim, ratio = self._limits, self.config.transmission
-        self._pending_torque = min(max(tau * ratio, lim.t_min), lim.t_max) / ratio
+        wanted = min(max(tau * ratio, lim.t_min), lim.t_max)
+        if tau * ratio != wanted:
+            self._counts["clamped.torque"] += 1
+        # First-order error feedback (CanBackendConfig.torque_error_feedback): the residual
+        # stays within one 12-bit code; it is dropped at a zero command and at the clamp.
+        sent = wanted + self._torque_residual if self.config.torque_error_feedback and wanted != 0.0 else wanted
+        encoded = encode_command(MitCommand(0.0, 0.0, 0.0, 0.0, sent), lim)
+        on_wire = decode_command(encoded.data, lim).torque
+        self._torque_residual = sent - on_wire if wanted != 0.0 and not encoded.clamped else 0.0
+        self._pending_torque = wanted / ratio
         return command_message(self.config.motor_id, encoded)
 
     def _send(self, msg: can.Message) -> None:
@@ -551,8 +564,11 @@ class CanBackend(Backend):
                 self._turns += 1
         self._last_wrapped = p
         ratio = self.config.transmission
-        self._theta_a = ratio * (p + self._turns * self._span)
-        self._omega_a = ratio * reply.velocity
+        # The firmware truncates (float_to_uint): a reading is the lower edge of its code's
+        # interval, on average half a code low; read it at the middle (mit_reply_truncated).
+        half_p, half_v = self._reply_half_codes
+        self._theta_a = ratio * (p + self._turns * self._span + half_p)
+        self._omega_a = ratio * (reply.velocity + half_v)
         self.velocity_pinned = reply.velocity <= lim.v_min or reply.velocity >= lim.v_max
         if self.velocity_pinned:
             self._counts["saturated.velocity"] += 1

@@ -19,13 +19,16 @@ from .cia406 import Cia406Config, heartbeat_cob_id, tpdo_cob_id
 from .frames import MAX_STANDARD_ID
 from .mit_protocol import MitLimits
 
-__all__ = ["SYNC_COB_ID", "ENCODER_MEASURES", "BUS_OFF_POLICIES", "CanBackendConfig"]
+__all__ = ["SYNC_COB_ID", "ENCODER_MEASURES", "BUS_OFF_POLICIES", "ENCODER_ZERO_IS_UNSET", "CanBackendConfig"]
 
 SYNC_COB_ID = 0x080
 """CANopen SYNC (CiA 301 default COB-ID): the tick's sampling instant."""
 
 ENCODER_MEASURES = ("deflection", "load_position")
 """What the CiA 406 encoder reads: the spring deflection θA − θL, or θL itself."""
+
+#: Encoder fields whose 0 (in a params file or ROS parameter) means "not set" (None).
+ENCODER_ZERO_IS_UNSET = ("counts_per_revolution", "counts_per_metre", "velocity_lsb", "measuring_range")
 
 BUS_OFF_POLICIES = ("fault", "restart")
 """What a bus-off does: fault at once, or restart the controller up to ``max_restarts`` times."""
@@ -111,6 +114,20 @@ class CanBackendConfig:
         back, so on hardware this states what the drive was set to (docs/safety.md);
         the twin runs it. 0: not set, the drive holds its last torque when the
         driver dies (the driver warns at configure).
+    torque_error_feedback
+        Carry each frame's torque quantisation error (12 bits, truncated as the
+        reference encoder does) into the next frame: first-order error feedback,
+        so the mean torque on the wire is the commanded one and the error is
+        pushed to high frequencies, where the actuator's mass filters it. With
+        plain truncation the biased, signal-correlated error drove the MRAC's
+        B̂ from 10 to -23 N·s/m in 20 s (docs/mrac_robustness.md). A zero command
+        (watchdog, e-stop, disable) always sends the code nearest zero.
+    mit_reply_truncated
+        The drive's firmware truncates the position and velocity it replies
+        (``float_to_uint`` of the bgkatz/CubeMars reference), so each reading
+        is on average half a code low: -3.8 um and -0.25 mm/s on the linear
+        test bed, a constant velocity error that drove the MRAC's B̂ to its
+        bound. True: read each value at the middle of its code (+½ LSB).
     """
 
     stiffness: float
@@ -137,6 +154,8 @@ class CanBackendConfig:
     state_poll_ticks: int = 100
     budget_warn_percent: float = 80.0
     drive_can_timeout_s: float = 0.0
+    torque_error_feedback: bool = True
+    mit_reply_truncated: bool = True
 
     def __post_init__(self) -> None:
         require_finite(self.stiffness, "stiffness", positive=True)
@@ -223,6 +242,8 @@ class CanBackendConfig:
         values = dict(mapping)
         encoder = values.pop("encoder", None)
         if isinstance(encoder, Mapping):
+            # A ROS parameter cannot be None: 0 stands for "not set" in these fields.
+            encoder = {k: (None if k in ENCODER_ZERO_IS_UNSET and not v else v) for k, v in encoder.items()}
             values["encoder"] = from_mapping(Cia406Config, encoder, prefix=f"{prefix}.encoder")
         elif encoder is not None:
             values["encoder"] = encoder

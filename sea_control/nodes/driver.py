@@ -81,6 +81,7 @@ from sea_control.hardware.backend import Backend, Health, Lifecycle
 from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig
 from sea_control.hardware.errors import BackendError
+from sea_control.hardware.lockstep import twin_config
 from sea_control.hardware.sim_backend import SimBackend
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 
@@ -119,7 +120,6 @@ _ENCODER_DESCRIPTIONS = {
     "measuring_range": "Measuring range of an unsigned position in counts (0: no check)",
     "tpdo": "Which TPDO (1..4) carries the encoder data",
 }
-_NONE_IF_ZERO = ("counts_per_revolution", "counts_per_metre", "velocity_lsb", "measuring_range")
 _CAN_DESCRIPTIONS = {
     "interface": "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); backend 'can' only, 'sim' uses virtual",
     "channel": "python-can channel (backend 'can'; 'sim' uses a virtual channel unique to this process)",
@@ -145,6 +145,10 @@ _CAN_DESCRIPTIONS = {
     "drive_can_timeout_s": "CAN timeout set in the drive's firmware [s] (AK: 'CAN Timeout' setting, docs/safety.md); "
                            "the MIT protocol cannot read it back, so this states it; the sim twin runs it. "
                            "0: not set (warned at configure)",
+    "torque_error_feedback": "Carry each MIT command's 12-bit quantisation error into the next frame, so the torque "
+                             "on the wire averages to the command (docs/hardware.md); read at configure",
+    "mit_reply_truncated": "The drive's firmware truncates its replies (bgkatz/CubeMars): read each at the middle of "
+                           "its code (+1/2 LSB), unbiased (docs/hardware.md); read at configure",
 }
 _TWIN_REPLY_TIMEOUT_S = 0.005
 _COMMANDER_CHECK_S = 0.1
@@ -372,16 +376,12 @@ class SeaDriver(LifecycleNode):
         """The CanBackendConfig from can.* (``sim``: virtual channel of this process, twin reply timeout)."""
         values = config_values(self, "can", self._can_fields)
         enc = {n: self.get_parameter(f"can.encoder.{n}").value for n in _ENCODER_DEFAULTS}
-        for n in _NONE_IF_ZERO:
-            if not enc[n]:
-                enc[n] = None
         values["encoder"] = enc
         values["stiffness"] = stiffness
         values["rate_hz"] = rate
         if kind == "sim":
-            values["interface"] = "virtual"
-            values["channel"] = f"sea_twin_{os.getpid()}_{id(self):x}"
-            values["reply_timeout_s"] = float(self.get_parameter("twin.reply_timeout_s").value)
+            return twin_config(values, stiffness, rate, float(self.get_parameter("twin.reply_timeout_s").value),
+                               f"sea_twin_{os.getpid()}_{id(self):x}")
         return CanBackendConfig.from_mapping(values, prefix="can")
 
     def _build_backend(self, kind: str, plant: SeaPlant, rate: float) -> tuple[Backend, SeaTwin | None]:

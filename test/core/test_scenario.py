@@ -125,7 +125,8 @@ def test_a_params_files_mrac_block_is_a_scenarios_controller_block():
 
 
 def test_sea_sim_runs_a_live_params_file_as_it_is():
-    """config/sea_linear_mrac_ipc.yaml: CAN twin backend -> 2 ticks, its mrac block, driver torque clamp, iPC."""
+    """config/sea_linear_mrac_ipc.yaml: backend sim -> the CAN path against the twin (the driver's one
+    tick), its can and mrac blocks, the driver's torque clamp, the iPC."""
     import json
 
     from sea_control.core.config import from_mapping
@@ -133,7 +134,8 @@ def test_sea_sim_runs_a_live_params_file_as_it_is():
 
     path = scenario_dir().parent / "sea_linear_mrac_ipc.yaml"
     sc = load_scenarios(path, duration=1.0)["sea_linear_mrac_ipc"]
-    assert sc.command_delay == 2 and sc.duration == 1.0
+    assert sc.backend == "twin" and sc.command_delay == 1 and sc.duration == 1.0
+    assert sc.can["mit_model"] == "AK80-9" and sc.can["transmission"] == 0.02
     assert sc.controller_name == "mrac" and from_mapping(MracConfig, sc.controller_params).robust == "sigma"
     assert sc.plant.torque_limit == 60.0  # the driver's limits.torque, below the plant's 100
     assert sc.impedance is not None and sc.impedance.ipc_enabled and sc.impedance.stiffness == 2150.0

@@ -384,3 +384,63 @@ def test_a_synchronous_twin_needs_the_virtual_interface() -> None:
     with pytest.raises(ConfigError, match="synchronous: needs the 'virtual' interface"):
         SeaTwin(SeaPlant(PARAMS), cfg)
     SeaTwin(SeaPlant(PARAMS), cfg, synchronous=False)  # a threaded twin could sit on any bus; never started here
+
+
+@pytest.mark.parametrize("feedback", [True, False], ids=["error-feedback", "truncation"])
+def test_the_torque_on_the_wire_averages_to_the_command_with_error_feedback(make_rig: RigFactory, feedback: bool) -> None:
+    """A torque between two 12-bit codes: with error feedback the drive's codes average to it;
+    plain truncation (the reference encoder) is half a code low on average."""
+    rig = make_rig(torque_error_feedback=feedback)
+    cfg, code = rig.config, rig.config.limits.step("torque")
+    wanted = 0.1234567  # N·m at the motor, transmission 1
+    applied = []
+    with rig.backend as backend:
+        backend.enable()
+        for _ in range(400):
+            backend.exchange(wanted)
+            rig.twin.settle(0.0)
+            applied.append(rig.twin.command.torque)
+    assert all(abs(a - wanted) <= code for a in applied)
+    bias = sum(applied) / len(applied) - wanted
+    if feedback:
+        assert abs(bias) < 0.01 * code, bias / code
+    else:
+        assert -1.0 * code < bias < -0.05 * code, bias / code
+    assert cfg.torque_error_feedback is feedback
+
+
+def test_a_zero_command_sends_the_code_nearest_zero_whatever_the_residual(make_rig: RigFactory) -> None:
+    rig = make_rig()
+    code = rig.config.limits.step("torque")
+    with rig.backend as backend:
+        backend.enable()
+        for tau in (0.37, 0.0137, 5.55):
+            backend.exchange(tau)
+        backend.exchange(0.0)
+        rig.twin.settle(0.0)
+        assert abs(rig.twin.command.torque) <= 0.5 * code + 1e-12
+        assert rig.twin.command.torque == on_mit_grid(0.0, rig.config)
+
+
+@pytest.mark.parametrize("midpoint", [True, False], ids=["read-at-code-middle", "reference-decode"])
+def test_drive_readings_are_unbiased_when_read_at_the_middle_of_their_code(make_rig: RigFactory, midpoint: bool) -> None:
+    """The firmware truncates position and velocity (float_to_uint), so the reference decode reads
+    half a code low on average; reading at the code's middle removes that bias."""
+    spec = CASES["rotary-deflection"]
+    rig = make_rig(params=spec["params"], load=spec["load"], mit_reply_truncated=midpoint, **spec["config"])
+    cfg = rig.config
+    n = 2000
+    taus = [on_mit_grid(spec["amplitude"] * math.sin(2 * math.pi * 1.7 * k * cfg.period), cfg) for k in range(n)]
+    sim = SimBackend(SeaPlant(spec["params"], spec["load"], cfg.period))
+    with rig.backend as can_path, sim:
+        can_path.enable()
+        sim.enable()
+        got = run(can_path, taus)
+        want = run(sim, [on_mit_grid(0.0, cfg)] + taus[:-1])
+    lim, ratio = cfg.limits, cfg.transmission
+    bias_p = sum(g.theta_a - w.theta_a for g, w in zip(got, want)) / n / (ratio * lim.step("position"))
+    bias_v = sum(g.omega_a - w.omega_a for g, w in zip(got, want)) / n / (ratio * lim.step("velocity"))
+    if midpoint:
+        assert abs(bias_p) < 0.1 and abs(bias_v) < 0.1, (bias_p, bias_v)
+    else:
+        assert -0.6 < bias_p < -0.4 and -0.6 < bias_v < -0.4, (bias_p, bias_v)

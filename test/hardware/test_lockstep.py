@@ -1,0 +1,69 @@
+"""The scenario run through the driver's CAN path against the twin (sea_control.hardware.lockstep)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sea_control.core.errors import ConfigError
+from sea_control.core.plant import PlantParams, SeaPlant
+from sea_control.core.scenario import load_scenarios, scenario_from_mapping
+from sea_control.core.simulator import simulate
+from sea_control.hardware.lockstep import simulate_scenario, twin_backend, twin_config
+
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "sea_linear_mrac_ipc.yaml"
+LINEAR = {"mit_model": "AK80-9", "transmission": 0.02, "encoder_measures": "deflection",
+          "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True}}
+
+
+def test_a_command_acts_on_the_sample_after_next_as_with_the_driver_delay_of_one_tick() -> None:
+    """Impulse: the command computed from sample 5 shows first in sample 7 through the twin, as on
+    the core plant with command_delay 1 (the driver applies an answer at the next exchange)."""
+    params = PlantParams(inertia=0.5, damping=10.0, stiffness=1075.0, torque_limit=100.0)
+    plant = SeaPlant(params, None, 1e-3)
+    readings = []
+    with twin_backend(plant, twin_config(LINEAR, 1075.0, 1000.0)) as backend:
+        u = 0.0
+        for k in range(10):
+            readings.append(backend.exchange(u).theta_a)
+            u = 50.0 if k == 5 else 0.0
+    moved = [k for k in range(1, 10) if abs(readings[k] - readings[k - 1]) > 2e-5]  # well above one 7.6 um code
+    assert moved and moved[0] == 7, readings
+
+
+def test_the_shipped_mrac_config_keeps_its_estimates_through_the_twin() -> None:
+    """config/sea_linear_mrac_ipc.yaml through the CAN path, 20 s: B̂ and K̂ stay near the plant's."""
+    sc = load_scenarios(CONFIG, duration=20.0)["sea_linear_mrac_ipc"]
+    assert sc.backend == "twin"
+    r = simulate_scenario(sc)
+    b, k = r["ctrl.b_hat"], r["ctrl.k_hat"]
+    assert b.min() > 8.0 and b.max() < 12.0, (b.min(), b.max())
+    assert np.all(np.abs(k / 1075.0 - 1.0) < 0.03), (k.min(), k.max())
+    assert r.meta["can"]["lost.drive"] == 0 and r.meta["can"]["clamped.torque"] == 0
+
+
+def test_the_wire_bias_alone_drives_b_hat_down_as_seen_live() -> None:
+    """With both wire corrections off (truncated torque, replies read at the code's lower edge)
+    the same run reproduces the live drift: B̂ from 10 to below 0 N s/m within 20 s."""
+    sc = load_scenarios(CONFIG, duration=20.0)["sea_linear_mrac_ipc"]
+    sc = dataclasses.replace(sc, can={**sc.can, "torque_error_feedback": False, "mit_reply_truncated": False})
+    assert simulate_scenario(sc)["ctrl.b_hat"][-1] < 0.0
+
+
+def test_plant_scenarios_run_as_before() -> None:
+    sc = scenario_from_mapping({"duration": 0.5, "controller": {"type": "pi"}, "setpoint": 1.0})
+    assert sc.backend == "plant"
+    np.testing.assert_array_equal(simulate_scenario(sc)["command"], simulate(sc)["command"])
+
+
+def test_a_twin_scenario_needs_a_command_delay_and_a_valid_can_block() -> None:
+    with pytest.raises(ConfigError, match="command_delay"):
+        scenario_from_mapping({"duration": 1.0, "controller": {"type": "pi"}, "backend": "twin", "command_delay": 0})
+    with pytest.raises(ConfigError, match="backend"):
+        scenario_from_mapping({"duration": 1.0, "controller": {"type": "pi"}, "backend": "hardware"})
+    sc = scenario_from_mapping({"duration": 0.01, "controller": {"type": "pi"}, "backend": "twin", "can": {"mit_modle": "AK80-9"}})
+    with pytest.raises(ConfigError, match="can.mit_modle"):
+        simulate_scenario(sc)
