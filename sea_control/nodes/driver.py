@@ -90,6 +90,7 @@ from .process import realtime, run_node
 from .diagnostics import key_values, prefixed, publish_statuses
 from .params import config_values, declare, declare_config, declare_free_form, descriptor, joint_names, nested_by_prefix
 from .stats import Histogram
+from .sources import IDENTIFY_GRACE, UNKNOWN_NODE
 
 __all__ = ["SeaDriver", "DriverStats", "BACKENDS", "main"]
 
@@ -153,9 +154,6 @@ _CAN_DESCRIPTIONS = {
 _TWIN_REPLY_TIMEOUT_S = 0.005
 _COMMANDER_CHECK_S = 0.1
 """Period of the graph check of ``motor_command``'s publishers [s]."""
-_UNKNOWN_NODE_GRACE_S = 1.0
-"""How long a publisher may show without its node's name (discovery still under way) before it is a stranger [s]."""
-_UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 
 _PLANT_DESCRIPTIONS = {
     "inertia": "Actuator inertia J_A [kg m^2] or mass M_A [kg] of the simulated twin",
@@ -597,14 +595,15 @@ class SeaDriver(LifecycleNode):
         now = time.monotonic()
         names, unnamed = [], {}
         for i in infos:
-            if i.node_name != _UNKNOWN_NODE:
+            if i.node_name != UNKNOWN_NODE:
                 names.append(f"{i.node_namespace.rstrip('/')}/{i.node_name}")
                 continue
-            # The rmw learns an endpoint's node a little after the endpoint: wait for it a while.
-            # One that never names its node (a plain DDS writer) is a stranger.
+            # The rmw learns an endpoint's node after the endpoint (a restarted controller on a
+            # loaded machine stayed unnamed > 1 s): wait for it; its commands are not taken
+            # meanwhile (unvetted). One that never names its node (a plain DDS writer) is a stranger.
             gid = bytes(i.endpoint_gid)
             unnamed[gid] = self._unnamed_since.get(gid, now)
-            if now - unnamed[gid] > _UNKNOWN_NODE_GRACE_S:
+            if now - unnamed[gid] > IDENTIFY_GRACE:
                 names.append(f"(a writer of no ROS node, gid {gid.hex()})")
         self._unnamed_since = unnamed
         self._commanders = names

@@ -45,6 +45,8 @@ GOAL_STATES: dict[str, str] = {
 }
 """Primary state each transition label ends in when it succeeds."""
 
+#: Seconds a transition_event subscriber must have been seen before the first transition (await_subscriber).
+MATCH_SETTLE = 0.5
 ATTEMPT_TIMEOUT = 2.0
 """Seconds to wait for one answer before asking again (a lost answer costs this much)."""
 
@@ -89,12 +91,21 @@ class LifecycleClient:
                 raise TimeoutError(f"{client.srv_name} did not answer within {timeout:g} s")
 
     def await_subscriber(self, timeout: float) -> bool:
-        """Wait until something subscribes to the node's ``transition_event``; False after ``timeout``."""
+        """Wait until something subscribes to the node's ``transition_event``; False after ``timeout``.
+
+        Seeing the subscriber in this process's graph does not mean the target's writer
+        has matched it yet (each participant discovers the reader on its own; a busy
+        target lags), and ``transition_event`` is volatile: an event published before
+        the match is lost to that reader. So the subscriber must have been seen for
+        :data:`MATCH_SETTLE` seconds, and the target must answer a ``get_state`` after that.
+        """
         deadline = time.monotonic() + timeout
         while self.node.count_subscribers(f"{self.target}/transition_event") == 0:
             if time.monotonic() >= deadline:
                 return False
             time.sleep(0.05)
+        time.sleep(MATCH_SETTLE)
+        self.get(max(0.1, deadline - time.monotonic()))
         return True
 
     def get(self, timeout: float = 10.0) -> str:

@@ -31,7 +31,7 @@ from sea_control.core.errors import ConfigError
 
 from .params import check_overrides
 
-__all__ = ["stop_on_signals", "make_executor", "spin_until", "realtime", "run_node"]
+__all__ = ["stop_on_signals", "make_executor", "spin_until", "realtime", "build_node", "run_node"]
 
 N = TypeVar("N", bound=Node)
 
@@ -102,6 +102,26 @@ def realtime(node: Node, priority: int, cpu: int = -1) -> str:
     return ", ".join(notes) or "not requested"
 
 
+def build_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
+               errors: tuple[type[Exception], ...] = ()) -> N:
+    """``rclpy.init`` without rclpy's signal handlers, then the node, its parameter names checked.
+
+    Call it inside :func:`stop_on_signals`, so a signal during the (slow) start-up ends
+    the process cleanly once the node is built. An invalid configuration (bad
+    parameters, ``$SEA_EXECUTOR``, or one of ``errors`` from ``factory``) prints one
+    line naming it and exits with status 2.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        node = factory()
+        check_overrides(node)
+        return node
+    except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException, *errors) as err:
+        print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
+
+
 def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None, *,
              priority: str = "realtime.priority", cpu: str | None = "realtime.cpu",
              on_stop: Callable[[N], None] | None = None) -> None:
@@ -116,13 +136,12 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
     # Handlers first: a SIGTERM while the node is being built (it is already in the graph) stops it
     # cleanly once built, instead of killing the process with the default action.
     with stop_on_signals() as stopping:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        node = build_node(factory, name, args)
         try:
             executor = make_executor()
-            node = factory()
-            check_overrides(node)
-        except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException) as err:
+        except ConfigError as err:
             print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
+            node.destroy_node()
             rclpy.try_shutdown()
             raise SystemExit(2) from None
         try:

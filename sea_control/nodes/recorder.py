@@ -71,7 +71,6 @@ from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 import sea_msgs_py as contract
 from sea_control.recording import SEA_METADATA, RecordingError, RecordingWriter, StampGaps, header_stamp_ns, message_definition
@@ -79,7 +78,7 @@ from sea_control.recording.rosbag2 import qos_profile
 
 from .diagnostics import key_values, publish_statuses
 from .params import check_overrides
-from .process import stop_on_signals
+from .process import build_node, stop_on_signals
 
 __all__ = ["SeaRecorder", "TopicCount", "message_class", "qos_to_dict", "main"]
 
@@ -405,13 +404,7 @@ def main(args: list[str] | None = None) -> None:
     """Run ``sea_recorder`` until SIGINT/SIGTERM (or a write error), then finish the file."""
     # Handlers first: a signal during the (slow) start-up ends the recording once the node is built.
     with stop_on_signals() as stopping:
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        try:
-            node = SeaRecorder()
-        except (RecordingError, ValueError) as err:
-            print(f"sea_recorder: error: {err}", file=sys.stderr, flush=True)
-            rclpy.try_shutdown()
-            raise SystemExit(2) from None
+        node = build_node(SeaRecorder, "sea_recorder", args, errors=(RecordingError, ValueError))
 
         def stop_when_failed() -> None:
             if node.failed:

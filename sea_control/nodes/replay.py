@@ -42,7 +42,6 @@ unreadable file.
 from __future__ import annotations
 
 import heapq
-import sys
 import threading
 import time
 from pathlib import Path
@@ -53,7 +52,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
@@ -61,7 +59,7 @@ from sea_control.recording import RecordedMessage, Recording
 from sea_control.recording.rosbag2 import parse_qos_yaml
 
 from .params import check_overrides
-from .process import stop_on_signals
+from .process import build_node, stop_on_signals
 from .recorder import message_class
 
 __all__ = ["SeaReplay", "offered_qos", "main"]
@@ -228,18 +226,12 @@ class SeaReplay(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Run ``sea_replay``: publish the recording, then exit."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    try:
-        node = SeaReplay()
-    except (OSError, ValueError) as err:
-        print(f"sea_replay: error: {err}", file=sys.stderr, flush=True)
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, name="sea_replay_services", daemon=True)
-    spinner.start()
-    with stop_on_signals() as stopping:
+    with stop_on_signals() as stopping:  # handlers first: a signal during start-up ends the replay cleanly
+        node = build_node(SeaReplay, "sea_replay", args, errors=(OSError, ValueError))
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spinner = threading.Thread(target=executor.spin, name="sea_replay_services", daemon=True)
+        spinner.start()
         if node.wait_for_subscribers(stopping):
             while not stopping.is_set() and not node.resumed.wait(0.05):
                 pass

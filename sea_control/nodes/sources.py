@@ -37,12 +37,15 @@ import time
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 
-__all__ = ["IDENTIFY_GRACE", "SourceGuard"]
+__all__ = ["IDENTIFY_GRACE", "UNKNOWN_NODE", "SourceGuard"]
 
-#: Seconds an endpoint may stay unnamed in the graph (discovery in progress) before it counts as a stranger.
-IDENTIFY_GRACE = 2.0
+#: Seconds an endpoint may stay unnamed in the graph (discovery in progress) before it counts as a
+#: stranger. Its samples are refused meanwhile, so waiting costs nothing but the report; a restarted
+#: controller stayed unnamed for more than 1 s on a loaded machine.
+IDENTIFY_GRACE = 5.0
 
-_UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw_dds_common's name for an endpoint whose node is not known yet
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+"""rmw_dds_common's node name for an endpoint whose node is not known yet."""
 
 
 class SourceGuard:
@@ -81,14 +84,14 @@ class SourceGuard:
         matched = self._matched()  # read before the graph: a writer matched in between is not vetted
         infos = self._node.get_publishers_info_by_topic(self.topic)
         names = [f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos]
-        unnamed = [n for n, i in zip(names, infos) if i.node_name == _UNKNOWN_NODE]
+        unnamed = [n for n, i in zip(names, infos) if i.node_name == UNKNOWN_NODE]
         now = time.monotonic()
         if not unnamed:
             self._unnamed_since = None
         elif self._unnamed_since is None:
             self._unnamed_since = now
         overdue = self._unnamed_since is not None and now - self._unnamed_since > IDENTIFY_GRACE
-        named_strangers = [n for n, i in zip(names, infos) if i.node_name not in (self.accepted, _UNKNOWN_NODE)]
+        named_strangers = [n for n, i in zip(names, infos) if i.node_name not in (self.accepted, UNKNOWN_NODE)]
         self.publishers = names
         self.strangers = named_strangers + (unnamed if overdue else [])
         self.unidentified = 0 if overdue else len(unnamed)
