@@ -1,6 +1,7 @@
-"""Benchmark of the MRAC's robustness on the live loop: the 24 variants of
+"""Benchmark of the MRAC's robustness on the live loop: the 28 variants of
 ``config/scenarios/robustness_mrac.yaml`` (command delay 0-3 ticks x fixed /
-moving load with iPC x ideal / CAN-twin quantised / noisy sensors), 600 s each.
+moving load with iPC x ideal / CAN-twin quantised / noisy sensors, and 1-2 ticks through
+the driver's CAN path against the twin), 600 s each.
 
 Run from the repository root, in the background on a shared machine::
 
@@ -44,7 +45,7 @@ import numpy as np
 from sea_control.analysis.experiments import adaptation_summary
 from sea_control.analysis.metrics import windowed_l2
 from sea_control.core.scenario import Scenario, load_scenarios
-from sea_control.core.simulator import simulate
+from sea_control.hardware.lockstep import simulate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "config" / "scenarios" / "robustness_mrac.yaml"
@@ -53,7 +54,7 @@ DEFAULT_JSON = ROOT / "bench" / "results" / "robustness.json"
 
 def run_variant(sc: Scenario) -> dict[str, Any]:
     """One variant: the targets' numbers."""
-    r = simulate(sc)
+    r = simulate_scenario(sc)  # backend twin variants run the CAN path against the twin
     s = adaptation_summary(r)
     w = np.asarray(s["model_error_windows"])
     _, ref = windowed_l2(r["t"], r["tau_ld"] / sc.plant.stiffness, 2.0)

@@ -94,6 +94,7 @@
       command_delay: 2  # the driver's 1 tick plus a late answer now and then (docs/mrac_robustness.md)
       leakage: 0.02
       dead_zone_sigmas: 3.0
+      normalize_torque: 10.0  # normalised adaptation: a 40 N step no longer bursts the estimates (docs/mrac_robustness.md)
       sensor_position_rms: 2.2e-6
       sensor_velocity_rms: 1.4e-4
 

@@ -34,6 +34,7 @@ controller:
   command_delay: 2
   leakage: 0.02
   dead_zone_sigmas: 3.0
+  normalize_torque: 10.0
   sensor_position_rms: 2.2e-6
   sensor_velocity_rms: 1.4e-4
 paper:
@@ -63,3 +64,10 @@ variants:
   moving_noise_d1: {command_delay: 1, plant: {noise_a: 1.0e-6, noise_l: 1.0e-6, noise_velocity: 1.0e-3, seed: 1}, controller: {sensor_position_rms: 1.0e-6, sensor_velocity_rms: 1.0e-3}, load: {type: motion, motion: {type: offset_cosine, amplitude: 0.00425, frequency: 0.5, offset: -0.00425}}, impedance: {stiffness: 2150.0, stiffness_star: 107.5, e_lower: 0.001, e_upper: 0.05, ipc_enabled: true}}
   moving_noise_d2: {command_delay: 2, plant: {noise_a: 1.0e-6, noise_l: 1.0e-6, noise_velocity: 1.0e-3, seed: 1}, controller: {sensor_position_rms: 1.0e-6, sensor_velocity_rms: 1.0e-3}, load: {type: motion, motion: {type: offset_cosine, amplitude: 0.00425, frequency: 0.5, offset: -0.00425}}, impedance: {stiffness: 2150.0, stiffness_star: 107.5, e_lower: 0.001, e_upper: 0.05, ipc_enabled: true}}
   moving_noise_d3: {command_delay: 3, plant: {noise_a: 1.0e-6, noise_l: 1.0e-6, noise_velocity: 1.0e-3, seed: 1}, controller: {sensor_position_rms: 1.0e-6, sensor_velocity_rms: 1.0e-3}, load: {type: motion, motion: {type: offset_cosine, amplitude: 0.00425, frequency: 0.5, offset: -0.00425}}, impedance: {stiffness: 2150.0, stiffness_star: 107.5, e_lower: 0.001, e_upper: 0.05, ipc_enabled: true}}
+  # The driver's own CAN path against the twin (AK80-9 on the 0.02 m/rad ball screw, 1 um
+  # deflection encoder, as config/sea_linear_mrac_ipc.yaml): the MIT wire's codes, the encoder's
+  # counts, the deflection-derived load velocity. 1 tick is the driver's; 2 adds a late answer.
+  fixed_twin_d1: {command_delay: 1, backend: twin, can: {mit_model: AK80-9, transmission: 0.02, encoder_measures: deflection, encoder: {node_id: 2, counts_per_metre: 1000000.0, signed: true}}}
+  fixed_twin_d2: {command_delay: 2, backend: twin, can: {mit_model: AK80-9, transmission: 0.02, encoder_measures: deflection, encoder: {node_id: 2, counts_per_metre: 1000000.0, signed: true}}}
+  moving_twin_d1: {command_delay: 1, backend: twin, can: {mit_model: AK80-9, transmission: 0.02, encoder_measures: deflection, encoder: {node_id: 2, counts_per_metre: 1000000.0, signed: true}}, load: {type: motion, motion: {type: offset_cosine, amplitude: 0.00425, frequency: 0.5, offset: -0.00425}}, impedance: {stiffness: 2150.0, stiffness_star: 107.5, e_lower: 0.001, e_upper: 0.05, ipc_enabled: true}}
+  moving_twin_d2: {command_delay: 2, backend: twin, can: {mit_model: AK80-9, transmission: 0.02, encoder_measures: deflection, encoder: {node_id: 2, counts_per_metre: 1000000.0, signed: true}}, load: {type: motion, motion: {type: offset_cosine, amplitude: 0.00425, frequency: 0.5, offset: -0.00425}}, impedance: {stiffness: 2150.0, stiffness_star: 107.5, e_lower: 0.001, e_upper: 0.05, ipc_enabled: true}}

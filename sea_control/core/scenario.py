@@ -31,7 +31,7 @@ MAX_COMMAND_DELAY = 10
 
 
 
-_TOP_KEYS = {"name", "description", "duration", "dt", "substeps", "command_delay", "backend", "can", "plant", "load",
+_TOP_KEYS = {"name", "description", "duration", "dt", "substeps", "command_delay", "backend", "can", "setpoint_rate_limit", "plant", "load",
              "controller", "setpoint", "impedance", "initial", "variants", "paper"}
 
 #: ``plant``: the core plant stepped directly; ``twin``: the driver's CAN backend against the
@@ -59,6 +59,7 @@ class Scenario:
     paper: Mapping[str, Any] = field(default_factory=dict)
     backend: str = "plant"
     can: Mapping[str, Any] = field(default_factory=dict)  # the driver's can.* block (backend twin)
+    setpoint_rate_limit: float = 0.0  # |dτL,d/dt| bound applied before the torque controller, as the node does (0: off)
 
 
 def _deep_merge(base: dict, over: Mapping) -> dict:
@@ -94,6 +95,9 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
     require(backend in SIM_BACKENDS, "backend", f"must be one of {', '.join(SIM_BACKENDS)}, got {backend!r}")
     require(backend == "plant" or delay >= 1, "command_delay",
             "must be >= 1 with backend twin (the driver applies a command at the exchange after its sample)")
+    rate_limit = spec.get("setpoint_rate_limit", 0.0)
+    require(isinstance(rate_limit, (int, float)) and not isinstance(rate_limit, bool) and rate_limit >= 0,
+            "setpoint_rate_limit", f"must be a number >= 0 [N/s or N m/s] (0: off), got {rate_limit!r}")
     can = spec.get("can") or {}
     require(isinstance(can, Mapping), "can", "must be a mapping (the driver's can.* block)")
     plant = from_mapping(PlantParams, spec.get("plant"), prefix="plant")
@@ -135,6 +139,7 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
         paper=dict(spec.get("paper") or {}),
         backend=backend,
         can=dict(can),
+        setpoint_rate_limit=float(rate_limit),
     )
 
 
@@ -157,7 +162,8 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
     Plant and load from ``sea_driver`` (torque limit: the smaller of the plant's and the
     driver's ``limits.torque``, which the driver clamps to), its backend as
     :data:`SIM_BACKEND_OF` says (``sim``/``can``: the CAN path against the twin, with
-    the ``can`` block), the running ``controller`` with its block from
+    the ``can`` block), the controller node's ``setpoint_rate_limit``, the running
+    ``controller`` with its block from
     ``sea_torque_controller``, and ``sea_impedance`` as the impedance (node-level
     ``realtime`` dropped). Simulates the configuration about to run on hardware.
     """
@@ -183,6 +189,7 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
         "name": name, "duration": duration, "dt": 1.0 / float(drv.get("rate_hz", 1000.0)),
         "substeps": int(drv.get("substeps", 4)), "command_delay": 1,
         "backend": SIM_BACKEND_OF[backend], "can": dict(drv.get("can") or {}),
+        "setpoint_rate_limit": float(ctl.get("setpoint_rate_limit", 0.0)),
         "plant": plant, "load": drv.get("load"), "controller": {"type": kind, **dict(ctl.get(kind) or {})},
         "impedance": imp, "description": f"live params file {name} (backend {backend})",
     }

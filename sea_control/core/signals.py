@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import build, require
 
-__all__ = ["Signal", "Constant", "Sine", "OffsetCosine", "Multisine", "make_signal"]
+__all__ = ["Signal", "Constant", "Sine", "OffsetCosine", "Multisine", "Square", "make_signal"]
 
 
 class Signal(Protocol):
@@ -70,6 +70,35 @@ class Sine:
     def rates(self, t: np.ndarray) -> np.ndarray:
         w = 2 * np.pi * self.frequency
         return self.amplitude * w * np.cos(w * t + self.phase)
+
+
+@dataclass(frozen=True)
+class Square:
+    """s(t) = offset + amplitude·sign(sin(2π·frequency·t)): steps between offset ± amplitude.
+
+    The first step (from 0 to offset + amplitude) is at t = 0; the rate is 0 between steps
+    (a step has no finite rate). For step tests of the setpoint path.
+    """
+
+    amplitude: float
+    frequency: float
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        require(self.frequency > 0.0, "frequency", "must be > 0 Hz")
+
+    def value(self, t: float) -> float:
+        return self.offset + (self.amplitude if (t * self.frequency) % 1.0 < 0.5 else -self.amplitude)
+
+    def rate(self, t: float) -> float:
+        return 0.0
+
+    def values(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return self.offset + np.where(np.mod(t * self.frequency, 1.0) < 0.5, self.amplitude, -self.amplitude)
+
+    def rates(self, t: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(t))
 
 
 @dataclass(frozen=True)
@@ -151,6 +180,7 @@ _SIGNALS: dict[str, type] = {
     "sine": Sine,
     "offset_cosine": OffsetCosine,
     "multisine": Multisine,
+    "square": Square,
 }
 
 

@@ -24,6 +24,7 @@ from .controllers import TorqueController, make_controller
 from .impedance import ImpedanceController
 from .plant import SeaPlant
 from .scenario import Scenario
+from .setpoint import SlewLimiter
 from .signals import make_signal
 from .types import SeaState
 
@@ -96,9 +97,12 @@ def simulate(sc: Scenario, progress: Callable[[float], None] | None = None,
     pending = deque([0.0] * (sc.command_delay - (backend is not None)))
     report_every = max(1, n // 100)
     sent = 0.0
+    slew = SlewLimiter(sc.setpoint_rate_limit) if sc.setpoint_rate_limit > 0 else None
     for k in range(n):
         s = plant.measure() if backend is None else backend.exchange(sent)
         tau_ld = imp.step(s) if imp is not None else setpoints[k]
+        if slew is not None:
+            tau_ld = slew.update(tau_ld, sc.dt)  # the controller node's setpoint_rate_limit
         u = ctrl.step(s, tau_ld)
         rows.append((*s, tau_ld, u))
         ctrl_rows.append(tuple(ctrl.telemetry().values()))

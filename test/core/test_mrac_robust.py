@@ -148,3 +148,37 @@ def test_velocity_noise_does_not_bias_the_damping_estimate():
     drift = {k: r["ctrl.b_hat"][-1] - 10.0 for k, r in runs.items()}
     assert drift["none"] < -3.0, drift  # walks down steadily
     assert abs(drift["sigma"]) < 0.5, drift
+
+
+def _shipped_mrac(**changes):
+    """The mrac block of config/sea_linear_mrac_ipc.yaml, with ``changes``."""
+    import yaml
+
+    from sea_control.paths import config_dir
+
+    raw = yaml.safe_load((config_dir() / "sea_linear_mrac_ipc.yaml").read_text())
+    return {"type": "mrac", **raw["/**/sea_torque_controller"]["ros__parameters"]["mrac"], **changes}
+
+
+@pytest.mark.parametrize("normalize_torque, bursts", [(10.0, False), (0.0, True)], ids=["normalised", "plain-gradient"])
+def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp_with_normalised_adaptation(normalize_torque, bursts):
+    """±40 N steps (setpoint_limit) ramped at 500 N/s on the fixed load, 1 tick of delay: with the
+    shipped normalisation the command stays within 5 % of the step; with the plain gradient the
+    adaptation speed grows with |w|² (16x from 10 N to 40 N) and the estimates burst (command at
+    the 60 N clamp, estimates on their bounds) - Ioannou & Sun 1996, Sec. 8.5.3."""
+    sc = scenario_from_mapping({
+        "duration": 8.0, "command_delay": 1, "setpoint_rate_limit": 500.0,
+        "plant": {"inertia": 0.5, "damping": 10.0, "stiffness": K, "torque_limit": 60.0},
+        "setpoint": {"type": "square", "amplitude": 40.0, "frequency": 0.25},
+        "controller": _shipped_mrac(normalize_torque=normalize_torque),
+    })
+    r = simulate(sc)
+    peak = float(np.abs(r["command"]).max())
+    if bursts:
+        assert peak > 60.0 and r["ctrl.b_hat"].min() <= BOUNDS["b_hat"][0] + 1e-9, peak
+    else:
+        assert peak < 42.0 and np.abs(r["tau_l"]).max() < 42.0, peak
+        for name, (lo, hi) in BOUNDS.items():  # B̂ moves (to ~3 N s/m here), no estimate reaches a bound
+            assert lo < r[f"ctrl.{name}"].min() or name.startswith("mu"), name
+            assert r[f"ctrl.{name}"].max() < hi, name
+

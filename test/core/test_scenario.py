@@ -23,7 +23,7 @@ def test_shipped_scenarios_load():
     assert {"fig7_mrac_adaptation.yaml", "fig8_dob_vs_mrac.yaml", "table2_ipc_settings.yaml",
             "fig5_rotary_knee.yaml", "fig10_multisine.yaml", "robustness_mrac.yaml"} <= names
     total = sum(len(load_scenarios(p)) for p in scenario_dir().glob("*.yaml"))
-    assert total == 1 + 8 + 9 + 2 + 8 + 24
+    assert total == 1 + 8 + 9 + 2 + 8 + 28
     delays = {sc.command_delay for sc in load_scenarios(scenario_dir() / "robustness_mrac.yaml").values()}
     assert delays == {0, 1, 2, 3}
     assert len(load_scenarios(scenario_dir() / "table2_ipc_settings.yaml")) == 9

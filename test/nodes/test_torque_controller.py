@@ -352,11 +352,12 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> No
     wait_tracking(internals, 5.0, 0.5)
 
 
-@pytest.mark.parametrize("config", ["sea_linear_dob.yaml", "sea_linear_pi.yaml"])
+@pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
 def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe, config) -> None:
     """0 -> +setpoint_limit -> -setpoint_limit, published as steps: the controller ramps tau_L,d at
     setpoint_rate_limit, so the driver clamps no command and nothing faults. Without the rate
-    limit the +40 N step alone gave ~375 N of PI command (19 ticks at the 60 N clamp, offline)."""
+    limit the +40 N step alone gave ~375 N of PI command (19 ticks at the 60 N clamp, offline);
+    the MRAC also needs its normalised adaptation (without it the estimates burst, command ~460 N)."""
     make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
     internals = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 0.0)

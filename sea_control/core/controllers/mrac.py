@@ -21,7 +21,7 @@ Robust adaptation (``robust``). Projection bounds φ but not the *drift* and
 *bursting* of Eq. (17) on the live loop: 1-3 ticks of command delay, encoder
 quantisation and noise are unmodelled dynamics and disturbances (Eq. 20) that
 Eq. (17) integrates. ``robust: none`` is Eq. (17) exactly. ``sigma`` and
-``e_mod`` change three things, each a textbook remedy:
+``e_mod`` change three things, each a textbook remedy, and can add a fourth:
 
 1. Delay-aligned adaptation. With a command delay of d ticks the sample X[k]
    answers the command computed d+1 ticks earlier from w[k−d−1]; the model
@@ -42,6 +42,12 @@ Eq. (17) integrates. ``robust: none`` is Eq. (17) exactly. ``sigma`` and
    rate ``leakage`` [1/s]; ``e_mod``: e-modification (Narendra & Annaswamy
    1987), rate ``leakage_e``·|s| (s after the dead zone), which vanishes as the
    error does.
+4. Normalisation (``normalize_torque`` τn > 0; Ioannou & Sun 1996, Sec. 8.5.3,
+   normalised adaptive laws): the gradient is divided by m² = 1 + wᵀGw / w_nᵀGw_n,
+   G the relative gains, w_n the regressor of a static τL,d = τn. The step of
+   Eq. (17) grows with |w|², so without it a 40 N setpoint adapts 16× faster than
+   a 10 N one, and with the loop's delay the estimates burst (command at the clamp,
+   docs/mrac_robustness.md); with it the speed levels off above τn.
 
 Bounded-error argument (Ioannou & Sun 1996, Thm. 8.5.2 / 8.5.4). With
 ė = Am e + b wᵀφ̃ + Δ, b = [0, 1/J]ᵀ, B̂ = c b, c = J/Ĵ0 and the Lyapunov
@@ -118,6 +124,7 @@ class MracConfig:
     command_delay: int = param(2, "Robust laws: ticks from computing a command to applying it (live loop: 1 by design + 1 CAN exchange)", 0, 10)
     leakage: float = param(0.02, "sigma: leakage rate towards the initial estimates [1/s]", 0.0, 1e3)
     leakage_e: float = param(0.02, "e_mod: leakage rate per unit |s| towards the initial estimates [1/s]", 0.0, 1e3)
+    normalize_torque: float = param(0.0, "Robust laws: normalised adaptation, 1/m^2 with m^2 = 1 + |w|^2 / |w_n|^2, w_n the regressor of a static tau_L,d of this size [N or N m] (0: off)", 0.0, 1e9)
     dead_zone_sigmas: float = param(3.0, "Robust laws: dead zone on s = B_hat^T P e, in rms of the s that sensor noise alone causes", 0.0, 1e3)
     sensor_position_rms: float = param(2.2e-6, "Robust laws: rms position measurement error (CAN twin: 7.6 um quantum / sqrt(12))", 0.0, 1.0)
     sensor_velocity_rms: float = param(1.4e-4, "Robust laws: rms velocity measurement error (CAN twin: 0.49 mm/s quantum / sqrt(12))", 0.0, 1e3)
@@ -172,6 +179,12 @@ class Mrac(TorqueController[MracConfig]):
         self._s0 = config.dead_zone_sigmas * math.hypot(self._pe1 * config.sensor_position_rms, self._pe2 * config.sensor_velocity_rms)
         self._dt_sigma = self.dt * config.leakage if config.robust == "sigma" else 0.0
         self._dt_nu = self.dt * config.leakage_e if config.robust == "e_mod" else 0.0
+        # Normalisation m² = 1 + wᵀGw / w_nᵀGw_n, G = diag of the relative gains, w_n = the regressor
+        # of a static τL,d = normalize_torque: (θL − θA, θA,d − θL) = (−τ/K, τ/K), the rest 0.
+        self._g_rel = (config.gain_l1, config.gain_l2, config.gain_m, config.gain_mu, config.gain_mu)
+        w_n = config.normalize_torque / config.spring_stiffness
+        n_ref = (config.gain_l1 + config.gain_m) * w_n * w_n
+        self._inv_n_ref = 1.0 / n_ref if config.normalize_torque > 0 and n_ref > 0 else 0.0
         wn2, zw2 = config.omega_n**2, 2.0 * config.zeta * config.omega_n
         self._wn2, self._zw2 = wn2, zw2
         self._lo = (
@@ -298,6 +311,8 @@ class Mrac(TorqueController[MracConfig]):
         s0 = self._s0
         dz = s - s0 if s > s0 else (s + s0 if s < -s0 else 0.0)  # continuous dead zone
         lam = self._dt_sigma + self._dt_nu * abs(dz)  # σ-mod: σ dt; e-mod: ν |s| dt
+        if self._inv_n_ref:  # normalised gradient: the step no longer grows with |w|² at large signals
+            dz /= 1.0 + self._inv_n_ref * sum(g * wi * wi for g, wi in zip(self._g_rel, w_old))
         self.phi = self._bound_physical([
             min(max(p - dg * wi * dz - lam * (p - p0), lo), hi)
             for p, p0, dg, wi, lo, hi in zip(self.phi, self._phi0, self._dt_gains, w_old, self._lo, self._hi)
