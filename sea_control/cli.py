@@ -54,6 +54,14 @@ def _summary(name: str, r, full: bool = False) -> dict:  # type: ignore[no-untyp
     return out
 
 
+def _cmd_layouts(args: argparse.Namespace) -> int:
+    from .analysis.layouts import write_layouts
+
+    for path in write_layouts(args.out):
+        print(path)
+    return 0
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     from .core.scenario import load_scenarios
     from .hardware.lockstep import simulate_scenario
@@ -161,6 +169,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="out/reproduce", help="output folder for report.json and PNGs")
     p.add_argument("--scenarios", help="folder of scenario files (default: the shipped ones)")
     p.set_defaults(func=_cmd_reproduce)
+    p = sub.add_parser("layouts", help="write the Foxglove and PlotJuggler layouts (docs/recording.md)")
+    p.add_argument("--out", default="config/layouts", help="directory to write them into (default: config/layouts)")
+    p.set_defaults(func=_cmd_layouts)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -5,7 +5,7 @@ the contract lives in one place. Standard message types only (sensor_msgs,
 std_msgs, diagnostic_msgs): no interface build step, every ROS tool reads them.
 """
 
-from .internals import internals_to_msg, msg_to_internals
+from .internals import CONTROLLER_STATE_LEADING, internals_to_msg, msg_to_internals
 from .joint_state import (
     COMMAND_JOINTS,
     STATE_JOINTS,
@@ -61,6 +61,7 @@ __all__ = [
     "command_to_msg",
     "joint_names",
     "internals_to_msg",
+    "CONTROLLER_STATE_LEADING",
     "msg_to_command",
     "msg_to_internals",
     "msg_to_state",

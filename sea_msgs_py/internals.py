@@ -7,9 +7,11 @@ interface package: ``name`` holds the field names, ``position`` their values,
 for a given controller, so a recorder can build columns from the first
 message.
 
-``controller_state`` fields are ``setpoint`` (the τL,d used),
-``spring_torque`` (the measured τL of the answered sample) and
-``applied_torque`` (the τA the driver applied in that sample), followed by the
+``controller_state`` fields are :data:`CONTROLLER_STATE_LEADING`: ``setpoint``
+(the τL,d used), ``spring_torque`` (the measured τL of the answered sample),
+``applied_torque`` (the τA the driver applied in that sample) and
+``sample_interval`` (seconds since the previous sample's stamp: the loop's
+period as the controller sees it, late and missed samples included), followed by the
 core controller's ``telemetry()`` keys, which end with ``command`` (the τA
 sent): for MRAC ``theta_ad``, the reference-model state ``theta_am``,
 ``omega_am``, the errors ``error_position``, ``error_velocity`` and the
@@ -21,7 +23,8 @@ The node publishes every ``internals_decimation``-th sample.
 ``passivity_state`` fields are the impedance controller's ``telemetry()``
 keys: ``energy`` (observed E_P, Eq. 27), ``f`` (the iPC blend f(E_P), Eq. 30),
 ``stiffness_rendered`` and ``damping_rendered`` (K'_d, B'_d), ``tau_ld`` (the
-τL,d published) and ``tau_l_prime`` (τ'_L, Eq. 23).
+τL,d published), ``tau_l_prime`` (τ'_L, Eq. 23) and the iPC's region
+``e_lower``, ``e_upper`` (E_L, E_U).
 """
 
 from __future__ import annotations
@@ -33,7 +36,10 @@ from sensor_msgs.msg import JointState
 
 from .joint_state import InvalidMessage
 
-__all__ = ["internals_to_msg", "msg_to_internals"]
+__all__ = ["CONTROLLER_STATE_LEADING", "internals_to_msg", "msg_to_internals"]
+
+#: The fields ``controller_state`` starts with, before the controller's telemetry.
+CONTROLLER_STATE_LEADING = ("setpoint", "spring_torque", "applied_torque", "sample_interval")
 
 
 def internals_to_msg(values: Mapping[str, float], stamp: Time, msg: JointState | None = None) -> JointState:

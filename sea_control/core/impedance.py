@@ -176,4 +176,6 @@ class ImpedanceController:
             "damping_rendered": self.b_rendered,
             "tau_ld": self.tau_ld,
             "tau_l_prime": self.tau_prime,
+            "e_lower": self.config.e_lower,  # the iPC's interpolation region, for plotting E_P against it
+            "e_upper": self.config.e_upper,
         }

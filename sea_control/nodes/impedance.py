@@ -4,7 +4,7 @@ On each ``joint_states`` sample it calls the core
 :class:`~sea_control.core.impedance.ImpedanceController` and publishes the
 desired load torque τL,d on ``torque_setpoint`` (std_msgs/Float64) and its
 passivity state on ``passivity_state`` (``energy`` = E_P, ``f`` = f(E_P),
-``stiffness_rendered``, ``damping_rendered``, ``tau_ld``, ``tau_l_prime``;
+``stiffness_rendered``, ``damping_rendered``, ``tau_ld``, ``tau_l_prime``, ``e_lower``, ``e_upper``;
 layout in :mod:`sea_msgs_py.internals`).
 
 Parameters are the fields of :class:`ImpedanceConfig` (``stiffness`` K_d,

@@ -309,7 +309,8 @@ class SeaTorqueController(Node):
         self._applied.sent(tau)
         self._count["commands"] += 1
         if self._count["states"] % self._decimation == 0:
-            values = {"setpoint": tau_ld, "spring_torque": state.tau_l, "applied_torque": state.tau_a, **controller.telemetry()}
+            leading = (tau_ld, state.tau_l, state.tau_a, elapsed * 1e-9 if elapsed else self._dt)
+            values = {**dict(zip(contract.CONTROLLER_STATE_LEADING, leading)), **controller.telemetry()}
             self._internals_msg = contract.internals_to_msg(values, msg.header.stamp, self._internals_msg)
             self._internals_pub.publish(self._internals_msg)
 

@@ -14,7 +14,8 @@ topic                          per tick               content
 ``/sea/torque_setpoint``       1                      τL,d used at that sample
 ``/sea/motor_command``         1                      τA, stamp of the answered sample
 ``/sea/controller_state``      1 / decimation         ``setpoint``, ``spring_torque``,
-                                                      ``applied_torque``, telemetry
+                                                      ``applied_torque``, ``sample_interval``,
+                                                      telemetry
 ``/sea/passivity_state``       1 / decimation         impedance telemetry (if any)
 ``/diagnostics``               every 0.5 s            ``sea_sim: loop`` (tick count)
 =============================  =====================  ==================================
@@ -102,8 +103,9 @@ def write_sim_recording(result: SimResult, path: str | Path, *, start_ns: int = 
         state_names, command_names = list(contract.STATE_JOINTS), list(contract.COMMAND_JOINTS)
         # controller_state as the live torque controller lays it out: setpoint, the answered sample's
         # spring and applied torque, then the controller's telemetry (sea_msgs_py.internals)
-        ctrl_names, imp_names = ["setpoint", "spring_torque", "applied_torque", *ctrl], list(imp)
-        ctrl_cols, imp_cols = [tau_ld, cols[6], cols[5], *ctrl.values()], list(imp.values())
+        ctrl_names, imp_names = [*contract.CONTROLLER_STATE_LEADING, *ctrl], list(imp)
+        interval = [result.scenario.dt] * n  # lockstep: every sample one period after the previous
+        ctrl_cols, imp_cols = [tau_ld, cols[6], cols[5], interval, *ctrl.values()], list(imp.values())
         js_encode, f64_encode = cdr.encode_joint_state, cdr.encode_float64
         diag_every = max(1, int(round(0.5 / result.scenario.dt)))
         report = max(1, n // 200)

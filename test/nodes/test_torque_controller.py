@@ -20,6 +20,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
+from sea_control.core.controllers import make_controller
 from sea_node_harness import fresh_diag, wait_for
 
 NODE = contract.TORQUE_CONTROLLER_NODE
@@ -193,7 +194,10 @@ def test_valid_gain_change_is_bumpless_and_observable(mrac, probe) -> None:
     states = internals
     every_sample(probe, True)
     try:
-        theta_ad = contract.msg_to_internals(internals.wait_count(3, time.monotonic())[-1])["theta_ad"]
+        latest = internals.wait_count(3, time.monotonic())[-1]
+        # The live layout is the one the Foxglove/PlotJuggler layouts index (config/layouts/).
+        assert list(latest.name) == [*contract.CONTROLLER_STATE_LEADING, *make_controller("mrac", {}, 1e-3).telemetry()]
+        theta_ad = contract.msg_to_internals(latest)["theta_ad"]
         assert theta_ad == pytest.approx(5.0 / 1075.0, rel=0.05)
         # A miscalibrated spring constant (2K): theta_A,d halves, so the spring torque halves.
         [result] = probe.set_params(NODE, {"mrac.spring_stiffness": 2150.0})
