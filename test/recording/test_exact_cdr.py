@@ -144,7 +144,7 @@ def test_simulated_messages_are_what_the_contract_builds(impedance_result, tmp_p
     # controller_state has the live torque controller's layout (sea_control/nodes/torque_controller.py)
     first = next(Recording.open(path).messages(topics=["/sea/controller_state"]))
     telemetry = [key[5:] for key in s if key.startswith("ctrl.")]
-    assert list(first.message.name) == ["setpoint", "spring_torque", "applied_torque", *telemetry]
+    assert list(first.message.name) == [*contract.CONTROLLER_STATE_LEADING, *telemetry]
     assert list(first.message.position[:3]) == [s["tau_ld"][0], s["tau_l"][0], s["tau_a"][0]]
     with open(path, "rb") as f:
         decoded = sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages())
