@@ -18,7 +18,10 @@ latency p50/p99/max, late/missing/invalid counts, overruns; per node CPU
 simulated CAN devices took (the twin answers in the driver's loop thread), the
 CPU time the hypervisor stole from this VM meanwhile (/proc/stat, context for a
 noisy host); and, from the internals topics at 100 Hz, the RMS torque tracking
-error and the minimum observed energy E_P.
+error (whole run, first and last 10 s), the minimum observed energy E_P against
+−E_L, and each MRAC estimate's min/max with the fraction of samples on a
+projection bound. ``--record PATH`` runs ``sea_recorder`` beside the nodes (the
+soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``).
 Prints a table and writes JSON.
 """
 
@@ -67,8 +70,10 @@ class Monitor:
         rclpy.init()
         self.node = rclpy.create_node("sea_bench", namespace=contract.NAMESPACE)
         self.diag: dict[str, dict[str, str]] = {}
-        self.tracking: list[float] = []
+        self.tracking: list[tuple[float, float]] = []  # (arrival, τL,d − τL)
+        self.estimates: dict[str, list[float]] = {"j_hat": [], "b_hat": [], "k_hat": []}
         self.energy: list[float] = []
+        self.e_lower = math.nan
         self.measuring = False
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, contract.DIAGNOSTICS_QOS)
         self.node.create_subscription(JointState, contract.CONTROLLER_STATE, self._on_controller, contract.INTERNALS_QOS)
@@ -90,11 +95,16 @@ class Monitor:
     def _on_controller(self, msg: JointState) -> None:
         if self.measuring:
             v = contract.msg_to_internals(msg)
-            self.tracking.append(v["setpoint"] - v["spring_torque"])
+            self.tracking.append((time.monotonic(), v["setpoint"] - v["spring_torque"]))
+            for name, values in self.estimates.items():
+                if name in v:
+                    values.append(v[name])
 
     def _on_passivity(self, msg: JointState) -> None:
         if self.measuring:
-            self.energy.append(contract.msg_to_internals(msg)["energy"])
+            v = contract.msg_to_internals(msg)
+            self.energy.append(v["energy"])
+            self.e_lower = v.get("e_lower", math.nan)
 
     def lifecycle(self, *steps: str) -> None:
         """Request transitions from a helper node (this node is spun by the thread)."""
@@ -124,18 +134,38 @@ class Monitor:
         rclpy.try_shutdown()
 
 
-def start_nodes(config: Path, log_dir: Path) -> dict[str, subprocess.Popen]:
+def start_nodes(config: Path, log_dir: Path, record: Path | None = None) -> dict[str, subprocess.Popen]:
     procs = {}
     for name, module in NODES.items():
         log = open(log_dir / f"{name}.log", "wb")
         cmd = [sys.executable, "-m", f"sea_control.nodes.{module}", "--ros-args", "-r", f"__ns:={contract.NAMESPACE}", "--params-file", str(config)]
         procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    if record is not None:
+        log = open(log_dir / "sea_recorder.log", "wb")
+        cmd = [sys.executable, "-m", "sea_control.nodes.recorder", "--ros-args", "-p", f"output:={record}", "-p", f"namespace:={contract.NAMESPACE}"]
+        procs["sea_recorder"] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     return procs
 
 
+def mrac_bounds(config: Path) -> dict[str, tuple[float, float]]:
+    """Projection bounds of the MRAC estimates in ``config`` (defaults where it sets none)."""
+    import yaml
+
+    from sea_control.core.controllers import MracConfig
+
+    raw = yaml.safe_load(config.read_text()) or {}
+    block = next((v["ros__parameters"].get("mrac", {}) for k, v in raw.items() if str(k).endswith("sea_torque_controller")), {})
+    c = MracConfig(**block)
+    return {"j_hat": (c.j_min, c.j_max), "b_hat": (c.b_min, c.b_max), "k_hat": (c.k_min, c.k_max)}
+
+
+def _rms(values: list[float]) -> float:
+    return math.sqrt(sum(e * e for e in values) / len(values)) if values else math.nan
+
+
 def stop_nodes(procs: dict[str, subprocess.Popen]) -> None:
-    """Driver first (it zeroes torque), then the rest; SIGKILL whatever does not stop."""
-    for name in sorted(procs, key=lambda n: n != "sea_driver"):
+    """Driver first (it zeroes torque), the recorder last; SIGKILL whatever does not stop."""
+    for name in sorted(procs, key=lambda n: (n != "sea_driver", n == "sea_recorder")):
         p = procs[name]
         if p.poll() is None:
             p.send_signal(signal.SIGTERM)
@@ -162,10 +192,10 @@ def _f(d: dict[str, str], key: str) -> float:
         return math.nan
 
 
-def run(duration: float, config: Path, warmup: float = 3.0) -> dict[str, Any]:
-    """Run the suite and return the measured numbers."""
+def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None = None) -> dict[str, Any]:
+    """Run the suite (and the recorder, given ``record``) and return the measured numbers."""
     log_dir = Path(tempfile.mkdtemp(prefix="sea_bench_"))
-    procs = start_nodes(config, log_dir)
+    procs = start_nodes(config, log_dir, record)
     monitor = Monitor()
     try:
         monitor.lifecycle("configure", "activate")
@@ -192,7 +222,15 @@ def run(duration: float, config: Path, warmup: float = 3.0) -> dict[str, Any]:
     finally:
         monitor.close()
         stop_nodes(procs)
-    tracking = monitor.tracking
+    tracking = [e for _, e in monitor.tracking]
+    first = [e for t, e in monitor.tracking if t - t0 <= 10.0]
+    last = [e for t, e in monitor.tracking if t - t0 >= wall - 10.0]
+    bounds = mrac_bounds(config)
+    estimates = {name: {"min": min(v), "max": max(v)} for name, v in monitor.estimates.items() if v}
+    on_bound = 0
+    if monitor.estimates["b_hat"]:
+        rows = list(zip(*(monitor.estimates[n] for n in bounds)))
+        on_bound = sum(any(not lo + 1e-9 < x < hi - 1e-9 for x, (lo, hi) in zip(row, bounds.values())) for row in rows) / len(rows)
     ticks = _f(loop, "ticks")
     result = {
         "config": config.name,
@@ -212,8 +250,13 @@ def run(duration: float, config: Path, warmup: float = 3.0) -> dict[str, Any]:
         "twin_cpu_percent_of_one_core": twin_cpu,  # part of sea_driver's; NaN without the CAN twin
         "steal_percent_of_one_core": steal,
         "rss_max_mib": {name: v / 2**20 for name, v in rss_max.items()},
-        "tracking_rms_error": math.sqrt(sum(e * e for e in tracking) / len(tracking)) if tracking else math.nan,
+        "tracking_rms_error": _rms(tracking),
+        "tracking_rms_first_last_10s": [_rms(first), _rms(last)],
         "min_energy_j": min(monitor.energy) if monitor.energy else math.nan,
+        "e_lower_j": monitor.e_lower,
+        "estimates": estimates,
+        "estimate_on_bound_fraction": on_bound,
+        "recording": str(record) if record else "",
         "logs": str(log_dir),
     }
     return result
@@ -238,7 +281,11 @@ def table(r: dict[str, Any]) -> str:
         ("  of which the simulated CAN devices (twin)", f"{r['twin_cpu_percent_of_one_core']:.1f}"),
         ("CPU stolen by the hypervisor [% of a core]", f"{r['steal_percent_of_one_core']:.1f}"),
         ("torque tracking RMS error [N or N m]", f"{r['tracking_rms_error']:.4f}"),
-        ("minimum E_P [J]", f"{r['min_energy_j']:.5f}"),
+        ("  first / last 10 s", " / ".join(f"{v:.4f}" for v in r["tracking_rms_first_last_10s"])),
+        ("minimum E_P [J] (bound -E_L)", f"{r['min_energy_j']:.5f} ({-r['e_lower_j']:.4f})"),
+        ("watchdog trips / clamped commands", f"{r['commands']['watchdog_trips']:.0f} / {r['commands']['clamped']:.0f}"),
+        *((f"{n} min .. max", f"{v['min']:.4g} .. {v['max']:.4g}") for n, v in r["estimates"].items()),
+        ("samples with an estimate on a bound", f"{r['estimate_on_bound_fraction'] * 100:.2f} %"),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
@@ -249,11 +296,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=60.0, help="measured seconds (default 60)")
     parser.add_argument("--config", default="sea_linear_mrac_ipc.yaml", help="params file (path or name in config/)")
     parser.add_argument("--json", default=str(REPO / "out" / "bench_suite.json"), help="where to write the JSON result")
+    parser.add_argument("--record", help="also run sea_recorder, writing this MCAP file")
     opts = parser.parse_args(argv)
     config = Path(opts.config)
     if not config.is_file():
         config = REPO / "config" / opts.config
-    result = run(opts.duration, config)
+    result = run(opts.duration, config, record=Path(opts.record).resolve() if opts.record else None)
     print(table(result))
     out = Path(opts.json)
     out.parent.mkdir(parents=True, exist_ok=True)

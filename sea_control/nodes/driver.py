@@ -854,6 +854,10 @@ class SeaDriver(LifecycleNode):
             **prefixed("lateness_us", st.lateness.summary_us()),
             on_time_fraction_100us=st.lateness.fraction_below(100_000),
             realtime=self._rt_note,
+            node=self.get_fully_qualified_name(),
+            # As this node's graph sees them, i.e. matched by its own writer: what sea_lifecycle
+            # --await-subscriber waits for, so a recorder sees the first transition (volatile topic).
+            transition_event_subscribers=self.count_subscribers(f"{self.get_fully_qualified_name()}/transition_event"),
         )
         loop.level, loop.message = (DiagnosticStatus.OK, f"{lifecycle}, {rate:.1f} Hz") if st.overruns == 0 else (
             DiagnosticStatus.WARN, f"{lifecycle}, {rate:.1f} Hz, {st.overruns} overruns")

@@ -30,9 +30,12 @@ import time
 from typing import Any, Callable
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from rclpy.node import Node
 from rclpy.task import Future
+
+import sea_msgs_py as contract
 
 __all__ = ["GOAL_STATES", "LifecycleClient", "main"]
 
@@ -45,8 +48,9 @@ GOAL_STATES: dict[str, str] = {
 }
 """Primary state each transition label ends in when it succeeds."""
 
-#: Seconds a transition_event subscriber must have been seen before the first transition (await_subscriber).
-MATCH_SETTLE = 0.5
+#: Seconds a transition_event subscriber must have been seen before the first transition, for a
+#: target that does not report its own count (await_subscriber).
+MATCH_SETTLE = 2.5
 ATTEMPT_TIMEOUT = 2.0
 """Seconds to wait for one answer before asking again (a lost answer costs this much)."""
 
@@ -62,6 +66,7 @@ class LifecycleClient:
     def __init__(self, node: Node, target: str, wait: Callable[[Future, float], None] | None = None) -> None:
         self.node = node
         self.target = target.rstrip("/")
+        self._spins = wait is None  # this client spins ``node`` itself
         self._wait = wait or (lambda future, timeout: rclpy.spin_until_future_complete(node, future, timeout_sec=timeout))
         self._change = node.create_client(ChangeState, f"{self.target}/change_state")
         self._get = node.create_client(GetState, f"{self.target}/get_state")
@@ -91,22 +96,43 @@ class LifecycleClient:
                 raise TimeoutError(f"{client.srv_name} did not answer within {timeout:g} s")
 
     def await_subscriber(self, timeout: float) -> bool:
-        """Wait until something subscribes to the node's ``transition_event``; False after ``timeout``.
+        """Wait until the target's own writer of ``transition_event`` has a subscriber; False after ``timeout``.
 
-        Seeing the subscriber in this process's graph does not mean the target's writer
-        has matched it yet (each participant discovers the reader on its own; a busy
-        target lags), and ``transition_event`` is volatile: an event published before
-        the match is lost to that reader. So the subscriber must have been seen for
-        :data:`MATCH_SETTLE` seconds, and the target must answer a ``get_state`` after that.
+        ``transition_event`` is volatile: an event published before the target's writer
+        matched a reader is lost to it. Seeing the subscriber in this process's graph is
+        not enough (each participant discovers the reader on its own; a loaded target
+        matched it more than 1 s later). So the target's diagnostics are read: the driver
+        reports ``transition_event_subscribers`` as its own graph sees them (in
+        ``sea_driver: loop``, with its ``node`` name). A target that reports nothing of
+        the kind gets :data:`MATCH_SETTLE` seconds after this graph shows a subscriber.
         """
         deadline = time.monotonic() + timeout
-        while self.node.count_subscribers(f"{self.target}/transition_event") == 0:
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(0.05)
-        time.sleep(MATCH_SETTLE)
-        self.get(max(0.1, deadline - time.monotonic()))
-        return True
+        topic = f"{self.target}/transition_event"
+        seen: dict[str, int] = {}
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if values.get("node") == self.target and "transition_event_subscribers" in values:
+                    seen["count"] = int(values["transition_event_subscribers"])
+
+        sub = self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+        try:
+            first_seen = None
+            while time.monotonic() < deadline:
+                if self._spins:
+                    rclpy.spin_once(self.node, timeout_sec=0.05)
+                else:
+                    time.sleep(0.05)
+                if seen.get("count", 0) > 0:
+                    return True
+                if self.node.count_subscribers(topic) > 0:
+                    first_seen = first_seen or time.monotonic()
+                    if "count" not in seen and time.monotonic() - first_seen > MATCH_SETTLE:
+                        return True  # a target without the report: the settle time is all there is
+            return False
+        finally:
+            self.node.destroy_subscription(sub)
 
     def get(self, timeout: float = 10.0) -> str:
         """Label of the current state, e.g. ``"active"``."""

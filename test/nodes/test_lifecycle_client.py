@@ -8,17 +8,18 @@ available from the current state is refused without being sent (sending
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+import time
 
 import sea_msgs_py as contract
+from sea_node_harness import wait_for
 
 TARGET = f"{contract.NAMESPACE}/{contract.DRIVER_NODE}"
 
 
 def _sea_lifecycle(ros_env: dict[str, str], *steps: str) -> subprocess.CompletedProcess:
-    import os
-
     return subprocess.run([sys.executable, "-m", "sea_control.nodes.lifecycle_client", "--node", TARGET, "--timeout", "30", *steps],
                           env={**os.environ, **ros_env}, capture_output=True, text=True, timeout=120)
 
@@ -45,3 +46,30 @@ def test_get_prints_the_state(make_suite, ros_env) -> None:
     run = _sea_lifecycle(ros_env, "get", "configure", "get")
     assert run.returncode == 0, run.stderr
     assert run.stdout.split() == ["unconfigured", f"{TARGET}:", "configure", "ok", "inactive"]
+
+
+def test_await_subscriber_lets_a_new_subscriber_see_the_first_transition(make_suite, probe, ros_env) -> None:
+    """``--await-subscriber``: configure only once the driver's own writer has the subscriber, so the
+    volatile ``transition_event`` reaches it from the first event (configuring, then inactive).
+    Before: the client trusted its own graph, and a loaded driver matched the recorder after the
+    transitions (0 of 4 events recorded in a CI run under a CPU hog)."""
+    from lifecycle_msgs.msg import TransitionEvent
+
+    make_suite(roles=("driver",), activate=False)
+    cli = subprocess.Popen([sys.executable, "-m", "sea_control.nodes.lifecycle_client", "--node", TARGET, "--timeout", "30",
+                            "--await-subscriber", "30", "configure"], env={**os.environ, **ros_env},
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        time.sleep(1.0)  # the client is waiting; now a subscriber appears
+        events = probe.record(f"{TARGET}/transition_event", TransitionEvent, 10)
+        out, _ = cli.communicate(timeout=60)
+    finally:
+        if cli.poll() is None:
+            cli.kill()
+            cli.wait()
+    assert cli.returncode == 0, out
+    got = wait_for(lambda: (lambda ms: ms if len(ms) >= 2 else None)(list(events.since(0.0))), 10.0, "both events of configure")
+    assert [m.goal_state.label for m in got[:2]] == ["configuring", "inactive"], [m.goal_state.label for m in got]
+    diag = probe.diag("sea_driver: loop", after=time.monotonic())
+    assert diag["node"] == TARGET and int(diag["transition_event_subscribers"]) >= 1
+    events.close()

@@ -66,7 +66,8 @@ def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> 
         assert int(impedance["setpoints"]) > 100, impedance
         # OK, or the honest WARNs of late samples on a loaded machine (the iPC then renders Z_d*) and of
         # discovery; never ERROR.
-        warns = [w for w in impedance["message"].split("; ") if not w.startswith("degraded timing") and "identified" not in w]
+        warns = [w for w in impedance["message"].split("; ")
+                 if not w.startswith(("degraded timing", "rendering Z_d* meanwhile")) and "identified" not in w]
         assert impedance["level"] == 0 or (impedance["level"] == 1 and not warns), (impedance["level"], impedance["message"], impedance["energy"])
     finally:
         states.close()
