@@ -53,7 +53,7 @@ def reproduce(out: Path, scenarios: Path | None = None, log: TextIO = sys.stderr
         plots.plot_fig8(report["fig8"]["_results"], out / "fig8_dob_vs_mrac.png"),
         plots.plot_fig9(report["table2"]["_results"], out / "fig9_force_displacement.png"),
         plots.plot_energy(report["table2"]["_results"], out / "table2_energy.png", "E_P(t), Table II trials"),
-        plots.plot_energy(report["fig5"]["_results"], out / "fig5_energy.png", "Fig. 5: E_P(t), rotary knee rendering 2K"),
+        plots.plot_fig5(report["fig5"]["_results"], out / "fig5_ipc.png"),
         plots.plot_fig10(report["fig10"]["_results"], out / "fig10_bode.png"),
     ]
     clean = _strip(report)
