@@ -121,7 +121,7 @@ class MracConfig:
     k_max: float = param(10000.0, "Projection: largest stiffness estimate", 1e-12, 1e12)
     mu_max: float = param(50.0, "Projection: largest Coulomb friction estimate", 0.0, 1e9)
     robust: str = param("sigma", "Adaptation law: none (Eq. 17 exactly), sigma (sigma-modification) or e_mod (e-modification); both robust laws add delay alignment and a dead zone")
-    command_delay: int = param(2, "Robust laws: ticks from computing a command to applying it (live loop: 1 by design + 1 CAN exchange)", 0, 10)
+    command_delay: int = param(2, "Robust laws: ticks from computing a command to applying it (live loop: 1 by design, 2 with a late answer)", 0, 10)
     leakage: float = param(0.02, "sigma: leakage rate towards the initial estimates [1/s]", 0.0, 1e3)
     leakage_e: float = param(0.02, "e_mod: leakage rate per unit |s| towards the initial estimates [1/s]", 0.0, 1e3)
     normalize_torque: float = param(0.0, "Robust laws: normalised adaptation, 1/m^2 with m^2 = 1 + |w|^2 / |w_n|^2, w_n the regressor of a static tau_L,d of this size [N or N m] (0: off)", 0.0, 1e9)
