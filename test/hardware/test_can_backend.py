@@ -67,6 +67,25 @@ CASES = {
 }
 
 
+def both_backends(rig, spec: dict, n: int, hz: float) -> tuple[list[float], list, list, dict]:
+    """A sine of MIT-grid torques at ``hz`` through the CAN path and, one tick later, through SimBackend.
+
+    Returns the torques, both sample lists and the CAN backend's health. The CAN sample of
+    tick k is taken at the SYNC, before tick k's torque acts, so it pairs with SimBackend's
+    sample k after the torque of tick k-1; enable() latched the fixed-point zero first.
+    """
+    cfg = rig.config
+    taus = [on_mit_grid(spec["amplitude"] * math.sin(2 * math.pi * hz * k * cfg.period), cfg) for k in range(n)]
+    sim = SimBackend(SeaPlant(spec["params"], spec["load"], cfg.period))
+    with rig.backend as can_path, sim:
+        can_path.enable()
+        sim.enable()
+        got = run(can_path, taus)
+        want = run(sim, [on_mit_grid(0.0, cfg)] + taus[:-1])
+        health = can_path.health()
+    return taus, got, want, health
+
+
 @pytest.mark.parametrize("synchronous", [True, False], ids=["sync-twin", "threaded-twin"])
 @pytest.mark.parametrize("case", list(CASES))
 def test_round_trip_tracks_the_plant_like_the_sim_backend(make_rig: RigFactory, case: str, synchronous: bool) -> None:
@@ -81,14 +100,7 @@ def test_round_trip_tracks_the_plant_like_the_sim_backend(make_rig: RigFactory, 
     rig = make_rig(params=spec["params"], load=spec["load"], synchronous=synchronous, **spec["config"])
     cfg = rig.config
     n = 600
-    taus = [on_mit_grid(spec["amplitude"] * math.sin(2 * math.pi * 3.0 * k * cfg.period), cfg) for k in range(n)]
-    sim = SimBackend(SeaPlant(spec["params"], spec["load"], cfg.period))
-    with rig.backend as can_path, sim:
-        can_path.enable()
-        sim.enable()
-        got = run(can_path, taus)
-        want = run(sim, [on_mit_grid(0.0, cfg)] + taus[:-1])  # enable() latched the fixed-point zero
-        health = can_path.health()
+    taus, got, want, health = both_backends(rig, spec, n, 3.0)
 
     assert health["lost.drive"] == health["lost.encoder"] == 0
     lim, enc, ratio = cfg.limits, cfg.encoder, cfg.transmission
@@ -430,13 +442,7 @@ def test_drive_readings_are_unbiased_when_read_at_the_middle_of_their_code(make_
     rig = make_rig(params=spec["params"], load=spec["load"], mit_reply_truncated=midpoint, **spec["config"])
     cfg = rig.config
     n = 2000
-    taus = [on_mit_grid(spec["amplitude"] * math.sin(2 * math.pi * 1.7 * k * cfg.period), cfg) for k in range(n)]
-    sim = SimBackend(SeaPlant(spec["params"], spec["load"], cfg.period))
-    with rig.backend as can_path, sim:
-        can_path.enable()
-        sim.enable()
-        got = run(can_path, taus)
-        want = run(sim, [on_mit_grid(0.0, cfg)] + taus[:-1])
+    _, got, want, _ = both_backends(rig, spec, n, 1.7)
     lim, ratio = cfg.limits, cfg.transmission
     bias_p = sum(g.theta_a - w.theta_a for g, w in zip(got, want)) / n / (ratio * lim.step("position"))
     bias_v = sum(g.omega_a - w.omega_a for g, w in zip(got, want)) / n / (ratio * lim.step("velocity"))
