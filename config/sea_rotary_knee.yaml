@@ -1,8 +1,8 @@
 # A rotary, knee-like SEA (in the spirit of the LOPES knee joint of Fig. 5): a
 # passive human shank model pushed by a 0.5 Hz input torque, cascaded PI torque
 # control and impedance control Z_d s = 2K with the iPC (Z_d* s = K/4, E_L 0.1 J,
-# E_U 1.5 J). MRAC gains are given too, but its adaptation weights are tuned for the
-# linear test bed: live on this setup it saturated the motor, so PI is the default here.
+# E_U 1.5 J). PI is the default; the mrac block is retuned for this wire (q_velocity,
+# normalize_torque: docs/mrac_robustness.md, "The rotary knee on the AK10-9 wire").
 # Units: rad, rad/s, N m.
 /**/sea_driver:
   ros__parameters:
@@ -85,12 +85,17 @@
       k_max: 2000.0
       j_min: 0.01
       j_max: 1.0
+      # Q = 1e6 diag(1, 1/omega_n^2), not Table I's 1e6 I: with 1e6 I, s = B^T P e is almost all velocity
+      # error, and this wire's 24 mrad/s velocity code is half the knee's rms velocity (the 0.38 mrad
+      # position code 1/35 of its rms position); that gradient burst the estimates, on the plant too.
+      q_velocity: 253.3  # = q_position / omega_n^2: e2 / omega_n weighs like e1
       # Robust adaptation (docs/mrac_robustness.md); dead zone from the AK10-9's wire quanta
       # (0.38 mrad, 24 mrad/s: rms = quantum / sqrt(12)).
       robust: sigma
       command_delay: 2
       sensor_position_rms: 1.1e-4
       sensor_velocity_rms: 6.9e-3
+      normalize_torque: 10.0  # normalised adaptation as on the linear bed: +-40 N m steps no longer burst the estimates
     dob:
       j_hat: 0.1
       b_hat: 1.0

@@ -7,14 +7,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
+from sea_control.analysis.experiments import adaptation_summary
 from sea_control.core.errors import ConfigError
 from sea_control.core.plant import PlantParams, SeaPlant
-from sea_control.core.scenario import load_scenarios, scenario_from_mapping
+from sea_control.core.scenario import load_scenarios, scenario_from_mapping, scenario_from_params_file
 from sea_control.core.simulator import simulate
 from sea_control.hardware.lockstep import simulate_scenario, twin_backend, twin_config
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "sea_linear_mrac_ipc.yaml"
+ROTARY = Path(__file__).resolve().parents[2] / "config" / "sea_rotary_knee.yaml"
 LINEAR = {"mit_model": "AK80-9", "transmission": 0.02, "encoder_measures": "deflection",
           "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True}}
 
@@ -43,6 +46,23 @@ def test_the_shipped_mrac_config_keeps_its_estimates_through_the_twin() -> None:
     assert b.min() > 8.0 and b.max() < 12.0, (b.min(), b.max())
     assert np.all(np.abs(k / 1075.0 - 1.0) < 0.03), (k.min(), k.max())
     assert r.meta["can"]["lost.drive"] == 0 and r.meta["can"]["clamped.torque"] == 0
+
+
+def test_the_rotary_mrac_block_switched_live_keeps_its_estimates_through_the_twin() -> None:
+    """config/sea_rotary_knee.yaml with its mrac block (as after `controller mrac` set live), 20 s
+    through the AK10-9 wire: no estimate on a projection bound, command far from limits.torque.
+    Table I's Q = 1e6 I made the gradient nearly all velocity error (a coarse code on this wire) and
+    burst it: 87 % of samples on a bound, 435 N m (docs/mrac_robustness.md)."""
+    raw = yaml.safe_load(ROTARY.read_text())
+    raw["/**/sea_torque_controller"]["ros__parameters"]["controller"] = "mrac"
+    sc = scenario_from_mapping(scenario_from_params_file(raw, "sea_rotary_knee", 20.0), "sea_rotary_knee")
+    assert sc.backend == "twin" and sc.controller_name == "mrac"
+    r = simulate_scenario(sc)
+    limit = raw["/**/sea_driver"]["ros__parameters"]["limits"]["torque"]
+    assert adaptation_summary(r)["bound_fraction"] == 0.0
+    assert np.max(np.abs(r["command"])) < 0.25 * limit, np.max(np.abs(r["command"]))
+    k = r["ctrl.k_hat"]
+    assert np.all(np.abs(k / 200.0 - 1.0) < 0.03), (k.min(), k.max())
 
 
 def test_the_wire_bias_alone_drives_b_hat_down_as_seen_live() -> None:
