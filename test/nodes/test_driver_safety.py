@@ -49,6 +49,19 @@ def diag_when(probe, name: str, predicate, what: str, timeout: float = 10.0) -> 
                     timeout, what)
 
 
+def applied_besides(probe, states, commander, tau: float, crafted: float, stamp, counter: str) -> list[float]:
+    """The commander holds ``tau``; 20 commands of ``crafted`` stamped ``stamp()`` are sent beside it,
+    30 ms apart, until the driver's ``counter`` has counted 5 of them. Returns the torques applied since."""
+    commander.tau = tau
+    holds(states, tau, "the current command applied")
+    start = time.monotonic()
+    for _ in range(20):
+        commander.publish(contract.command_to_msg(crafted, stamp()))
+        time.sleep(0.03)
+    diag_when(probe, "sea_driver: commands", lambda d: int(d[counter]) >= 5, f"{counter} commands counted")
+    return [m.effort[0] for m in states.since(start)]
+
+
 def change_state_by_id(probe, transition_id: int) -> bool:
     """A raw ChangeState request by id, as ``ros2 service call`` or an old client sends it."""
     request = ChangeState.Request()
@@ -210,17 +223,12 @@ def test_a_second_commander_is_a_latched_fault_naming_it(make_suite, probe, ros_
 def test_an_older_command_never_replaces_a_newer_one(make_suite, probe, recorded) -> None:
     make_suite(roles=("driver",), overrides={"driver": HOLD})
     states, commander = recorded
-    commander.tau = 2.0
-    holds(states, 2.0, "the current command applied")
-    start = time.monotonic()
-    for _ in range(20):
+
+    def old_state():
         recent = states.since(time.monotonic() - 0.2)
-        old = recent[len(recent) // 2].header.stamp  # a state ~0.1 s old: within the 0.5 s watchdog
-        commander.publish(contract.command_to_msg(9.0, old))
-        time.sleep(0.03)
+        return recent[len(recent) // 2].header.stamp  # a state ~0.1 s old: within the 0.5 s watchdog
     # Keep-last-1: an old command arriving in the tick of a periodic one is overwritten, so not all 20 count.
-    diag_when(probe, "sea_driver: commands", lambda d: int(d["out_of_order"]) >= 5, "out-of-order commands counted")
-    seen = [m.effort[0] for m in states.since(start)]
+    seen = applied_besides(probe, states, commander, 2.0, 9.0, old_state, "out_of_order")
     assert seen and 9.0 not in seen, "an older command replaced a newer one"
 
 
@@ -229,15 +237,10 @@ def test_a_command_is_aged_by_the_state_it_answers_not_by_the_wall_clock(make_su
     """A stamp that is fresh on the wall clock but answers no published state is never applied."""
     make_suite(roles=("driver",), overrides={"driver": HOLD})
     states, commander = recorded
-    commander.tau = 1.0
-    holds(states, 1.0, "the current command applied")
-    start = time.monotonic()
-    for _ in range(20):
-        stamp = contract.stamp_to_ns(states.latest().header.stamp) + 300_000  # between two samples
-        commander.publish(contract.command_to_msg(7.0, contract.ns_to_stamp(stamp)))
-        time.sleep(0.03)
-    diag_when(probe, "sea_driver: commands", lambda d: int(d["unmatched"]) >= 5, "unmatched commands counted")
-    seen = [m.effort[0] for m in states.since(start)]
+
+    def between_samples():
+        return contract.ns_to_stamp(contract.stamp_to_ns(states.latest().header.stamp) + 300_000)
+    seen = applied_besides(probe, states, commander, 1.0, 7.0, between_samples, "unmatched")
     assert seen and 7.0 not in seen, "a command answering no published state was applied"
 
 
