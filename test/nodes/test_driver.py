@@ -36,11 +36,14 @@ def applied(states, after: float, n: int = 30) -> list[float]:
     return [m.effort[0] for m in states.wait_count(n, after)[-n:]]
 
 
+def applied_holds(states, value: float) -> bool:
+    """Whether the last 50 ms of states (at least 5) all applied ``value``."""
+    recent = [m.effort[0] for m in states.since(time.monotonic() - 0.05)]
+    return len(recent) >= 5 and all(abs(v - value) < 1e-9 for v in recent)
+
+
 def wait_applied(states, value: float, what: str, timeout: float = 10.0) -> None:
-    def holds() -> bool:
-        recent = [m.effort[0] for m in states.since(time.monotonic() - 0.05)]
-        return len(recent) >= 5 and all(abs(v - value) < 1e-9 for v in recent)
-    wait_for(holds, timeout, what)
+    wait_for(lambda: applied_holds(states, value), timeout, what)
 
 
 def test_joint_states_layout_and_rate(driver, probe) -> None:
@@ -144,9 +147,25 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
 
 
 def clear_fault_and_resume(probe, states, commander) -> None:
+    """Clear until 1 N is applied again.
+
+    Zeroed at a 50 mm deflection, the actuator swings on the spring at up to ~2.3 m/s: a clear
+    taken at an instant within the limits may latch a speed fault again a tick later (seen in
+    CI on a loaded machine). That is the driver doing its job, so the clear is repeated.
+    """
     commander.tau = 1.0
-    wait_for(lambda: probe.trigger(contract.CLEAR_ESTOP_SERVICE).success, 10.0, "fault to clear once within limits", period=0.2)
-    wait_applied(states, 1.0, "commands applied after clearing the fault")
+
+    def resumed() -> bool:
+        if not probe.trigger(contract.CLEAR_ESTOP_SERVICE).success:
+            return False
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            if applied_holds(states, 1.0):
+                return True
+            time.sleep(0.01)
+        return False  # latched again, or not applied yet: clear again
+
+    wait_for(resumed, 20.0, "commands applied after clearing the fault", period=0.2)
 
 
 def test_torque_clamp_and_speed_fault(driver, probe) -> None:
