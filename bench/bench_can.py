@@ -20,9 +20,12 @@ single run and writes them as JSON (default ``bench/results/can.json``).
    With the synchronous twin (the default) the twin's work (a plant step, its
    codecs) runs inside ``send()`` and so is in the CPU time; with the threaded
    twin it runs in the twin's thread and the wall time includes the hand-off.
-   Three runs: synchronous back to back (5,000 ticks); synchronous and threaded
-   paced at 1 kHz with absolute deadlines like the driver (sleep, then spin
-   the last 100 µs; 2,000 ticks each); 5 ms reply timeout, no fault on losses
+   With the twin in a process of its own (``sea twin``'s :class:`TwinServer`,
+   reached over python-can's ``socketcand`` interface on loopback TCP) the
+   wall time includes two TCP hops and the other process's wake-ups.
+   Four runs: synchronous back to back (5,000 ticks); synchronous, threaded and
+   in another process, paced at 1 kHz with absolute deadlines like the driver
+   (sleep, then spin the last 100 µs; 2,000 ticks each); 5 ms reply timeout, no fault on losses
    (``over_500us`` counts the ticks a 0.5 ms timeout would have lost). On
    hardware the devices answer in their own silicon and the wall time is bus
    time plus adapter latency. The 1-minute load average is recorded: on a
@@ -34,14 +37,18 @@ single run and writes them as JSON (default ``bench/results/can.json``).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import gc
 import json
+import multiprocessing
 import os
 import platform
 import sys
 import time
 import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -63,6 +70,7 @@ from sea_control.hardware.mit_protocol import (
 )
 from sea_control.hardware.sim_backend import SimBackend
 from sea_control.hardware.twin import SeaTwin
+from sea_control.hardware.twin_server import TwinServer
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_JSON = ROOT / "bench" / "results" / "can.json"
@@ -119,7 +127,40 @@ def bench_codecs(calls: int, warmup: int) -> list[dict[str, Any]]:
     return [{"codec": name, **time_calls(fn, calls, warmup)} for name, fn in rows]
 
 
-def bench_exchange(ticks: int, warmup: int, paced: bool, synchronous: bool) -> tuple[dict[str, Any], dict[str, Any]]:
+TWINS = ("synchronous", "threaded", "process")
+"""Where the twin answers: in the sending thread, in a thread of this process, in another process."""
+
+
+def _serve_twin(params: PlantParams, cfg: CanBackendConfig, port: Any, stop: Any) -> None:
+    """Child process of the ``process`` run: the twin behind a socketcand server until ``stop`` is set."""
+    with TwinServer(SeaPlant(params, FixedLoad(), cfg.period), cfg) as served:
+        port.put(served.server.address[1])
+        stop.wait()
+
+
+@contextmanager
+def twin_for(kind: str, params: PlantParams, cfg: CanBackendConfig) -> Iterator[CanBackendConfig]:
+    """The twin of ``kind`` answering; yields the config the backend opens (socketcand for ``process``)."""
+    if kind != "process":
+        twin = SeaTwin(SeaPlant(params, FixedLoad(), cfg.period), cfg, synchronous=kind == "synchronous").start()
+        try:
+            yield cfg
+        finally:
+            twin.stop()
+        return
+    ctx = multiprocessing.get_context("spawn")
+    port, stop = ctx.Queue(), ctx.Event()
+    child = ctx.Process(target=_serve_twin, args=(params, cfg, port, stop), daemon=True)
+    child.start()
+    try:
+        options = f"host=127.0.0.1,port={port.get(timeout=30.0)},tcp_tune=true"
+        yield dataclasses.replace(cfg, interface="socketcand", channel="can0", bus_options=options)
+    finally:
+        stop.set()
+        child.join(10.0)
+
+
+def bench_exchange(ticks: int, warmup: int, paced: bool, twin: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """Wall and CPU time of ``exchange()`` per tick, and the backend's health afterwards."""
     params = PlantParams(inertia=0.05, damping=0.5, stiffness=400.0, torque_limit=18.0)
     cfg = CanBackendConfig(
@@ -129,8 +170,13 @@ def bench_exchange(ticks: int, warmup: int, paced: bool, synchronous: bool) -> t
         reply_timeout_s=REPLY_TIMEOUT_S,
         max_consecutive_losses=1_000_000,  # measure losses, never fault
     )
-    twin = SeaTwin(SeaPlant(params, FixedLoad(), cfg.period), cfg, synchronous=synchronous).start()
-    backend = CanBackend(cfg)
+    with twin_for(twin, params, cfg) as client:
+        return _run_ticks(CanBackend(client), ticks, warmup, paced, twin)
+
+
+def _run_ticks(backend: CanBackend, ticks: int, warmup: int, paced: bool, twin: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Open and enable ``backend``, time ``ticks`` exchanges after ``warmup``, close it; results and health."""
+    cfg = backend.config
     wall = [0] * ticks
     cpu = [0] * ticks
     overruns = 0
@@ -161,11 +207,10 @@ def bench_exchange(ticks: int, warmup: int, paced: bool, synchronous: bool) -> t
         health = backend.health()
     finally:
         backend.close()
-        twin.stop()
     result = {
         "ticks": ticks,
         "paced_1khz": paced,
-        "twin": "synchronous" if synchronous else "threaded",
+        "twin": twin,
         "wall": summarise(wall),
         "cpu": summarise(cpu),
         "wall_p99_share_of_period": summarise(wall)["p99_us"] / PERIOD_US,
@@ -190,15 +235,15 @@ def print_table(result: dict[str, Any]) -> None:
     print(f"   {'codec':42s} {'p50':>7s} {'p99':>7s} {'max':>8s}")
     for row in result["codecs"]:
         print(f"   {row['codec']:42s} {row['p50_us']:7.2f} {row['p99_us']:7.2f} {row['max_us']:8.1f}")
-    print(f"\n2. exchange() per tick on the virtual bus with the twin [µs], budget {PERIOD_US:.0f} µs")
+    print(f"\n2. exchange() per tick against the twin [µs], budget {PERIOD_US:.0f} µs")
     print(
-        f"   {'run':30s} {'wall p50':>9s} {'wall p99':>9s} {'cpu p50':>8s} {'cpu p99':>8s} {'>500us':>7s} "
+        f"   {'run':32s} {'wall p50':>9s} {'wall p99':>9s} {'cpu p50':>8s} {'cpu p99':>8s} {'>500us':>7s} "
         f"{'overruns':>9s} {'lost':>5s}"
     )
     for row in result["exchange"]:
-        name = ("paced at 1 kHz" if row["paced_1khz"] else "back to back") + f", {row['twin']} twin"
+        name = ("paced at 1 kHz" if row["paced_1khz"] else "back to back") + f", twin {row['twin']}"
         print(
-            f"   {name:30s} {row['wall']['p50_us']:9.1f} {row['wall']['p99_us']:9.1f} {row['cpu']['p50_us']:8.1f} "
+            f"   {name:32s} {row['wall']['p50_us']:9.1f} {row['wall']['p99_us']:9.1f} {row['cpu']['p50_us']:8.1f} "
             f"{row['cpu']['p99_us']:8.1f} {row['over_500us']:7d} {row['overruns']:9d} {row['lost']:5d}"
         )
     load = result["bus_load"]
@@ -217,8 +262,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     calls, warmup, ticks, paced_ticks = (2_000, 200, 500, 300) if args.quick else (20_000, 2_000, 5_000, 2_000)
     codecs = bench_codecs(calls, warmup)
-    back_to_back, health = bench_exchange(ticks, 200, paced=False, synchronous=True)
-    runs = [back_to_back] + [bench_exchange(paced_ticks, 200, paced=True, synchronous=sync)[0] for sync in (True, False)]
+    back_to_back, health = bench_exchange(ticks, 200, paced=False, twin="synchronous")
+    runs = [back_to_back] + [bench_exchange(paced_ticks, 200, paced=True, twin=kind)[0] for kind in TWINS]
     environment = {
         "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "quick": args.quick,

@@ -5,7 +5,8 @@ or a live params file's plant, load, controller and impedance as they are,
 prints a summary and optionally writes each run as a recording of the live
 suite; ``sea analyze RUN.mcap ...`` reports the paper's metrics from any
 recording of the suite; ``sea reproduce`` runs the paper's experiments and
-writes a report. Config
+writes a report; ``sea twin PARAMS.yaml`` serves the simulated drive and
+encoder to a driver in another process (socketcand on loopback). Config
 errors print one line naming the field and the file, without a traceback, and
 exit with status 2.
 """
@@ -143,6 +144,46 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_twin(args: argparse.Namespace) -> int:
+    """Serve the params files' twin over socketcand until SIGINT/SIGTERM; one JSON line per report."""
+    import logging
+    import os
+    import signal
+    import threading
+
+    import yaml
+
+    from .core.config import from_mapping
+    from .core.errors import ConfigError
+    from .core.loads import layered_load_spec, make_load
+    from .core.plant import PlantParams, SeaPlant
+    from .core.scenario import params_file_nodes
+    from .hardware.lockstep import twin_config
+    from .hardware.twin import TwinFaults
+    from .hardware.twin_server import TwinServer
+
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s: %(message)s")
+    nodes = params_file_nodes(*((yaml.safe_load(Path(p).read_text()) or {}) for p in args.params))
+    drv = nodes.get("sea_driver")
+    if drv is None:
+        raise ConfigError("/**/sea_driver", f"no driver section in {', '.join(args.params)}")
+    rate = float(drv.get("rate_hz", 1000.0))
+    params = from_mapping(PlantParams, drv.get("plant"), prefix="plant")
+    plant = SeaPlant(params, make_load(layered_load_spec(drv.get("load"))), 1.0 / rate, int(drv.get("substeps", 4)))
+    config = twin_config(drv.get("can") or {}, params.stiffness, rate, channel=f"sea_twin_{os.getpid()}")
+    faults = from_mapping(TwinFaults, {k: v for k, v in (drv.get("twin") or {}).items() if k != "reply_timeout_s"}, prefix="twin")
+    stop = threading.Event()
+    with TwinServer(plant, config, faults, args.bus, args.host, args.port) as served:
+        signal.signal(signal.SIGINT, lambda *_: stop.set())
+        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+        signal.signal(signal.SIGUSR1, lambda *_: print(json.dumps({"status": served.status()}), flush=True))
+        print(json.dumps({"ready": served.ready()}), flush=True)
+        while not stop.wait(0.2):
+            pass
+        print(json.dumps({"status": served.status()}), flush=True)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sea", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -172,6 +213,12 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("layouts", help="write the Foxglove and PlotJuggler layouts (docs/recording.md)")
     p.add_argument("--out", default="config/layouts", help="directory to write them into (default: config/layouts)")
     p.set_defaults(func=_cmd_layouts)
+    p = sub.add_parser("twin", help="serve the simulated drive and encoder to other processes over socketcand")
+    p.add_argument("params", nargs="+", help="the driver's params files, in --params-file order (plant, load, can, twin)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default: loopback)")
+    p.add_argument("--port", type=int, default=0, help="TCP port (default 0: a free one, printed in the ready line)")
+    p.add_argument("--bus", default="can0", help="bus name clients open, the driver's can.channel (default can0)")
+    p.set_defaults(func=_cmd_twin)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

@@ -13,7 +13,7 @@ from typing import Any, Mapping
 from .config import build, require, require_finite
 from .signals import Constant, Signal, make_signal
 
-__all__ = ["FixedLoad", "MotionLoad", "HumanLoad", "ServoLoad", "Load", "make_load"]
+__all__ = ["FixedLoad", "MotionLoad", "HumanLoad", "ServoLoad", "Load", "make_load", "layered_load_spec"]
 
 
 @dataclass(frozen=True)
@@ -104,6 +104,22 @@ class ServoLoad:
 
 
 Load = FixedLoad | MotionLoad | HumanLoad | ServoLoad
+
+
+_LOAD_KEYS = {"fixed": {"position"}, "motion": {"motion"}, "human": {"mass", "damping", "stiffness", "force"}}
+
+
+def layered_load_spec(spec: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """Drop keys that belong to another load type, left over from a layered params file.
+
+    ROS merges params files per parameter, so ``load.type: fixed`` over a file
+    with ``load.motion`` keeps both; keys that belong to no load type stay, so
+    :func:`make_load` still reports typos.
+    """
+    if not spec or spec.get("type") not in _LOAD_KEYS:
+        return dict(spec) if spec else None
+    others = set().union(*_LOAD_KEYS.values()) - _LOAD_KEYS[spec["type"]]
+    return {k: v for k, v in spec.items() if k not in others}
 
 
 def make_load(spec: Mapping[str, Any] | None) -> Load:

@@ -24,7 +24,7 @@ from .loads import Load, make_load
 from .plant import PlantParams
 from .signals import make_signal
 
-__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "scenario_from_params_file", "MAX_COMMAND_DELAY", "SIM_BACKENDS"]
+__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "scenario_from_params_file", "params_file_nodes", "MAX_COMMAND_DELAY", "SIM_BACKENDS"]
 
 #: Largest command delay [ticks] a scenario may ask for (the live loop runs at 1-3).
 MAX_COMMAND_DELAY = 10
@@ -156,6 +156,30 @@ def _is_params_file(raw: Mapping[str, Any]) -> bool:
     return any(isinstance(k, str) and k.split("/")[-1] in _NODES for k in raw)
 
 
+def _merge_parameters(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``over`` on ``base`` parameter by parameter, as ROS layers params files."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge_parameters(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+    return out
+
+
+def params_file_nodes(*raws: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """Each suite node's ``ros__parameters`` from params files given in order, as ``--params-file`` layers them.
+
+    A later file overrides an earlier one parameter by parameter; sections are
+    matched by node name (``/**/sea_driver``, ``/sea/sea_driver`` and
+    ``sea_driver`` are one node).
+    """
+    nodes: dict[str, dict[str, Any]] = {}
+    for raw in raws:
+        for key, value in raw.items():
+            node = str(key).split("/")[-1]
+            if node in _NODES:
+                nodes[node] = _merge_parameters(nodes.get(node, {}), (value or {}).get("ros__parameters") or {})
+    return nodes
+
+
 def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float = 60.0) -> dict[str, Any]:
     """A scenario mapping from a live params file (``config/sea_*.yaml``), its blocks as they are.
 
@@ -167,11 +191,7 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
     ``sea_torque_controller``, and ``sea_impedance`` as the impedance (node-level
     ``realtime`` dropped). Simulates the configuration about to run on hardware.
     """
-    nodes: dict[str, Any] = {}
-    for key, value in raw.items():
-        node = str(key).split("/")[-1]
-        if node in _NODES:
-            nodes[node] = dict((value or {}).get("ros__parameters") or {})
+    nodes = params_file_nodes(raw)
     missing = [n for n in _NODES if n not in nodes]
     if missing:
         raise ConfigError(f"/**/{missing[0]}", "a params file needs the driver, torque controller and impedance sections")

@@ -756,12 +756,13 @@ class CanBackend(Backend):
         """A python-can bus from the config, or a BusOpenError that says what to check."""
         cfg = self.config
         try:
-            return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
+            return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate, **cfg.bus_kwargs)
         except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as err:
             raise BusOpenError(
                 f"cannot open the {cfg.interface!r} bus on channel {cfg.channel!r} at {cfg.bitrate} bit/s: {err}",
-                "check the interface name and channel (socketcan: `ip link show`; the link must be up "
-                "with this bitrate), that the adapter is plugged in and its driver installed",
+                "check the interface name, channel and bus_options (socketcan: `ip link show`; the link must "
+                "be up with this bitrate; socketcand: the server, e.g. `sea twin`, listens on host:port), that "
+                "the adapter is plugged in and its driver installed",
             ) from err
 
     def _shutdown_bus(self) -> None:

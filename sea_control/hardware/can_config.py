@@ -34,6 +34,21 @@ BUS_OFF_POLICIES = ("fault", "restart")
 """What a bus-off does: fault at once, or restart the controller up to ``max_restarts`` times."""
 
 
+_OWN_FIELDS = ("interface", "channel", "bitrate")
+
+
+def _option_value(text: str) -> bool | int | float | str:
+    """A bus option's value: true/false, an integer, a decimal, or the text itself."""
+    if text.lower() in ("true", "false"):
+        return text.lower() == "true"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def _default_encoder() -> Cia406Config:
     """A 17-bit single-turn deflection encoder with its zero at half a turn, so ±π reads without a wrap."""
     return Cia406Config(node_id=2, counts_per_revolution=131072.0, offset_counts=65536, measuring_range=131072)
@@ -52,6 +67,12 @@ class CanBackendConfig:
         python-can bus (``socketcan``/``can0``, ``pcan``/``PCAN_USBBUS1``,
         ``virtual``/any name ...); ``bitrate`` is passed to the interface and
         used for the bus budget.
+    bus_options
+        Further keyword arguments of the python-can bus, as python-can's own
+        config files write them: comma-separated ``key=value`` (``true``/``false``,
+        integers and decimals are converted), e.g.
+        ``host=127.0.0.1,port=29536,tcp_tune=true`` for the ``socketcand``
+        interface (``sea twin``, docs/hardware.md) or ``fd=false`` for ``pcan``.
     rate_hz
         Tick rate of the driver loop [Hz]; the budget and sample times use it.
     motor_id
@@ -134,6 +155,7 @@ class CanBackendConfig:
     interface: str = "virtual"
     channel: str = "sea_can0"
     bitrate: int = 1_000_000
+    bus_options: str = ""
     rate_hz: float = 1000.0
     motor_id: int = 1
     mit_model: str = "AK80-9"
@@ -161,6 +183,7 @@ class CanBackendConfig:
         require_finite(self.stiffness, "stiffness", positive=True)
         require(bool(self.interface), "interface", "must name a python-can interface, e.g. 'socketcan'")
         require(isinstance(self.bitrate, int) and self.bitrate > 0, "bitrate", f"must be a positive integer, got {self.bitrate!r}")
+        self.bus_kwargs  # noqa: B018 -- parsed here so a typo fails at configure, with the field's name
         require_finite(self.rate_hz, "rate_hz", positive=True)
         require(_is_int(self.motor_id) and 1 <= self.motor_id <= 127, "motor_id", f"must be 1..127, got {self.motor_id!r}")
         try:
@@ -193,6 +216,24 @@ class CanBackendConfig:
         require_finite(self.budget_warn_percent, "budget_warn_percent", positive=True)
         require_finite(self.drive_can_timeout_s, "drive_can_timeout_s", nonneg=True)
         self._check_ids()
+
+    @property
+    def bus_kwargs(self) -> dict[str, Any]:
+        """:attr:`bus_options` as keyword arguments of ``can.Bus``.
+
+        Raises
+        ------
+        ConfigError
+            For an item without ``=``, a key that is not a name, or one of the
+            fields set on their own (interface, channel, bitrate).
+        """
+        out: dict[str, Any] = {}
+        for item in filter(None, (part.strip() for part in self.bus_options.split(","))):
+            key, eq, value = (x.strip() for x in item.partition("="))
+            require(bool(eq) and key.isidentifier(), "bus_options", f"items are key=value, got {item!r}")
+            require(key not in _OWN_FIELDS, "bus_options", f"{key!r} is a field of its own (can.{key}), not a bus option")
+            out[key] = _option_value(value)
+        return out
 
     def _check_ids(self) -> None:
         """Refuse a reply id that another frame of the tick already uses.

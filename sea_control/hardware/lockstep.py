@@ -35,12 +35,14 @@ def twin_config(can: Mapping[str, Any], stiffness: float, rate_hz: float, reply_
                 channel: str | None = None) -> CanBackendConfig:
     """The driver's ``can`` block as the ``sim`` backend uses it: a virtual channel of its own.
 
+    ``sea twin`` serves the same twin to another process (:mod:`~sea_control.hardware.twin_server`).
+
     Raises
     ------
     ConfigError
         Naming the offending ``can.*`` field.
     """
-    values = {**can, "stiffness": stiffness, "rate_hz": rate_hz, "interface": "virtual",
+    values = {**can, "stiffness": stiffness, "rate_hz": rate_hz, "interface": "virtual", "bus_options": "",
               "channel": channel or f"sea_twin_{uuid.uuid4().hex}", "reply_timeout_s": reply_timeout_s}
     return CanBackendConfig.from_mapping(values, prefix="can")
 

@@ -62,7 +62,7 @@ from .errors import CanProtocolError
 from .frames import make_message, payload_of
 from .mit_protocol import COMMAND_DLC, MitCommand, MitReply, MitSpecial, decode_command, encode_reply, special_kind
 
-__all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin"]
+__all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "deliver_in_senders_thread"]
 
 log = logging.getLogger(__name__)
 
@@ -207,6 +207,9 @@ class SeaTwin:
         self._bus_off_until = 0.0
         self._last_activity = time.perf_counter()
         self._last_command = self._last_activity
+        # Wall-clock (time.time) instants, for a process outside the twin's (sea twin's status).
+        self.last_command_wall: float | None = None
+        self.last_can_timeout_wall: float | None = None
 
     # ================================================================ control
     def set_faults(self, faults: TwinFaults) -> None:
@@ -222,7 +225,7 @@ class SeaTwin:
         cfg = self.config
         self._bus = can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
         if self.synchronous:
-            _answer_in_senders_thread(self._bus, self._receive)
+            deliver_in_senders_thread(self._bus, self._receive)
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name=f"sea_twin[{cfg.channel}]", daemon=True)
         self._thread.start()
@@ -377,6 +380,7 @@ class SeaTwin:
         elif len(data) == COMMAND_DLC:
             self.command = decode_command(data, self._limits)
             self._last_command = time.perf_counter()
+            self.last_command_wall = time.time()
         self._reply("drive", self._drive_reply())
 
     def _drive_reply(self) -> can.Message:
@@ -394,6 +398,7 @@ class SeaTwin:
         if timeout and self.motor_mode and self.command != _ZERO_COMMAND and now - self._last_command > timeout:
             self.command = _ZERO_COMMAND
             self.counts["can_timeouts"] += 1
+            self.last_can_timeout_wall = time.time()
             log.info("twin: drive CAN timeout (%g s without a command): zero torque", timeout)
 
     # ================================================================ the encoder and the clock
@@ -529,7 +534,7 @@ class _Inbox(queue.Queue):  # type: ignore[type-arg]
         self._handler(item)
 
 
-def _answer_in_senders_thread(bus: can.BusABC, handler: Callable[[can.Message], None]) -> None:
+def deliver_in_senders_thread(bus: can.BusABC, handler: Callable[[can.Message], None]) -> None:
     """Make a python-can virtual bus deliver every frame sent on its channel to ``handler``, synchronously.
 
     The virtual interface sends by putting a copy into each other bus's queue

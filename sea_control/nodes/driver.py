@@ -75,7 +75,7 @@ from std_srvs.srv import Trigger
 
 import sea_msgs_py as contract
 from sea_control.core.errors import ConfigError
-from sea_control.core.loads import make_load
+from sea_control.core.loads import layered_load_spec, make_load
 from sea_control.core.plant import PlantParams, SeaPlant
 from sea_control.hardware.backend import Backend, Health, Lifecycle
 from sea_control.hardware.can_backend import CanBackend
@@ -125,6 +125,8 @@ _CAN_DESCRIPTIONS = {
     "interface": "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); backend 'can' only, 'sim' uses virtual",
     "channel": "python-can channel (backend 'can'; 'sim' uses a virtual channel unique to this process)",
     "bitrate": "CAN bitrate [bit/s], also used for the bus budget",
+    "bus_options": "Further python-can bus arguments, comma-separated key=value (socketcand: "
+                   "host=127.0.0.1,port=29536,tcp_tune=true; docs/hardware.md); backend 'can' only",
     "rate_hz": "Unused: the tick rate is rate_hz",
     "motor_id": "MIT drive CAN id (1..127)",
     "mit_model": "MIT motor model (fixed-point ranges): AK80-9, AK80-64, mini-cheetah, ...",
@@ -228,20 +230,6 @@ class StateTimes:
     def sampled_at(self, stamp_ns: int) -> int | None:
         """Monotonic sampling time of the state stamped ``stamp_ns`` (None: no such state in the window)."""
         return self._by_stamp.get(stamp_ns)
-
-
-_LOAD_KEYS = {"fixed": {"position"}, "motion": {"motion"}, "human": {"mass", "damping", "stiffness", "force"}}
-
-
-def _load_spec(spec: dict[str, Any] | None) -> dict[str, Any] | None:
-    """Drop keys that belong to another load type (left over from a layered params file).
-
-    Keys that belong to no load type stay, so the core still reports typos.
-    """
-    if not spec or spec.get("type") not in _LOAD_KEYS:
-        return spec
-    others = set().union(*_LOAD_KEYS.values()) - _LOAD_KEYS[spec["type"]]
-    return {k: v for k, v in spec.items() if k not in others}
 
 
 class SeaDriver(LifecycleNode):
@@ -404,7 +392,7 @@ class SeaDriver(LifecycleNode):
         self._backend_fault = None
         try:
             params = PlantParams(**config_values(self, "plant", self._plant_fields))
-            load = make_load(_load_spec(nested_by_prefix(self, "load")))
+            load = make_load(layered_load_spec(nested_by_prefix(self, "load")))
             plant = SeaPlant(params, load, 1.0 / rate, int(self.get_parameter("substeps").value))
             self._check_velocity_limit(kind, plant.params.stiffness, rate)
             backend, twin = self._build_backend(kind, plant, rate)

@@ -1,0 +1,89 @@
+"""The twin in a process of its own: the simulated drive and encoder served over socketcand.
+
+Inside the driver's process (``backend: sim``) the twin dies with the driver, so
+it cannot show what the drive does when the driver is killed. ``sea twin``
+runs the same :class:`~sea_control.hardware.twin.SeaTwin` (same plant, load and
+``can`` block, taken from the driver's params files) behind a
+:class:`~sea_control.hardware.socketcand_server.SocketcandServer` on loopback;
+the driver reaches it with ``backend: can``, ``can.interface: socketcand``,
+``can.channel: can0`` and ``can.bus_options: host=127.0.0.1,port=PORT,tcp_tune=true``.
+The drive's CAN watchdog (``can.drive_can_timeout_s``) then runs on its own clock,
+as it does in the firmware, whatever happens to the driver.
+
+The twin is lockstep (one plant period per SYNC), so with the driver gone the
+plant stands still: what this shows is the torque the drive applies, not motion.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from types import TracebackType
+from typing import Any, Self
+
+from sea_control.core.plant import SeaPlant
+
+from .can_config import CanBackendConfig
+from .socketcand_server import SocketcandServer
+from .twin import SeaTwin, TwinFaults
+
+__all__ = ["TwinServer"]
+
+
+class TwinServer:
+    """A :class:`SeaTwin` on a virtual channel, served to other processes as socketcand bus ``bus_name``.
+
+    Parameters
+    ----------
+    plant, config, faults
+        As for :class:`SeaTwin`; ``config`` must use the ``virtual`` interface
+        (:func:`~sea_control.hardware.lockstep.twin_config` builds it from the driver's ``can`` block).
+    bus_name, host, port
+        What clients open and where the server listens (port 0: a free one).
+    """
+
+    def __init__(self, plant: SeaPlant, config: CanBackendConfig, faults: TwinFaults | None = None,
+                 bus_name: str = "can0", host: str = "127.0.0.1", port: int = 0) -> None:
+        self.twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True)
+        self.server = SocketcandServer(config.channel, bus_name, host, port)
+
+    def start(self) -> Self:
+        """Start the twin, then accept clients."""
+        self.twin.start()
+        self.server.start()
+        return self
+
+    def stop(self) -> None:
+        """Close the clients, then stop the twin; idempotent."""
+        self.server.stop()
+        self.twin.stop()
+
+    def __enter__(self) -> Self:
+        return self.start()
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.stop()
+
+    def ready(self) -> dict[str, Any]:
+        """What a client needs: where to connect and the options line for ``can.bus_options``."""
+        host, port = self.server.address
+        return {"pid": os.getpid(), "host": host, "port": port, "bus": self.server.bus_name,
+                "bus_options": f"host={host},port={port},tcp_tune=true",
+                "drive_can_timeout_s": self.twin.drive_can_timeout_s}
+
+    def status(self) -> dict[str, Any]:
+        """The drive's state now, with wall-clock times (``time.time()``) another process can compare."""
+        twin = self.twin
+        cfg = twin.config
+        return {
+            "motor_mode": twin.motor_mode,
+            "motor_torque": twin.motor_torque,
+            "actuator_torque": twin.motor_torque / cfg.transmission,
+            "last_command_wall": twin.last_command_wall,
+            "last_can_timeout_wall": twin.last_can_timeout_wall,
+            "time": time.time(),
+            "twin": dict(twin.counts),
+            "server": dict(self.server.counts),
+        }
