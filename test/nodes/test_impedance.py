@@ -48,12 +48,6 @@ def test_ipc_keeps_energy_above_bound_and_off_does_not(baseline, probe) -> None:
     start = time.monotonic()
     wait_for(lambda: len(passivity.since(start)) > 400, 20.0, "4 s of passivity_state")  # 2 load periods at 100 Hz
     on = energies(passivity, start)
-    import os, pickle
-    if os.environ.get("SEA_DUMP"):
-        with open(os.environ["SEA_DUMP"], "wb") as fh:
-            pickle.dump({"passivity": [(a, contract.stamp_to_ns(m.header.stamp), contract.msg_to_internals(m)) for a, m in list(passivity.messages)],
-                         "states": [(a, contract.stamp_to_ns(m.header.stamp), list(m.position), list(m.velocity), list(m.effort)) for a, m in list(states.messages)],
-                         "start": start}, fh)
     # E_P(0) = 0 and the iPC renders Z_d* below E_L = 1 mJ; the live loop's delays let E_P dip a
     # little below 0 (-0.6 mJ seen on a loaded machine), never below -E_L.
     assert min(e["energy"] for e in on) >= -E_LOWER, "with the iPC on, E_P must stay above its bound"
