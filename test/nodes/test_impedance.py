@@ -43,14 +43,48 @@ def rendered_stiffness(samples) -> float:
     return float(np.polyfit(x, -f, 1)[0])
 
 
-def test_ipc_keeps_energy_above_bound_and_off_does_not(baseline, probe) -> None:
-    suite, passivity, states = baseline
-    start = time.monotonic()
-    wait_for(lambda: len(passivity.since(start)) > 400, 20.0, "4 s of passivity_state")  # 2 load periods at 100 Hz
-    on = energies(passivity, start)
-    # E_P(0) = 0 and the iPC renders Z_d* below E_L = 1 mJ; the live loop's delays let E_P dip a
-    # little below 0 (-0.6 mJ seen on a loaded machine), never below -E_L.
-    assert min(e["energy"] for e in on) >= -E_LOWER, "with the iPC on, E_P must stay above its bound"
+def out_of_the_loop(probe, stale_before: int) -> str:
+    """Why the iPC was not in control since activation ("" if it was): the motor zeroed by the
+    driver's watchdog (beyond the one trip at activation, before the first answer), or the
+    controller rendering a setpoint older than its ``setpoint_timeout``."""
+    now = time.monotonic()
+    trips = int(probe.diag("sea_driver: commands", after=now)["watchdog_trips"])
+    stale = int(probe.diag("sea_torque_controller", after=now)["stale_setpoint_samples"]) - stale_before
+    why = [f"{trips - 1} watchdog trips"] if trips > 1 else []
+    return ", ".join(why + ([f"{stale} samples with a stale setpoint"] if stale > 0 else []))
+
+
+def test_ipc_keeps_energy_above_bound_and_off_does_not(make_suite, probe) -> None:
+    """E_P(0) = 0 and the iPC renders Z_d* below E_L = 1 mJ; the live loop's delays let E_P dip a
+    little below 0 (-0.6 mJ seen on a loaded machine), never below -E_L, while the iPC is in control.
+
+    When it is not (a stall on a loaded machine: the driver's watchdog zeroed the motor, or the
+    controller held a setpoint beyond its timeout), the held force does work against the moving
+    load that no impedance law can see: one gate run saw -2.7 mJ with a watchdog trip, and an
+    offline 200 ms blind spell gives -3 mJ (docs/controller_safety.md). Such a run does not
+    test the claim: it is reported and the suite started afresh, up to three times; a run in
+    which the iPC was in control and E_P fell below -E_L fails at once.
+    """
+    skipped = []
+    for _ in range(3):
+        suite = make_suite("sea_table2_baseline.yaml")
+        passivity = probe.record(contract.PASSIVITY_STATE)
+        states = probe.record(contract.JOINT_STATES)
+        stale_before = int(probe.diag("sea_torque_controller", after=time.monotonic())["stale_setpoint_samples"])
+        start = time.monotonic()
+        wait_for(lambda: len(passivity.since(start)) > 400, 20.0, "4 s of passivity_state")  # 2 load periods at 100 Hz
+        on = energies(passivity, start)
+        lowest = min(e["energy"] for e in on)
+        if lowest >= -E_LOWER:
+            break
+        why = out_of_the_loop(probe, stale_before)
+        assert why, f"with the iPC on and in control, E_P must stay above -E_L: {lowest * 1e3:.2f} mJ"
+        skipped.append(f"E_P {lowest * 1e3:.2f} mJ with {why}")
+        passivity.close()
+        states.close()
+        suite.stop()
+    else:
+        raise AssertionError(f"the iPC was out of the loop in every run: {'; '.join(skipped)}")
     assert all(107.5 - 1e-6 <= e["stiffness_rendered"] <= 2150.0 + 1e-6 for e in on)
     assert max(e["f"] for e in on) > 0.5, "the iPC should be blending toward Z_d* on this run"
 
@@ -77,6 +111,8 @@ def test_ipc_keeps_energy_above_bound_and_off_does_not(baseline, probe) -> None:
     assert probe.diag("sea_driver: safety", after=time.monotonic())["level"] == 0
     [result] = probe.set_params(NODE, {"ipc_enabled": True})
     assert result.successful
+    passivity.close()
+    states.close()
 
 
 def test_impedance_parameter_changes(baseline, probe) -> None:
