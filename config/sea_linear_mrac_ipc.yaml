@@ -97,6 +97,10 @@
       normalize_torque: 10.0  # normalised adaptation: a 40 N step no longer bursts the estimates (docs/mrac_robustness.md)
       sensor_position_rms: 2.2e-6
       sensor_velocity_rms: 1.4e-4
+      # One MIT torque code at the actuator (AK80-9: 36 N m / 4095 on 0.02 m/rad = 0.44 N): its
+      # quantisation error, through the loop, walked B_hat 10 -> 5.7 on the fixed load; it joins the
+      # sensors in the dead zone (docs/mrac_robustness.md).
+      torque_resolution: 0.44
 
 /**/sea_impedance:
   ros__parameters:

@@ -95,6 +95,7 @@
       command_delay: 2
       sensor_position_rms: 1.1e-4
       sensor_velocity_rms: 6.9e-3
+      torque_resolution: 0.032  # one AK10-9 MIT torque code (130 N m / 4095): 1 % of the sensors' share of s here
       normalize_torque: 10.0  # normalised adaptation as on the linear bed: +-40 N m steps no longer burst the estimates
     dob:
       j_hat: 0.1

@@ -37,6 +37,7 @@ controller:
   normalize_torque: 10.0
   sensor_position_rms: 2.2e-6
   sensor_velocity_rms: 1.4e-4
+  torque_resolution: 0.44  # one AK80-9 MIT torque code on 0.02 m/rad, as the shipped config
 paper:
   targets: "no estimate on a projection bound; last 2-s window error <= 2x the first; |command| <= 50 % of the torque limit; with iPC E_P >= -E_L"
 variants:

@@ -27,6 +27,11 @@ class ReferenceModel:
         self.position = 0.0
         self.velocity = 0.0
 
+    @property
+    def discrete(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Ad, Bd) of the ZOH discretisation: X[k+1] = Ad X[k] + Bd θA,d[k]."""
+        return np.array([[self._a11, self._a12], [self._a21, self._a22]]), np.array([self._b1, self._b2])
+
     def set_state(self, position: float, velocity: float) -> None:
         self.position, self.velocity = position, velocity
 

@@ -65,6 +65,21 @@ def test_the_rotary_mrac_block_switched_live_keeps_its_estimates_through_the_twi
     assert np.all(np.abs(k / 200.0 - 1.0) < 0.03), (k.min(), k.max())
 
 
+SWEEP = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "robustness_mrac.yaml"
+
+
+@pytest.mark.parametrize(("resolution", "holds"), [(0.44, True), (0.0, False)])
+def test_the_torque_code_in_the_dead_zone_stops_b_hat_walking_on_the_fixed_load(resolution: float, holds: bool) -> None:
+    """The sweep's fixed_twin_d1 (the live path, fixed load, 10 N sine), 30 s: with the 0.44 N MIT
+    torque code in the dead zone (shipped) B̂ stays within 2 % of 10; without it, the quantisation
+    error the loop correlates with the regressor walks B̂ to 5.7 within 30 s."""
+    sc = load_scenarios(SWEEP, duration=30.0)["robustness_mrac/fixed_twin_d1"]
+    assert sc.controller_params["torque_resolution"] == 0.44  # as the shipped live config
+    sc = dataclasses.replace(sc, controller_params={**sc.controller_params, "torque_resolution": resolution})
+    b = simulate_scenario(sc)["ctrl.b_hat"]
+    assert bool(b.min() > 9.8) is holds and bool(b.min() < 7.0) is not holds, (b.min(), b.max())
+
+
 def test_the_wire_bias_alone_drives_b_hat_down_as_seen_live() -> None:
     """With both wire corrections off (truncated torque, replies read at the code's lower edge)
     the same run reproduces the live drift: B̂ from 10 to below 0 N s/m within 20 s."""

@@ -34,9 +34,13 @@ Eq. (17) integrates. ``robust: none`` is Eq. (17) exactly. ``sigma`` and
    the dead zone stops it.
 2. Dead zone on s = B̂ᵀPe (Ioannou & Sun 1996, Sec. 8.5.4; Peterson &
    Narendra 1982): the gradient uses s − s0·sign(s) for |s| > s0 and 0 below,
-   s0 = ``dead_zone_sigmas`` × the rms of s that the sensor noise alone causes
-   (``sensor_position_rms``, ``sensor_velocity_rms``). Errors that the sensors
-   cannot resolve do not adapt.
+   s0 = ``dead_zone_sigmas`` × the rms of s that the sensor noise
+   (``sensor_position_rms``, ``sensor_velocity_rms``) and the actuator's torque
+   resolution (``torque_resolution``, :func:`torque_code_s_rms`) cause. Errors that
+   the sensors cannot resolve, or that one torque code explains, do not adapt:
+   the quantisation error of a 12-bit MIT command is a disturbance correlated with
+   the regressor through the loop, and drove B̂ from 10 to 5.7 N·s/m on the CAN path
+   with the fixed load while an exact torque left it at 9.8-9.9 (docs/mrac_robustness.md).
 3. Leakage towards the initial estimates φ0. ``sigma``: σ-modification
    (Ioannou & Kokotovic 1983; Ioannou & Sun 1996, Sec. 8.5.2) with a fixed
    rate ``leakage`` [1/s]; ``e_mod``: e-modification (Narendra & Annaswamy
@@ -74,7 +78,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_lyapunov
+from scipy.linalg import solve_continuous_lyapunov, solve_discrete_lyapunov
 
 from ..config import require
 from ..errors import ConfigError
@@ -84,7 +88,7 @@ from ..reference_model import ReferenceModel
 from ..types import SeaState
 from .base import BUMPLESS_TIME_CONSTANT, TorqueController
 
-__all__ = ["MracConfig", "Mrac", "ROBUST_MODES"]
+__all__ = ["MracConfig", "Mrac", "ROBUST_MODES", "torque_code_s_rms"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -128,6 +132,8 @@ class MracConfig:
     dead_zone_sigmas: float = param(3.0, "Robust laws: dead zone on s = B_hat^T P e, in rms of the s that sensor noise alone causes", 0.0, 1e3)
     sensor_position_rms: float = param(2.2e-6, "Robust laws: rms position measurement error (CAN twin: 7.6 um quantum / sqrt(12))", 0.0, 1.0)
     sensor_velocity_rms: float = param(1.4e-4, "Robust laws: rms velocity measurement error (CAN twin: 0.49 mm/s quantum / sqrt(12))", 0.0, 1e3)
+    torque_resolution: float = param(0.0, "Robust laws: one torque code of the actuator's command [N or N m at the actuator] "
+                                          "(AK80-9 12-bit MIT on 0.02 m/rad: 0.44 N); sizes the dead zone with the sensors (0: exact torque)", 0.0, 1e6)
 
     def __post_init__(self) -> None:
         check_ranges(self)
@@ -149,6 +155,32 @@ class MracConfig:
         if not np.all(np.isfinite(p)) or not np.all(np.linalg.eigvalsh(0.5 * (p + p.T)) > 0):
             raise ConfigError("q_position", "Q must be positive definite so that P is")
         return p
+
+
+def torque_code_s_rms(config: MracConfig, dt: float) -> float:
+    """rms of s = B̂ᵀPe that a torque code of ``config.torque_resolution`` causes in the error.
+
+    The driver's error feedback (``CanBackendConfig.torque_error_feedback``) sends the
+    error e_q[k] = r[k−1] − r[k], r the carried residual, uniform over one code q
+    (variance q²/12): first-order noise shaping. In the matched closed loop e_q enters
+    the error dynamics as the reference input θA,d would, scaled by 1/M0 with
+    M0 = Ĵ0 ωn² (Eq. 8). The stationary covariance of the state [e, r[k−1]] follows
+    from the discrete Lyapunov equation.
+
+    Returns 0 for an exact torque (``torque_resolution`` 0).
+    """
+    q = config.torque_resolution
+    if q <= 0.0:
+        return 0.0
+    ad, bd = ReferenceModel(config.omega_n, config.zeta, dt).discrete
+    bd = bd / (config.j_hat0 * config.omega_n**2)
+    a = np.zeros((3, 3))
+    a[:2, :2], a[:2, 2] = ad, bd  # e[k+1] = Ad e + Bd (r[k−1] − r[k]) / M0; r[k−1] carried as the third state
+    b = np.array([-bd[0], -bd[1], 1.0])
+    cov = solve_discrete_lyapunov(a, np.outer(b, b) * q * q / 12.0)
+    p = config.lyapunov_p()
+    c = np.array([p[1, 0], p[1, 1], 0.0]) / config.j_hat0
+    return float(math.sqrt(max(c @ cov @ c, 0.0)))
 
 
 class Mrac(TorqueController[MracConfig]):
@@ -175,8 +207,9 @@ class Mrac(TorqueController[MracConfig]):
         self._gains = (g * config.gain_l1, g * config.gain_l2, g * config.gain_m, g * config.gain_mu, g * config.gain_mu)
         self._dt_gains = tuple(self.dt * gi for gi in self._gains)
         self._robust = config.robust != "none"
-        # Dead zone s0: dead_zone_sigmas × rms of s = B̂ᵀPe caused by the sensor errors alone.
-        self._s0 = config.dead_zone_sigmas * math.hypot(self._pe1 * config.sensor_position_rms, self._pe2 * config.sensor_velocity_rms)
+        # Dead zone s0: dead_zone_sigmas × rms of s = B̂ᵀPe caused by the sensor errors and the torque code.
+        sensors = math.hypot(self._pe1 * config.sensor_position_rms, self._pe2 * config.sensor_velocity_rms)
+        self._s0 = config.dead_zone_sigmas * math.hypot(sensors, torque_code_s_rms(config, self.dt))
         self._dt_sigma = self.dt * config.leakage if config.robust == "sigma" else 0.0
         self._dt_nu = self.dt * config.leakage_e if config.robust == "e_mod" else 0.0
         # Normalisation m² = 1 + wᵀGw / w_nᵀGw_n, G = diag of the relative gains, w_n = the regressor
