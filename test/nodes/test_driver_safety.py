@@ -123,7 +123,7 @@ import sys
 from sea_control.nodes import driver
 publish = driver.SeaDriver._publish_diagnostics
 def failing(self):
-    if self._active:
+    if self._active and self._applied_seq:  # once a command was applied (not at activation: CI s3, loaded)
         raise RuntimeError("injected failure in an executor callback")
     publish(self)
 driver.SeaDriver._publish_diagnostics = failing
@@ -142,7 +142,7 @@ def test_an_executor_failure_still_zeroes_the_torque_before_the_backend_is_relea
     states, commander = recorded
     commander.tau = 2.0
     assert probe.lifecycle("configure") and probe.lifecycle("activate"), driver.output()
-    # The first diagnostics callback while active raises out of the executor: the process ends.
+    # The first diagnostics callback after a command was applied raises out of the executor: the process ends.
     code = driver.wait(30.0)
     out = driver.output()
     assert code != 0 and "injected failure" in out, out
