@@ -20,7 +20,11 @@ CPU time the hypervisor stole from this VM meanwhile (/proc/stat, context for a
 noisy host); and, from the internals topics at 100 Hz, the RMS torque tracking
 error (whole run, first and last 10 s), the minimum observed energy E_P against
 −E_L, and each MRAC estimate's min/max with the fraction of samples on a
-projection bound. ``--record PATH`` runs ``sea_recorder`` beside the nodes (the
+projection bound. Beside it, in the same window, the machine's own limit:
+``cyclictest -m -p <driver loop priority> -i 1000`` (a bare SCHED_FIFO Python sleep
+loop where rt-tests is absent), its fraction of wake-ups within 1 ms of the deadline
+and the suite's answered-tick fraction minus it; and a fixed CPU-bound reference loop
+timed at the start, for the host's relative speed. ``--record PATH`` runs ``sea_recorder`` beside the nodes (the
 soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``).
 Prints a table and writes JSON.
 """
@@ -31,6 +35,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -70,7 +75,7 @@ class Monitor:
         rclpy.init()
         self.node = rclpy.create_node("sea_bench", namespace=contract.NAMESPACE)
         self.diag: dict[str, dict[str, str]] = {}
-        self.tracking: list[tuple[float, float]] = []  # (arrival, τL,d − τL)
+        self.tracking: list[tuple[float, float, float]] = []  # (arrival, τL,d − τL, τL,d)
         self.estimates: dict[str, list[float]] = {"j_hat": [], "b_hat": [], "k_hat": []}
         self.energy: list[float] = []
         self.e_lower = math.nan
@@ -95,7 +100,7 @@ class Monitor:
     def _on_controller(self, msg: JointState) -> None:
         if self.measuring:
             v = contract.msg_to_internals(msg)
-            self.tracking.append((time.monotonic(), v["setpoint"] - v["spring_torque"]))
+            self.tracking.append((time.monotonic(), v["setpoint"] - v["spring_torque"], v["setpoint"]))
             for name, values in self.estimates.items():
                 if name in v:
                     values.append(v[name])
@@ -185,6 +190,73 @@ def cpu_steal_seconds() -> float:
         return math.nan
 
 
+#: A bare SCHED_FIFO 1 kHz sleep loop, the stand-in for cyclictest where rt-tests is absent:
+#: sleeps to absolute deadlines and prints one JSON line of wake-up lateness [us].
+_SLEEP_LOOP = """
+import json, os, sys, time
+duration, priority = float(sys.argv[1]), int(sys.argv[2])
+try:
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+except OSError:
+    pass
+late, t = [], time.monotonic_ns()
+end = t + int(duration * 1e9)
+while t < end:
+    t += 1_000_000
+    time.sleep(max(t - time.monotonic_ns(), 0) * 1e-9)
+    late.append((time.monotonic_ns() - t) / 1000.0)
+print(json.dumps({"late_us": late}))
+"""
+
+
+def start_machine_limit(duration: float, priority: int, out: Path) -> tuple[str, subprocess.Popen]:
+    """The machine's own 1 kHz real-time limit over the measured window, beside the suite.
+
+    ``cyclictest -m -p PRIO -i 1000`` (Debian's rt-tests) where installed, at the driver
+    loop's SCHED_FIFO priority; else :data:`_SLEEP_LOOP`. Read with :func:`machine_limit`.
+    """
+    if shutil.which("cyclictest"):
+        cmd = ["cyclictest", "-m", "-p", str(priority), "-i", "1000", "-D", f"{int(math.ceil(duration))}",
+               "-q", "-h", "20000", f"--json={out}"]
+        return "cyclictest", subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return "python sleep loop", subprocess.Popen([sys.executable, "-c", _SLEEP_LOOP, str(duration), str(priority)],
+                                                 stdout=out.open("w"), stderr=subprocess.DEVNULL)
+
+
+def machine_limit(tool: str, proc: subprocess.Popen, out: Path) -> dict[str, Any]:
+    """Wait for :func:`start_machine_limit`'s run; the fraction of wake-ups within 1 ms and the max."""
+    proc.wait(60)
+    if tool == "cyclictest":
+        thread = json.loads(out.read_text())["thread"]["0"]
+        hist = {int(k): v for k, v in thread["histogram"].items()}
+        within = sum(v for k, v in hist.items() if k < 1000)
+        return {"tool": tool, "cycles": thread["cycles"], "within_1ms_fraction": within / thread["cycles"],
+                "max_us": float(thread["max"])}
+    late = json.loads(out.read_text())["late_us"]
+    return {"tool": tool, "cycles": len(late), "within_1ms_fraction": sum(v < 1000.0 for v in late) / len(late),
+            "max_us": max(late)}
+
+
+def loop_priority(config: Path) -> int:
+    """The driver loop's SCHED_FIFO priority in ``config`` (``realtime.priority``; 50 if unset)."""
+    import yaml
+
+    from sea_control.core.scenario import params_file_nodes
+
+    driver = params_file_nodes(yaml.safe_load(config.read_text()) or {}).get("sea_driver", {})
+    return int((driver.get("realtime") or {}).get("priority", 50)) or 50
+
+
+def reference_loop_ms() -> float:
+    """Best of 5 of a fixed CPU-bound Python loop [ms]: the host's relative speed, timed in the same run."""
+    best = math.inf
+    for _ in range(5):
+        t = time.perf_counter()
+        sum(i * i % 7 for i in range(1_000_000))
+        best = min(best, time.perf_counter() - t)
+    return best * 1e3
+
+
 def _f(d: dict[str, str], key: str) -> float:
     try:
         return float(d[key])
@@ -194,6 +266,7 @@ def _f(d: dict[str, str], key: str) -> float:
 
 def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None = None) -> dict[str, Any]:
     """Run the suite (and the recorder, given ``record``) and return the measured numbers."""
+    reference_ms = reference_loop_ms()
     log_dir = Path(tempfile.mkdtemp(prefix="sea_bench_"))
     procs = start_nodes(config, log_dir, record)
     monitor = Monitor()
@@ -206,6 +279,8 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         rss_max = {name: 0 for name in ps}
         twin0 = _f(monitor.fresh_diag("sea_driver: backend", time.monotonic()), "twin_cpu_s")
         steal0 = cpu_steal_seconds()
+        limit_out = log_dir / "machine_limit.json"
+        limit_tool, limit_proc = start_machine_limit(duration, loop_priority(config), limit_out)
         t0 = time.monotonic()
         monitor.measuring = True
         while time.monotonic() - t0 < duration:
@@ -219,12 +294,17 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         loop = monitor.fresh_diag("sea_driver: loop", time.monotonic())
         cmd = monitor.fresh_diag("sea_driver: commands", time.monotonic())
         twin_cpu = (_f(monitor.fresh_diag("sea_driver: backend", time.monotonic()), "twin_cpu_s") - twin0) / wall * 100.0
+        limit = machine_limit(limit_tool, limit_proc, limit_out)
     finally:
         monitor.close()
         stop_nodes(procs)
-    tracking = [e for _, e in monitor.tracking]
-    first = [e for t, e in monitor.tracking if t - t0 <= 10.0]
-    last = [e for t, e in monitor.tracking if t - t0 >= wall - 10.0]
+    tracking = [e for _, e, _ in monitor.tracking]
+    first = [(e, d) for t, e, d in monitor.tracking if t - t0 <= 10.0]
+    last = [(e, d) for t, e, d in monitor.tracking if t - t0 >= wall - 10.0]
+
+    def relative(window: list[tuple[float, float]]) -> float:
+        """RMS error over RMS desired torque: the iPC raises τL,d over the first ~20 s, so the raw RMS grows with it."""
+        return _rms([e for e, _ in window]) / _rms([d for _, d in window]) if window else math.nan
     bounds = mrac_bounds(config)
     estimates = {name: {"min": min(v), "max": max(v)} for name, v in monitor.estimates.items() if v}
     on_bound = 0
@@ -243,6 +323,9 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         "overruns": _f(loop, "overruns"),
         "skipped_ticks": _f(loop, "skipped_ticks"),
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
+        "machine_limit": limit,
+        "answered_minus_machine_limit_pp": (_f(cmd, "answered_previous_tick_fraction") - limit["within_1ms_fraction"]) * 100.0,
+        "reference_loop_ms": reference_ms,
         "state_to_command_latency_us": {k: _f(cmd, f"command_latency_us_{k}") for k in ("p50", "p99", "max")},
         "sample_to_apply_latency_us": {k: _f(cmd, f"apply_latency_us_{k}") for k in ("p50", "p99", "max")},
         "commands": {k: _f(cmd, k) for k in ("on_time", "late", "missing", "invalid", "stale_ticks", "watchdog_trips", "clamped")},
@@ -251,7 +334,8 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         "steal_percent_of_one_core": steal,
         "rss_max_mib": {name: v / 2**20 for name, v in rss_max.items()},
         "tracking_rms_error": _rms(tracking),
-        "tracking_rms_first_last_10s": [_rms(first), _rms(last)],
+        "tracking_rms_first_last_10s": [_rms([e for e, _ in first]), _rms([e for e, _ in last])],
+        "tracking_relative_rms_first_last_10s": [relative(first), relative(last)],
         "min_energy_j": min(monitor.energy) if monitor.energy else math.nan,
         "e_lower_j": monitor.e_lower,
         "estimates": estimates,
@@ -274,6 +358,10 @@ def table(r: dict[str, Any]) -> str:
         ("ticks started within 100 us", f"{r['ticks_started_within_100us'] * 100:.2f} %"),
         ("overruns / skipped ticks", f"{r['overruns']:.0f} / {r['skipped_ticks']:.0f}"),
         ("ticks applying an answer to the previous tick", f"{r['answered_previous_tick_fraction'] * 100:.2f} %"),
+        (f"machine limit: {r['machine_limit']['tool']} wake-ups within 1 ms (same window)",
+         f"{r['machine_limit']['within_1ms_fraction'] * 100:.2f} % of {r['machine_limit']['cycles']}, max {r['machine_limit']['max_us']:.0f} us"),
+        ("  suite minus machine limit", f"{r['answered_minus_machine_limit_pp']:+.2f} percentage points"),
+        ("reference CPU loop (host speed; smaller is faster)", f"{r['reference_loop_ms']:.1f} ms"),
         ("state->command latency p50/p99/max [us]", trio(r["state_to_command_latency_us"])),
         ("sample->apply latency p50/p99/max [us]", trio(r["sample_to_apply_latency_us"])),
         ("commands late / missing / invalid / stale ticks", " / ".join(f"{r['commands'][k]:.0f}" for k in ("late", "missing", "invalid", "stale_ticks"))),
@@ -282,6 +370,7 @@ def table(r: dict[str, Any]) -> str:
         ("CPU stolen by the hypervisor [% of a core]", f"{r['steal_percent_of_one_core']:.1f}"),
         ("torque tracking RMS error [N or N m]", f"{r['tracking_rms_error']:.4f}"),
         ("  first / last 10 s", " / ".join(f"{v:.4f}" for v in r["tracking_rms_first_last_10s"])),
+        ("  relative to RMS tau_L,d, first / last 10 s", " / ".join(f"{v:.4f}" for v in r["tracking_relative_rms_first_last_10s"])),
         ("minimum E_P [J] (bound -E_L)", f"{r['min_energy_j']:.5f} ({-r['e_lower_j']:.4f})"),
         ("watchdog trips / clamped commands", f"{r['commands']['watchdog_trips']:.0f} / {r['commands']['clamped']:.0f}"),
         *((f"{n} min .. max", f"{v['min']:.4g} .. {v['max']:.4g}") for n, v in r["estimates"].items()),

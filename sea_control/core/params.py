@@ -9,37 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["param", "ParamSpec", "param_specs", "check_ranges"]
+__all__ = ["param", "check_ranges"]
 
 
 def param(default: Any, description: str, lo: float = -math.inf, hi: float = math.inf) -> Any:
     """A dataclass field with a description and an inclusive range [lo, hi]."""
     return dataclasses.field(default=default, metadata={"description": description, "min": lo, "max": hi})
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """What a node needs to declare one parameter."""
-
-    name: str
-    default: Any
-    description: str
-    min: float
-    max: float
-
-
-def param_specs(cls: type) -> list[ParamSpec]:
-    """The declared parameters of config dataclass ``cls``, in declaration order."""
-    out = []
-    for f in dataclasses.fields(cls):
-        if "description" in f.metadata:
-            out.append(ParamSpec(f.name, f.default, f.metadata["description"], f.metadata["min"], f.metadata["max"]))
-    return out
 
 
 def check_ranges(obj: Any) -> None:

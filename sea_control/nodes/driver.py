@@ -157,22 +157,6 @@ _TWIN_REPLY_TIMEOUT_S = 0.005
 _COMMANDER_CHECK_S = 0.1
 """Period of the graph check of ``motor_command``'s publishers [s]."""
 
-_PLANT_DESCRIPTIONS = {
-    "inertia": "Actuator inertia J_A [kg m^2] or mass M_A [kg] of the simulated twin",
-    "damping": "Actuator viscous damping B_A of the twin",
-    "stiffness": "Spring constant K of the twin",
-    "mu_pos": "Coulomb friction mu_1 (positive velocity) of the twin",
-    "mu_neg": "Coulomb friction mu_2 (negative velocity) of the twin",
-    "friction_velocity": "Velocity scale of the twin's smooth friction sign",
-    "torque_limit": "Amplifier saturation of the twin",
-    "resolution_a": "Actuator encoder quantum (0: ideal)",
-    "resolution_l": "Load encoder quantum (0: ideal)",
-    "noise_a": "Actuator position noise std",
-    "noise_l": "Load position noise std",
-    "noise_velocity": "Velocity noise std",
-    "seed": "Noise generator seed",
-}
-
 
 @dataclass
 class DriverStats:
@@ -316,7 +300,7 @@ class SeaDriver(LifecycleNode):
         self._declare("realtime.cpu", -1, "CPU to pin the loop thread to (-1: off; refused -> warning)", -1, 1023)
         self._declare("realtime.executor_priority", 0, "SCHED_FIFO priority of the executor thread that takes commands and "
                       "serves services (0: off; refused -> warning); read at start", 0, 99)
-        self._plant_fields = declare_config(self, PlantParams, "plant", _PLANT_DESCRIPTIONS)
+        self._plant_fields = declare_config(self, PlantParams, "plant")
         self._can_fields = [n for n in declare_config(self, CanBackendConfig, "can", _CAN_DESCRIPTIONS) if n != "rate_hz"]
         for name, default in _ENCODER_DEFAULTS.items():
             self._declare(f"can.encoder.{name}", default, _ENCODER_DESCRIPTIONS[name])

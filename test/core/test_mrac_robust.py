@@ -1,5 +1,6 @@
 """Robust adaptation of the MRAC (``robust``): Eq. (17) kept exactly for ``none``; drift stopped otherwise."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -7,7 +8,6 @@ import pytest
 
 from sea_control.core.controllers import MracConfig, make_controller
 from sea_control.core.errors import ConfigError
-from sea_control.core.params import param_specs
 from sea_control.core.scenario import scenario_from_mapping
 from sea_control.core.simulator import simulate
 from sea_control.core.types import SeaState
@@ -93,10 +93,11 @@ def test_bad_robust_mode_is_refused_naming_the_field():
 
 
 def test_robust_fields_are_declared_parameters():
-    specs = {s.name: s for s in param_specs(MracConfig)}
-    for name in ("robust", "command_delay", "leakage", "leakage_e", "dead_zone_sigmas", "sensor_position_rms", "sensor_velocity_rms"):
-        assert specs[name].description
-    assert specs["robust"].default == "sigma" and isinstance(specs["command_delay"].default, int)
+    fields = {f.name: f for f in dataclasses.fields(MracConfig)}
+    for name in ("robust", "command_delay", "leakage", "leakage_e", "dead_zone_sigmas", "sensor_position_rms",
+                 "sensor_velocity_rms", "torque_resolution"):
+        assert fields[name].metadata["description"]
+    assert fields["robust"].default == "sigma" and isinstance(fields["command_delay"].default, int)
 
 
 def test_switching_the_law_live_keeps_estimates():
