@@ -237,6 +237,38 @@ def machine_limit(tool: str, proc: subprocess.Popen, out: Path) -> dict[str, Any
             "max_us": max(late)}
 
 
+#: The hops of one answered state, in order: (name, diagnostics status, key prefix). The
+#: controller's trace covers the node's whole run (warm-up included); the driver's the window.
+HOPS = (
+    ("driver: CAN exchange (twin inside)", "loop", "exchange_us"),
+    ("driver: state conversion + publish", "loop", "state_publish_us"),
+    ("DDS + executor + deserialisation to the controller", None, None),
+    ("controller: validation + law", "ctl", "step_us"),
+    ("controller: command conversion + publish", "ctl", "command_publish_us"),
+    ("DDS to the driver's reader (reception stamp)", None, None),
+)
+
+
+def hop_breakdown(loop: dict[str, str], ctl: dict[str, str], cmd: dict[str, str]) -> dict[str, dict[str, float]]:
+    """Mean (and p50/p99 where traced) of each hop; the DDS hops are what the traces leave, by means.
+
+    The state's stamp is taken before the exchange, so the controller's ``state_delivery``
+    (stamp -> its callback) holds the driver's exchange and publish; the driver's
+    command latency (stamp -> reception of the answer) holds everything.
+    """
+    src = {"loop": loop, "ctl": ctl}
+    out: dict[str, dict[str, float]] = {}
+    for name, where, key in HOPS:
+        if where is not None:
+            out[name] = {k: _f(src[where], f"{key}_{k}") for k in ("p50", "p99", "mean")}
+    mean = {name: v["mean"] for name, v in out.items()}
+    delivery = _f(ctl, "state_delivery_us_mean")
+    out[HOPS[2][0]] = {"mean": delivery - mean[HOPS[0][0]] - mean[HOPS[1][0]]}
+    out[HOPS[5][0]] = {"mean": _f(cmd, "command_latency_us_mean") - delivery - mean[HOPS[3][0]] - mean[HOPS[4][0]]}
+    out["total: state stamp -> command received"] = {k: _f(cmd, f"command_latency_us_{k}") for k in ("p50", "p99", "mean")}
+    return {name: out[name] for name in [h[0] for h in HOPS] + ["total: state stamp -> command received"]}
+
+
 def loop_priority(config: Path) -> int:
     """The driver loop's SCHED_FIFO priority in ``config`` (``realtime.priority``; 50 if unset)."""
     import yaml
@@ -293,6 +325,7 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         cpu = {name: (sum(p.cpu_times()[:2]) - cpu0[name]) / wall * 100.0 for name, p in ps.items()}
         loop = monitor.fresh_diag("sea_driver: loop", time.monotonic())
         cmd = monitor.fresh_diag("sea_driver: commands", time.monotonic())
+        ctl = monitor.fresh_diag("sea_torque_controller", time.monotonic())
         twin_cpu = (_f(monitor.fresh_diag("sea_driver: backend", time.monotonic()), "twin_cpu_s") - twin0) / wall * 100.0
         limit = machine_limit(limit_tool, limit_proc, limit_out)
     finally:
@@ -324,6 +357,7 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         "skipped_ticks": _f(loop, "skipped_ticks"),
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
         "machine_limit": limit,
+        "hops": hop_breakdown(loop, ctl, cmd),
         "answered_minus_machine_limit_pp": (_f(cmd, "answered_previous_tick_fraction") - limit["within_1ms_fraction"]) * 100.0,
         "reference_loop_ms": reference_ms,
         "state_to_command_latency_us": {k: _f(cmd, f"command_latency_us_{k}") for k in ("p50", "p99", "max")},
@@ -377,7 +411,12 @@ def table(r: dict[str, Any]) -> str:
         ("samples with an estimate on a bound", f"{r['estimate_on_bound_fraction'] * 100:.2f} %"),
     ]
     width = max(len(k) for k, _ in rows)
-    return "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+    table = "\n".join(f"{k:<{width}}  {v}" for k, v in rows)
+    hops = ["", f"{'per hop of an answered state [us]':<54s}{'p50':>9s}{'p99':>9s}{'mean':>9s}"]
+    for name, v in r["hops"].items():
+        traced = "".join(f"{v[k]:9.1f}" if k in v else " " * 9 for k in ("p50", "p99"))
+        hops.append(f"  {name:<52s}{traced}{v['mean']:9.1f}")
+    return table + "\n".join(hops)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,12 +28,11 @@ import logging
 import socket
 import threading
 from collections.abc import Iterator
-from types import TracebackType
 from typing import Self
 
 import can
 
-from .twin import deliver_in_senders_thread
+from .twin import Running, deliver_in_senders_thread
 
 __all__ = ["SocketcandServer", "format_frame", "parse_send"]
 
@@ -73,7 +72,7 @@ def parse_send(element: str) -> can.Message:
     return can.Message(arbitration_id=ident, data=data, dlc=dlc, is_extended_id=extended)
 
 
-class SocketcandServer:
+class SocketcandServer(Running):
     """Serve python-can virtual ``channel`` to socketcand clients as bus ``bus_name``.
 
     Parameters
@@ -132,14 +131,6 @@ class SocketcandServer:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self._thread = None
-
-    def __enter__(self) -> Self:
-        return self.start()
-
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
-        self.stop()
 
     # ------------------------------------------------------------------ connections
     def _accept(self) -> None:

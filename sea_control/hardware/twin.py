@@ -62,7 +62,7 @@ from .errors import CanProtocolError
 from .frames import make_message, payload_of
 from .mit_protocol import COMMAND_DLC, MitCommand, MitReply, MitSpecial, decode_command, encode_reply, special_kind
 
-__all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "deliver_in_senders_thread"]
+__all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "Running", "deliver_in_senders_thread"]
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +137,25 @@ class TwinFaults:
             require(isinstance(value, int) and not isinstance(value, bool), name, f"must be an integer, got {value!r}")
 
 
-class SeaTwin:
+class Running:
+    """``with x:`` runs ``x.start()`` and, whatever happens, ``x.stop()`` (the twin and its servers)."""
+
+    def start(self) -> Self:
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self.start()
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.stop()
+
+
+class SeaTwin(Running):
     """A simulated MIT drive and CiA 406 encoder on a python-can bus, with the core plant behind them.
 
     Parameters
@@ -241,14 +259,6 @@ class SeaTwin:
         if self._bus is not None:
             self._bus.shutdown()
             self._bus = None
-
-    def __enter__(self) -> Self:
-        return self.start()
-
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
-        self.stop()
 
     def settle(self, quiet_s: float = 0.01, timeout: float = 2.0) -> bool:
         """Wait until the twin has been idle for ``quiet_s`` with nothing scheduled; False on timeout.

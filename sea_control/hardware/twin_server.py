@@ -18,19 +18,18 @@ from __future__ import annotations
 
 import os
 import time
-from types import TracebackType
 from typing import Any, Self
 
 from sea_control.core.plant import SeaPlant
 
 from .can_config import CanBackendConfig
 from .socketcand_server import SocketcandServer
-from .twin import SeaTwin, TwinFaults
+from .twin import Running, SeaTwin, TwinFaults
 
 __all__ = ["TwinServer"]
 
 
-class TwinServer:
+class TwinServer(Running):
     """A :class:`SeaTwin` on a virtual channel, served to other processes as socketcand bus ``bus_name``.
 
     Parameters
@@ -57,14 +56,6 @@ class TwinServer:
         """Close the clients, then stop the twin; idempotent."""
         self.server.stop()
         self.twin.stop()
-
-    def __enter__(self) -> Self:
-        return self.start()
-
-    def __exit__(
-        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
-    ) -> None:
-        self.stop()
 
     def ready(self) -> dict[str, Any]:
         """What a client needs: where to connect and the options line for ``can.bus_options``."""

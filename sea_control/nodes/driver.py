@@ -184,6 +184,8 @@ class DriverStats:
         self.lateness = Histogram(bin_ns=1_000)
         self.command_latency = Histogram(bin_ns=2_000)
         self.apply_latency = Histogram(bin_ns=2_000)
+        self.exchange = Histogram(bin_ns=1_000)  # backend.exchange: the CAN frames out and in (twin included)
+        self.state_publish = Histogram(bin_ns=1_000)  # the state's conversion and publish
 
 
 class StateTimes:
@@ -781,17 +783,22 @@ class SeaDriver(LifecycleNode):
                 if tau > lim or tau < -lim:
                     tau = lim if tau > 0 else -lim
                     st.clamped += 1
+        clock = time.perf_counter_ns
+        t0 = clock()
         try:
             state = backend.exchange(tau)
         except BackendError as err:  # the backend already commanded zero torque
             self._backend_fault_in_loop(err)
             return
+        t1 = clock()
         self._last_tau = tau
         self._last_state = state
         stamp = now  # the sampling instant: the CAN backend's SYNC goes out at the start of exchange()
         self._msg = contract.state_to_msg(state, stamp, self._msg, self._joints)
         self._state_times.add(stamp, mono)
         self._state_pub.publish(self._msg)
+        st.exchange.add(t1 - t0)
+        st.state_publish.add(clock() - t1)
         self._previous_stamp = stamp
         st.ticks += 1
         st.last_tick_ns = time.monotonic_ns()
@@ -824,6 +831,8 @@ class SeaDriver(LifecycleNode):
             skipped_ticks=st.skipped_ticks,
             **prefixed("period_error_us", st.period_error.summary_us()),
             **prefixed("lateness_us", st.lateness.summary_us()),
+            **prefixed("exchange_us", st.exchange.summary_us()),
+            **prefixed("state_publish_us", st.state_publish.summary_us()),
             on_time_fraction_100us=st.lateness.fraction_below(100_000),
             realtime=self._rt_note,
             node=self.get_fully_qualified_name(),

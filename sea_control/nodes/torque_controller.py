@@ -80,10 +80,11 @@ from sea_control.core.controllers import CONTROLLER_CONFIGS, SubstitutionDetecto
 from sea_control.core.errors import ConfigError
 from sea_control.core.setpoint import SlewLimiter
 
-from .diagnostics import publish_statuses, status
+from .diagnostics import prefixed, publish_statuses, status
 from .params import config_values, declare, declare_config, descriptor, joint_names
 from .process import run_node
 from .sources import SourceGuard
+from .stats import Histogram
 
 __all__ = ["SeaTorqueController", "main"]
 
@@ -126,6 +127,9 @@ class SeaTorqueController(Node):
         self._setpoint = 0.0
         self._setpoint_arrival: float | None = None
         self._last_stamp_ns: int | None = None
+        # Per-hop trace of each answered state (docs/performance.md): stamp -> this callback (the
+        # driver's exchange and publish, DDS, the executor, deserialisation), the law, the publish.
+        self._hops = {name: Histogram(bin_ns=1_000) for name in ("state_delivery", "step", "command_publish")}
         self._count = {"states": 0, "commands": 0, "invalid_states": 0, "invalid_setpoints": 0,
                        "clamped_setpoints": 0, "state_gaps": 0, "missed_states": 0, "stale_setpoint_samples": 0,
                        "switches": 0, "rejected_changes": 0, "held_samples": 0, "rate_limited_samples": 0,
@@ -250,6 +254,7 @@ class SeaTorqueController(Node):
 
     def _on_state(self, msg: JointState) -> None:
         """One sample: validate, (switch or re-align if due), step, publish the command at once."""
+        entered = time.time_ns()  # wall clock, as the driver's stamp: the state's delivery time (hop trace)
         if not self._state_guard.accept():  # a stranger publishes states: none can be trusted
             self._count["dropped_states"] += 1
             return
@@ -305,7 +310,12 @@ class SeaTorqueController(Node):
             controller.continue_from(state.tau_a, state)
             return
         self._command_msg = contract.command_to_msg(tau, msg.header.stamp, self._command_msg, self._joints[0])
+        computed = time.time_ns()
         self._cmd_pub.publish(self._command_msg)
+        hops = self._hops
+        hops["state_delivery"].add(entered - stamp_ns)
+        hops["step"].add(computed - entered)
+        hops["command_publish"].add(time.time_ns() - computed)
         self._applied.sent(tau)
         self._count["commands"] += 1
         if self._count["states"] % self._decimation == 0:
@@ -345,7 +355,8 @@ class SeaTorqueController(Node):
         st = status("sea_torque_controller", level, message, controller=self._name, setpoint=self._setpoint,
                     setpoint_stale=self._setpoint_stale, last_rejected_change=self._last_reason["parameter"],
                     last_command=self._controller.last_command, state_age_s=age,
-                    state_publishers=" ".join(self._state_guard.publishers), setpoint_publishers=" ".join(self._setpoint_guard.publishers), **c)
+                    state_publishers=" ".join(self._state_guard.publishers), setpoint_publishers=" ".join(self._setpoint_guard.publishers), **c,
+                    **{k: v for name, h in self._hops.items() for k, v in prefixed(f"{name}_us", h.summary_us()).items()})
         publish_statuses(self, self._diag_pub, st)
 
 
