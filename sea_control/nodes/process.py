@@ -136,14 +136,14 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
     # Handlers first: a SIGTERM while the node is being built (it is already in the graph) stops it
     # cleanly once built, instead of killing the process with the default action.
     with stop_on_signals() as stopping:
-        node = build_node(factory, name, args)
-        try:
-            executor = make_executor()
-        except ConfigError as err:
-            print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
-            node.destroy_node()
-            rclpy.try_shutdown()
-            raise SystemExit(2) from None
+        executors: list[Executor] = []
+
+        def executor_then_node() -> N:  # a bad $SEA_EXECUTOR takes build_node's invalid-configuration exit
+            executors.append(make_executor())
+            return factory()
+
+        node = build_node(executor_then_node, name, args)
+        executor = executors[0]
         try:
             realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
             spin_until(node, executor, stopping)
