@@ -224,10 +224,9 @@ class SeaTwin(Running):
         self._last_tpdo = b""
         self._bus_off_until = 0.0
         self._last_activity = time.perf_counter()
-        self._last_command = self._last_activity
-        # Wall-clock (time.time) instants, for a process outside the twin's (sea twin's status).
-        self.last_command_wall: float | None = None
-        self.last_can_timeout_wall: float | None = None
+        # time.perf_counter() instants of the last command frame and the last CAN timeout (None: not yet).
+        self.last_command_at: float | None = None
+        self.last_can_timeout_at: float | None = None
 
     # ================================================================ control
     def set_faults(self, faults: TwinFaults) -> None:
@@ -389,8 +388,7 @@ class SeaTwin(Running):
             self.zero_offset += self.motor_position
         elif len(data) == COMMAND_DLC:
             self.command = decode_command(data, self._limits)
-            self._last_command = time.perf_counter()
-            self.last_command_wall = time.time()
+            self.last_command_at = time.perf_counter()
         self._reply("drive", self._drive_reply())
 
     def _drive_reply(self) -> can.Message:
@@ -405,10 +403,11 @@ class SeaTwin(Running):
     def _watchdog(self, now: float) -> None:
         """The drive's CAN timeout: no command for ``drive_can_timeout_s`` in motor mode -> zero torque."""
         timeout = self.drive_can_timeout_s
-        if timeout and self.motor_mode and self.command != _ZERO_COMMAND and now - self._last_command > timeout:
+        last = self.last_command_at  # set with every non-zero command
+        if timeout and self.motor_mode and last is not None and self.command != _ZERO_COMMAND and now - last > timeout:
             self.command = _ZERO_COMMAND
             self.counts["can_timeouts"] += 1
-            self.last_can_timeout_wall = time.time()
+            self.last_can_timeout_at = now
             log.info("twin: drive CAN timeout (%g s without a command): zero torque", timeout)
 
     # ================================================================ the encoder and the clock

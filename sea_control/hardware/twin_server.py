@@ -68,12 +68,17 @@ class TwinServer(Running):
         """The drive's state now, with wall-clock times (``time.time()``) another process can compare."""
         twin = self.twin
         cfg = twin.config
+        offset = time.time() - time.perf_counter()
+
+        def wall(at: float | None) -> float | None:
+            return None if at is None else at + offset
+
         return {
             "motor_mode": twin.motor_mode,
             "motor_torque": twin.motor_torque,
             "actuator_torque": twin.motor_torque / cfg.transmission,
-            "last_command_wall": twin.last_command_wall,
-            "last_can_timeout_wall": twin.last_can_timeout_wall,
+            "last_command_wall": wall(twin.last_command_at),
+            "last_can_timeout_wall": wall(twin.last_can_timeout_at),
             "time": time.time(),
             "twin": dict(twin.counts),
             "server": dict(self.server.counts),
