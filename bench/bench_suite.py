@@ -237,36 +237,29 @@ def machine_limit(tool: str, proc: subprocess.Popen, out: Path) -> dict[str, Any
             "max_us": max(late)}
 
 
-#: The hops of one answered state, in order: (name, diagnostics status, key prefix). The
-#: controller's trace covers the node's whole run (warm-up included); the driver's the window.
-HOPS = (
-    ("driver: CAN exchange (twin inside)", "loop", "exchange_us"),
-    ("driver: state conversion + publish", "loop", "state_publish_us"),
-    ("DDS + executor + deserialisation to the controller", None, None),
-    ("controller: validation + law", "ctl", "step_us"),
-    ("controller: command conversion + publish", "ctl", "command_publish_us"),
-    ("DDS to the driver's reader (reception stamp)", None, None),
-)
-
-
 def hop_breakdown(loop: dict[str, str], ctl: dict[str, str], cmd: dict[str, str]) -> dict[str, dict[str, float]]:
-    """Mean (and p50/p99 where traced) of each hop; the DDS hops are what the traces leave, by means.
+    """Each hop of an answered state, in order: p50/p99/mean where traced; the DDS hops are what the traces leave, by means.
 
     The state's stamp is taken before the exchange, so the controller's ``state_delivery``
     (stamp -> its callback) holds the driver's exchange and publish; the driver's
-    command latency (stamp -> reception of the answer) holds everything.
+    command latency (stamp -> reception of the answer) holds everything. The
+    controller's traces cover its whole run (warm-up included), the driver's the window.
     """
-    src = {"loop": loop, "ctl": ctl}
-    out: dict[str, dict[str, float]] = {}
-    for name, where, key in HOPS:
-        if where is not None:
-            out[name] = {k: _f(src[where], f"{key}_{k}") for k in ("p50", "p99", "mean")}
-    mean = {name: v["mean"] for name, v in out.items()}
-    delivery = _f(ctl, "state_delivery_us_mean")
-    out[HOPS[2][0]] = {"mean": delivery - mean[HOPS[0][0]] - mean[HOPS[1][0]]}
-    out[HOPS[5][0]] = {"mean": _f(cmd, "command_latency_us_mean") - delivery - mean[HOPS[3][0]] - mean[HOPS[4][0]]}
-    out["total: state stamp -> command received"] = {k: _f(cmd, f"command_latency_us_{k}") for k in ("p50", "p99", "mean")}
-    return {name: out[name] for name in [h[0] for h in HOPS] + ["total: state stamp -> command received"]}
+    def traced(d: dict[str, str], key: str) -> dict[str, float]:
+        return {k: _f(d, f"{key}_{k}") for k in ("p50", "p99", "mean")}
+
+    exchange, publish = traced(loop, "exchange_us"), traced(loop, "state_publish_us")
+    step, command = traced(ctl, "step_us"), traced(ctl, "command_publish_us")
+    delivery, total = _f(ctl, "state_delivery_us_mean"), traced(cmd, "command_latency_us")
+    return {
+        "driver: CAN exchange (twin inside)": exchange,
+        "driver: state conversion + publish": publish,
+        "DDS + executor + deserialisation to the controller": {"mean": delivery - exchange["mean"] - publish["mean"]},
+        "controller: validation + law": step,
+        "controller: command conversion + publish": command,
+        "DDS to the driver's reader (reception stamp)": {"mean": total["mean"] - delivery - step["mean"] - command["mean"]},
+        "total: state stamp -> command received": total,
+    }
 
 
 def loop_priority(config: Path) -> int:
