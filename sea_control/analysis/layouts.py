@@ -19,6 +19,7 @@ PlotJuggler names JointState series ``<topic>/<name>/<field>``.
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
@@ -60,13 +61,17 @@ PANELS: tuple[tuple[str, tuple[Series, ...]], ...] = (
 )
 
 
-def _names(topic: str) -> list[str]:
-    """JointState names on ``topic`` in the order the nodes publish them (MRAC controller, impedance)."""
+@functools.cache
+def _names(topic: str) -> tuple[str, ...]:
+    """JointState names on ``topic`` in the order the nodes publish them (MRAC controller, impedance).
+
+    Built once per topic: it takes a controller's telemetry, and every series asks.
+    """
     if topic == _CS:
-        return [*contract.CONTROLLER_STATE_LEADING, *make_controller("mrac", {}, 1e-3).telemetry()]
+        return (*contract.CONTROLLER_STATE_LEADING, *make_controller("mrac", {}, 1e-3).telemetry())
     if topic == _PS:
-        return list(ImpedanceController(ImpedanceConfig()).telemetry())
-    return list(contract.STATE_JOINTS)
+        return tuple(ImpedanceController(ImpedanceConfig()).telemetry())
+    return tuple(contract.STATE_JOINTS)
 
 
 def series_paths(series: Series, namespace: str = contract.NAMESPACE) -> tuple[str, str]:
