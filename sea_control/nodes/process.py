@@ -31,7 +31,7 @@ from sea_control.core.errors import ConfigError
 
 from .params import check_overrides
 
-__all__ = ["stop_on_signals", "make_executor", "spin_until", "realtime", "build_node", "run_node"]
+__all__ = ["stop_on_signals", "make_executor", "spin_until", "realtime", "normal_scheduling", "build_node", "run_node"]
 
 N = TypeVar("N", bound=Node)
 
@@ -100,6 +100,25 @@ def realtime(node: Node, priority: int, cpu: int = -1) -> str:
             node.get_logger().warning(f"CPU affinity {cpu} refused ({err}); not pinned")
             notes.append(f"affinity refused: {err}")
     return ", ".join(notes) or "not requested"
+
+
+def normal_scheduling() -> int:
+    """Put every SCHED_FIFO/SCHED_RR thread of this process back to normal scheduling; return how many.
+
+    For nodes off the control path (the recorder): the Fast DDS profiles give every process's
+    reception threads SCHED_FIFO 45, and a recorder's, busy with ~3,000 messages/s, then used up
+    the kernel's real-time budget (``sched_rt_runtime_us``, 95 % of each second) and the whole
+    suite's real-time threads were throttled for ~50 ms once a second.
+    """
+    demoted = 0
+    for tid in os.listdir("/proc/self/task") if os.path.isdir("/proc/self/task") else ():
+        try:
+            if os.sched_getscheduler(int(tid)) in (os.SCHED_FIFO, os.SCHED_RR):
+                os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+                demoted += 1
+        except OSError:  # the thread ended meanwhile
+            pass
+    return demoted
 
 
 def build_node(factory: Callable[[], N], name: str, args: list[str] | None = None,

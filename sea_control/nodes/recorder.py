@@ -53,6 +53,11 @@ completed chunk readable (:mod:`sea_control.recording.writer`). An unwritable
 path or a full disk is reported as one clear error line; the recorder stops recording
 and exits with status 1 (2 if the file could not even be created), touching
 nothing else: it only ever subscribes, so the control loop is unaffected.
+
+Scheduling: every thread of the recorder runs with normal scheduling. The Fast DDS profiles start
+each process's reception threads under SCHED_FIFO 45 (for the control nodes); the recorder puts its
+own back at start and at each diagnostics report (``demoted_threads``), because at ~3,000
+messages/s they used up the kernel's real-time budget and the control loop was throttled.
 """
 
 from __future__ import annotations
@@ -78,7 +83,7 @@ from sea_control.recording.rosbag2 import qos_profile
 
 from .diagnostics import key_values, publish_statuses
 from .params import check_overrides
-from .process import build_node, stop_on_signals
+from .process import build_node, normal_scheduling, stop_on_signals
 
 __all__ = ["SeaRecorder", "TopicCount", "message_class", "qos_to_dict", "main"]
 
@@ -172,6 +177,7 @@ class SeaRecorder(Node):
         self.create_timer(float(p("discovery_period").value), self._discover)
         self._match_timer = self.create_timer(0.05, self._note_matches)
         self.create_timer(float(p("diagnostics_period").value), self._publish_diagnostics)
+        self._demoted_threads = normal_scheduling()  # off the control path: no real-time budget (process.py)
         self.get_logger().info(f"recording to {self.output}")
 
     # ------------------------------------------------------------------ topics
@@ -342,7 +348,8 @@ class SeaRecorder(Node):
         return {topic: c.summary() for topic, c in sorted(self.counts.items())}
 
     def _publish_diagnostics(self) -> None:
-        values: dict[str, Any] = {"file": self.output, "bytes": self.writer.bytes_written if not self.failed else 0,
+        self._demoted_threads += normal_scheduling()  # a reception thread Fast DDS started since
+        values: dict[str, Any] = {"demoted_threads": self._demoted_threads, "file": self.output, "bytes": self.writer.bytes_written if not self.failed else 0,
                                   "topics": len(self.counts), "messages": sum(c.received for c in self.counts.values())}
         lost = 0
         for topic, summary in self.report().items():
