@@ -90,7 +90,7 @@ from .process import realtime, run_node
 from .diagnostics import key_values, prefixed, publish_statuses
 from .params import config_values, declare, declare_config, declare_free_form, descriptor, joint_names, nested_by_prefix
 from .stats import Histogram
-from .sources import IDENTIFY_GRACE, UNKNOWN_NODE
+from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
 
 __all__ = ["SeaDriver", "DriverStats", "BACKENDS", "main"]
 
@@ -247,7 +247,8 @@ class SeaDriver(LifecycleNode):
         self._stats = DriverStats()
         self._last_state = None
         self._rt_note = "not requested"
-        self._state_pub = self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS)
+        self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
+        self._state_pub = self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS, event_callbacks=self._announcer.callbacks())
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         # No executor spins this node: the loop thread takes its commands (module docstring). It
         # ignores the process-wide arguments: launch_ros's Node(name=...) and `ros2 run -r __node:=X`
@@ -859,6 +860,7 @@ class SeaDriver(LifecycleNode):
             stale_ticks=st.stale_ticks,
             watchdog_trips=st.watchdog_trips,
             watchdog_tripped=self._watchdog_tripped,
+            graph_announcements=self._announcer.announcements,
             answered_previous_tick_fraction=answered,
             clamped=st.clamped,
             **prefixed("command_latency_us", st.command_latency.summary_us()),

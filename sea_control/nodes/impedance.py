@@ -52,7 +52,7 @@ from sea_control.core.types import SeaState
 from .diagnostics import publish_statuses, status
 from .params import config_values, declare, declare_config, descriptor, joint_names
 from .process import run_node
-from .sources import SourceGuard
+from .sources import GraphAnnouncer, SourceGuard
 
 __all__ = ["SeaImpedance", "REFERENCE_SIGNALS", "main"]
 
@@ -99,7 +99,8 @@ class SeaImpedance(Node):
         self._last_reason = {"state": "", "parameter": ""}
         self._setpoint_msg = Float64()
         self._internals_msg: JointState | None = None
-        self._setpoint_pub = self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
+        self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
+        self._setpoint_pub = self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS, event_callbacks=self._announcer.callbacks())
         self._internals_pub = self.create_publisher(JointState, contract.PASSIVITY_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
@@ -204,7 +205,7 @@ class SeaImpedance(Node):
         self._reported.update(dropped_states=c["dropped_states"], out_of_order_states=c["out_of_order_states"])
         level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
         message = "; ".join(errors + warnings) or "running"
-        st = status("sea_impedance", level, message, energy=self._law.energy, f=self._law.f, ipc_enabled=cfg.ipc_enabled,
+        st = status("sea_impedance", level, message, graph_announcements=self._announcer.announcements, energy=self._law.energy, f=self._law.f, ipc_enabled=cfg.ipc_enabled,
                     stiffness_rendered=self._law.k_rendered, last_rejected_change=self._last_reason["parameter"],
                     degraded_intervals=degraded, state_age_s=age, state_publishers=" ".join(self._state_guard.publishers), **c)
         publish_statuses(self, self._diag_pub, st)

@@ -28,16 +28,25 @@ its samples are refused like a stranger's, but for the first
 stays unnamed longer (a bare DDS writer, no ROS node) is a stranger. The
 graph itself is not secured by this: a stranger can take the accepted node's
 name. See docs/controller_safety.md (SROS2 enclaves).
+
+Across hosts the names can be lost for good: a partition longer than the DDS lease drops the
+remote participant, rmw forgets its node names, and when it is rediscovered its last graph message
+is not delivered again (seen with Fast DDS 2.14.5 and rmw_fastrtps 8.4.3: data flowed, the
+publisher stayed ``_NODE_NAME_UNKNOWN_``, its samples refused). :class:`GraphAnnouncer` makes every
+publisher a guard reads re-announce its node when a subscriber (re)matches it
+(docs/deployment.md).
 """
 
 from __future__ import annotations
 
 import time
 
+from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
 from rclpy.node import Node
 from rclpy.subscription import Subscription
+from std_msgs.msg import Empty
 
-__all__ = ["IDENTIFY_GRACE", "UNKNOWN_NODE", "SourceGuard"]
+__all__ = ["IDENTIFY_GRACE", "UNKNOWN_NODE", "SourceGuard", "GraphAnnouncer"]
 
 #: Seconds an endpoint may stay unnamed in the graph (discovery in progress) before it counts as a
 #: stranger. Its samples are refused meanwhile, so waiting costs nothing but the report; a restarted
@@ -141,3 +150,29 @@ class SourceGuard:
         if dropped:
             return False, f"{dropped} samples of {self.topic} dropped while a publisher was identified"
         return None
+
+
+class GraphAnnouncer:
+    """Re-announces ``node`` on the ROS graph each time a subscriber newly matches one of its publishers.
+
+    Creating and destroying a throwaway publisher (on a private topic nobody subscribes to) makes
+    rmw publish the node's graph message anew, with a sequence number a rediscovered host has not
+    seen, so its :class:`SourceGuard` can name this node again. Pass :meth:`callbacks` as the
+    ``event_callbacks`` of each publisher whose subscribers check its name; ``announcements``
+    counts the re-announcements (diagnostics).
+    """
+
+    TOPIC = "~/_graph_announce"
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self.announcements = 0
+
+    def callbacks(self) -> PublisherEventCallbacks:
+        """Event callbacks for ``create_publisher(..., event_callbacks=...)``."""
+        return PublisherEventCallbacks(matched=self._matched)
+
+    def _matched(self, info: QoSPublisherMatchedInfo) -> None:
+        if info.current_count_change > 0:
+            self._node.destroy_publisher(self._node.create_publisher(Empty, self.TOPIC, 1))
+            self.announcements += 1

@@ -6,7 +6,8 @@ On each valid state it calls ``controller.step(state, tau_ld)`` and publishes
 the law once per missed driver tick with the newest measurement, so the
 controller's clock stays the driver's (counted as ``missed_states``); those
 catch-up steps do not adapt (``adapt=False``): each measurement is adapted on once. The desired load
-torque τL,d is the newest ``torque_setpoint``.
+torque τL,d is the newest ``torque_setpoint`` (counted as ``setpoints``; a sample stepped with no new
+setpoint since the previous one, lost or late, as ``setpoint_misses``).
 
 Parameters: ``controller`` (``mrac``, ``dob`` or ``pi``) and, for every
 controller, ``<name>.<field>`` for each field of its core config dataclass
@@ -83,7 +84,7 @@ from sea_control.core.setpoint import SlewLimiter
 from .diagnostics import prefixed, publish_statuses, status
 from .params import config_values, declare, declare_config, descriptor, joint_names
 from .process import run_node
-from .sources import SourceGuard
+from .sources import GraphAnnouncer, SourceGuard
 from .stats import Histogram
 
 __all__ = ["SeaTorqueController", "main"]
@@ -126,6 +127,7 @@ class SeaTorqueController(Node):
         self._pending: TorqueController | None = None
         self._setpoint = 0.0
         self._setpoint_arrival: float | None = None
+        self._setpoint_fresh = False  # a setpoint arrived since the previous sample
         self._last_stamp_ns: int | None = None
         # Per-hop trace of each answered state (docs/performance.md): stamp -> this callback (the
         # driver's exchange and publish, DDS, the executor, deserialisation), the law, the publish.
@@ -133,7 +135,8 @@ class SeaTorqueController(Node):
         self._count = {"states": 0, "commands": 0, "invalid_states": 0, "invalid_setpoints": 0,
                        "clamped_setpoints": 0, "state_gaps": 0, "missed_states": 0, "stale_setpoint_samples": 0,
                        "switches": 0, "rejected_changes": 0, "held_samples": 0, "rate_limited_samples": 0,
-                       "dropped_states": 0, "dropped_setpoints": 0, "out_of_order_states": 0}
+                       "dropped_states": 0, "dropped_setpoints": 0, "out_of_order_states": 0,
+                       "setpoints": 0, "setpoint_misses": 0}
         self._applied = SubstitutionDetector()
         self._held_stamp_ns = -(1 << 62)  # stamp of the last held sample
         self._last_reason = {"state": "", "setpoint": "", "parameter": ""}
@@ -142,7 +145,8 @@ class SeaTorqueController(Node):
         self._internals_msg: JointState | None = None
         self._last_state_arrival: float | None = None
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
-        self._cmd_pub = self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
+        self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
+        self._cmd_pub = self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS, event_callbacks=self._announcer.callbacks())
         self._internals_pub = self.create_publisher(JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
@@ -241,8 +245,14 @@ class SeaTorqueController(Node):
             value = math.copysign(limit, value)
         self._setpoint = value
         self._setpoint_arrival = time.monotonic()
+        self._count["setpoints"] += 1
+        self._setpoint_fresh = True
 
     def _current_setpoint(self) -> float:
+        """τL,d for this sample; a sample with no setpoint since the previous one is a miss (lost or late: counted)."""
+        if not self._setpoint_fresh:
+            self._count["setpoint_misses"] += 1
+        self._setpoint_fresh = False
         timeout = self._setpoint_timeout
         arrival = self._setpoint_arrival
         stale = arrival is None or (timeout > 0.0 and time.monotonic() - arrival > timeout) or not self._setpoint_guard.accept()
@@ -352,7 +362,7 @@ class SeaTorqueController(Node):
             warnings.append("held: the driver applies its own torque (inactive, e-stop, watchdog or limit)")
         level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
         message = "; ".join(errors + warnings) or f"{self._name} running"
-        st = status("sea_torque_controller", level, message, controller=self._name, setpoint=self._setpoint,
+        st = status("sea_torque_controller", level, message, controller=self._name, graph_announcements=self._announcer.announcements, setpoint=self._setpoint,
                     setpoint_stale=self._setpoint_stale, last_rejected_change=self._last_reason["parameter"],
                     last_command=self._controller.last_command, state_age_s=age,
                     state_publishers=" ".join(self._state_guard.publishers), setpoint_publishers=" ".join(self._setpoint_guard.publishers), **c,
