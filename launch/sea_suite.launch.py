@@ -9,7 +9,13 @@ Arguments (``ros2 launch sea_control sea_suite.launch.py --show-args``):
   the motor gets zero torque — but leaves it *inactive*; torque is enabled only by a deliberate
   ``ros2 lifecycle set /sea/sea_driver activate``. ``true`` activates it once configured.
 - ``fastdds_profile``: ``''`` (default) keeps your ``FASTRTPS_DEFAULT_PROFILES_FILE``, using the
-  shipped localhost-only profile only if it is unset; ``localhost`` forces the shipped one; or a path.
+  shipped localhost-only profile only if it is unset; ``localhost`` forces the shipped one;
+  ``multihost`` the shipped multi-host one (set ``SEA_DDS_INTERFACE`` to this host's address on the
+  control network; sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``); or a path.
+- ``roles``: the nodes to start on this host, of ``driver,controller,impedance,recorder``
+  (default ``driver,controller,impedance``; ``record:=true`` adds the recorder). Two hosts:
+  ``roles:=driver,controller`` on the real-time PC, ``roles:=impedance,recorder`` on the other
+  (``docs/deployment.md``). The driver is configured (and autostarted) where it runs.
 - ``backend``: override the driver's ``backend`` (``sim``, ``plant``, ``can``); ``''`` keeps the file's.
 - ``record``: ``true`` also starts ``sea_recorder`` (``record_path``, default ``sea_<time>.mcap`` in
   the working directory).
@@ -33,13 +39,15 @@ from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
 from lifecycle_msgs.msg import Transition
 
-from sea_control.nodes.suite_files import PROFILE_ENV, fastdds_profile, flag, params_file
+from sea_control.nodes.suite_files import PROFILE_ENV, RANGE_ENV, discovery_range, fastdds_profile, flag, params_file, roles
 
 ARGUMENTS = {
     "config": ("sea_linear_mrac_ipc.yaml", "params file: a path or the name of a shipped one"),
     "namespace": ("/sea", "namespace of the suite"),
     "autostart": ("false", "activate the driver (motor torque on) once configured"),
-    "fastdds_profile": ("", "'' keeps $FASTRTPS_DEFAULT_PROFILES_FILE (shipped localhost one if unset), 'localhost', or a path"),
+    "fastdds_profile": ("", "'' keeps $FASTRTPS_DEFAULT_PROFILES_FILE (shipped localhost one if unset), 'localhost', "
+                            "'multihost' (needs $SEA_DDS_INTERFACE), or a path"),
+    "roles": ("driver,controller,impedance", "nodes to start on this host: driver, controller, impedance, recorder"),
     "backend": ("", "override the driver's backend: sim, plant or can ('' keeps the params file's)"),
     "record": ("false", "also record the suite with sea_recorder"),
     "record_path": ("", "recording file (default sea_<date>_<time>.mcap)"),
@@ -52,6 +60,10 @@ def _suite(context, *_):
     config_dir = Path(get_package_share_directory("sea_control")) / "config"
     config = str(params_file(arg["config"], config_dir))
     profile = fastdds_profile(arg["fastdds_profile"], os.environ, config_dir)
+    dds_range = discovery_range(arg["fastdds_profile"])
+    here = set(roles(arg["roles"]))
+    if flag(arg["record"], "record"):
+        here.add("recorder")
     ros_args = ["--log-level", arg["log_level"]]
     namespace = arg["namespace"]
     driver_params = [config] + ([{"backend": arg["backend"]}] if arg["backend"] else [])
@@ -62,22 +74,22 @@ def _suite(context, *_):
         return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(driver), transition_id=transition_id))
 
     actions = [SetEnvironmentVariable(PROFILE_ENV, profile)] if profile else []
-    if flag(arg["record"], "record"):
+    if dds_range:
+        actions.append(SetEnvironmentVariable(RANGE_ENV, dds_range))
+    if "recorder" in here:
         path = arg["record_path"] or time.strftime("sea_%Y%m%d_%H%M%S.mcap")
         actions.append(Node(package="sea_control", executable="sea_recorder", name="sea_recorder",
                             parameters=[{"output": path, "namespace": namespace}], ros_arguments=ros_args, output="screen"))
-    if flag(arg["autostart"], "autostart"):
-        actions.append(RegisterEventHandler(OnStateTransition(target_lifecycle_node=driver, start_state="configuring",
-                                                              goal_state="inactive",
-                                                              entities=[transition(Transition.TRANSITION_ACTIVATE)])))
-    actions += [
-        driver,
-        Node(package="sea_control", executable="sea_torque_controller", name="sea_torque_controller", namespace=namespace,
-             parameters=[config], ros_arguments=ros_args, output="screen"),
-        Node(package="sea_control", executable="sea_impedance", name="sea_impedance", namespace=namespace,
-             parameters=[config], ros_arguments=ros_args, output="screen"),
-        transition(Transition.TRANSITION_CONFIGURE),
-    ]
+    if "driver" in here:
+        if flag(arg["autostart"], "autostart"):
+            actions.append(RegisterEventHandler(OnStateTransition(target_lifecycle_node=driver, start_state="configuring",
+                                                                  goal_state="inactive",
+                                                                  entities=[transition(Transition.TRANSITION_ACTIVATE)])))
+        actions += [driver, transition(Transition.TRANSITION_CONFIGURE)]
+    for role, executable in (("controller", "sea_torque_controller"), ("impedance", "sea_impedance")):
+        if role in here:
+            actions.append(Node(package="sea_control", executable=executable, name=executable, namespace=namespace,
+                                parameters=[config], ros_arguments=ros_args, output="screen"))
     return actions
 
 

@@ -1,8 +1,19 @@
 #!/usr/bin/env bash
-# Run the sea_control node suite on one SEA: driver, torque controller, impedance.
+# Run the sea_control node suite on one SEA: driver, torque controller, impedance, recorder.
 #
-#   scripts/run_suite.sh [CONFIG]        CONFIG: a params file path or a name in config/
-#                                        (default sea_linear_mrac_ipc.yaml)
+#   scripts/run_suite.sh [--roles ROLES] [--dds PROFILE] [CONFIG]
+#
+#   CONFIG    a params file path or a name in config/ (default sea_linear_mrac_ipc.yaml)
+#   --roles   the nodes to start on this host, comma-separated, of driver, controller,
+#             impedance, recorder (default: all four; the recorder unless SEA_RECORD=0).
+#             Split over two hosts (docs/deployment.md): on the real-time PC
+#             `--roles driver,controller`, on the other `--roles impedance,recorder`.
+#             The driver's lifecycle is driven from the host that runs the driver.
+#   --dds     localhost: the shipped config/fastdds_localhost.xml (this host only);
+#             multihost: the shipped config/fastdds_multihost.xml (UDP on the interface whose
+#             address is in SEA_DDS_INTERFACE, shared memory within a host; sets
+#             ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET); or a profile's path. Default: keep
+#             FASTRTPS_DEFAULT_PROFILES_FILE if set, else localhost.
 #
 # Nodes start with `ros2 run sea_control ...` where the ros2 command knows the
 # package, otherwise with the installed executables (sea_driver, ... on PATH,
@@ -26,7 +37,8 @@
 # SEA_AUTOSTART (default 0; 1: activate the driver once configured),
 # SEA_RUN_SECONDS (stop by itself after that many seconds; default: run until stopped),
 # SEA_STOP_TIMEOUT (default 10), SEA_RECORD (default 1: record the namespace and
-# /diagnostics with sea_recorder; 0: do not record), SEA_RECORD_PATH (default
+# /diagnostics with sea_recorder; 0: do not record), SEA_DDS_INTERFACE (with
+# --dds multihost), SEA_RECORD_PATH (default
 # out/sea_<date>_<time>.mcap). The recorder starts first and stops last, so the
 # recording holds the whole run including the driver's final zero torque.
 set -euo pipefail
@@ -38,18 +50,65 @@ for candidate in "$here/../config" "$here/../../../share/sea_control/config"; do
     if [[ -f "$candidate/fastdds_localhost.xml" ]]; then config_dir="$(cd "$candidate" && pwd)"; break; fi
 done
 
+usage() { echo "usage: run_suite.sh [--roles driver,controller,impedance,recorder] [--dds localhost|multihost|PATH] [CONFIG]" >&2; exit 2; }
+roles_arg="" dds=""
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        --roles) [[ $# -ge 2 ]] || usage; roles_arg="$2"; shift 2 ;;
+        --roles=*) roles_arg="${1#--roles=}"; shift ;;
+        --dds) [[ $# -ge 2 ]] || usage; dds="$2"; shift 2 ;;
+        --dds=*) dds="${1#--dds=}"; shift ;;
+        -h|--help) usage ;;
+        -*) echo "run_suite: unknown option $1" >&2; usage ;;
+        *) break ;;
+    esac
+done
+[[ $# -le 1 ]] || usage
 config="${1:-sea_linear_mrac_ipc.yaml}"
 if [[ ! -f "$config" && -n "$config_dir" && -f "$config_dir/$config" ]]; then config="$config_dir/$config"; fi
 if [[ ! -f "$config" ]]; then echo "run_suite: no params file '$config' (looked in ${config_dir:-nowhere})" >&2; exit 2; fi
 
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}"
-if [[ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" && -n "$config_dir" ]]; then
-    export FASTRTPS_DEFAULT_PROFILES_FILE="$config_dir/fastdds_localhost.xml"
+# Which nodes run here (the rules of sea_control.nodes.suite_files.roles).
+declare -A local_role=()
+if [[ -z "$roles_arg" ]]; then
+    roles_arg="driver,controller,impedance"
+    if [[ "${SEA_RECORD:-1}" == 1 ]]; then roles_arg+=",recorder"; fi
 fi
+IFS=, read -r -a role_list <<< "$roles_arg"
+for role in "${role_list[@]}"; do
+    role="${role// /}"
+    case "$role" in
+        "") ;;
+        driver|controller|impedance|recorder) local_role[$role]=1 ;;
+        *) echo "run_suite: unknown role '$role' in --roles (roles: driver, controller, impedance, recorder)" >&2; exit 2 ;;
+    esac
+done
+[[ ${#local_role[@]} -gt 0 ]] || { echo "run_suite: --roles names no role" >&2; exit 2; }
+
+# The Fast DDS profile and discovery range (the rules of sea_control.nodes.suite_files.fastdds_profile).
+export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+case "$dds" in
+    "") if [[ -z "${FASTRTPS_DEFAULT_PROFILES_FILE:-}" && -n "$config_dir" ]]; then
+            export FASTRTPS_DEFAULT_PROFILES_FILE="$config_dir/fastdds_localhost.xml"
+        fi ;;
+    localhost) export FASTRTPS_DEFAULT_PROFILES_FILE="$config_dir/fastdds_localhost.xml" ;;
+    multihost)
+        if [[ -z "${SEA_DDS_INTERFACE:-}" ]]; then
+            echo "run_suite: --dds multihost needs SEA_DDS_INTERFACE, this host's address on the control network" >&2; exit 2
+        fi
+        if command -v ip >/dev/null 2>&1 && ! ip -o -4 addr show | awk '{split($4, a, "/"); print a[1]}' | grep -qxF "$SEA_DDS_INTERFACE"; then
+            echo "run_suite: SEA_DDS_INTERFACE=$SEA_DDS_INTERFACE is not an IPv4 address of this host (it has: $(ip -o -4 addr show | awk '{split($4, a, "/"); printf "%s ", a[1]}'))" >&2; exit 2
+        fi
+        export FASTRTPS_DEFAULT_PROFILES_FILE="$config_dir/fastdds_multihost.xml"
+        # LOCALHOST would make rmw_fastrtps add localhost-only discovery over the profile's.
+        export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET ;;
+    *) if [[ ! -f "$dds" ]]; then echo "run_suite: no Fast DDS profile '$dds' (use localhost, multihost or a path)" >&2; exit 2; fi
+       export FASTRTPS_DEFAULT_PROFILES_FILE="$(cd "$(dirname "$dds")" && pwd)/$(basename "$dds")" ;;
+esac
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( $$ % 100 + 1 ))}"
 ns="${SEA_NAMESPACE:-/sea}"
 stop_timeout="${SEA_STOP_TIMEOUT:-10}"
-record="${SEA_RECORD:-1}"
+record="${local_role[recorder]:-0}"
 record_path="${SEA_RECORD_PATH:-out/sea_$(date +%Y%m%d_%H%M%S).mcap}"
 
 # How to start an executable of the package.
@@ -121,27 +180,32 @@ if [[ "$record" == 1 ]]; then
     "${launcher[@]}" sea_recorder --ros-args -p "output:=$record_path" -p "namespace:=$ns" &
     pids[sea_recorder]=$!
 fi
-start sea_driver
-start sea_torque_controller
-start sea_impedance
-# In the background, so that a signal during start-up is handled at once (bash runs traps only
-# between foreground commands) and stops what has started.
-steps=(configure)
-if [[ "${SEA_AUTOSTART:-0}" == 1 ]]; then steps+=(activate); fi
-await=()  # the recorder subscribes to the driver's transitions at start; let it see them all
-if [[ "$record" == 1 ]]; then await=(--await-subscriber 20); fi
-"${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 "${await[@]}" "${steps[@]}" &
-pids[sea_lifecycle]=$!
-if ! wait "${pids[sea_lifecycle]}"; then
-    echo "run_suite: the driver did not reach its start state (see sea_lifecycle's message above)" >&2
-    exit 1
+for role in driver:sea_driver controller:sea_torque_controller impedance:sea_impedance; do
+    if [[ -n "${local_role[${role%%:*}]:-}" ]]; then start "${role#*:}"; fi
+done
+if [[ -n "${local_role[driver]:-}" ]]; then
+    # In the background, so that a signal during start-up is handled at once (bash runs traps only
+    # between foreground commands) and stops what has started.
+    steps=(configure)
+    if [[ "${SEA_AUTOSTART:-0}" == 1 ]]; then steps+=(activate); fi
+    await=()  # the recorder subscribes to the driver's transitions at start; let it see them all
+    if [[ "$record" == 1 ]]; then await=(--await-subscriber 20); fi
+    "${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 "${await[@]}" "${steps[@]}" &
+    pids[sea_lifecycle]=$!
+    if ! wait "${pids[sea_lifecycle]}"; then
+        echo "run_suite: the driver did not reach its start state (see sea_lifecycle's message above)" >&2
+        exit 1
+    fi
+    if [[ "${SEA_AUTOSTART:-0}" != 1 ]]; then
+        echo "run_suite: driver configured, zero torque; enable it with: sea_lifecycle --node $ns/sea_driver activate" >&2
+    fi
+    unset "pids[sea_lifecycle]"
 fi
-if [[ "${SEA_AUTOSTART:-0}" != 1 ]]; then
-    echo "run_suite: driver configured, zero torque; enable it with: sea_lifecycle --node $ns/sea_driver activate" >&2
-fi
-unset "pids[sea_lifecycle]"
 
-control=("${pids[sea_driver]}" "${pids[sea_torque_controller]}" "${pids[sea_impedance]}")
+control=()
+for node in sea_driver sea_torque_controller sea_impedance; do
+    if [[ -n "${pids[$node]:-}" ]]; then control+=("${pids[$node]}"); fi
+done
 if [[ -n "${SEA_RUN_SECONDS:-}" ]]; then
     sleep "$SEA_RUN_SECONDS" &
     pids[timer]=$!
@@ -149,12 +213,13 @@ if [[ -n "${SEA_RUN_SECONDS:-}" ]]; then
 fi
 # Run until a signal arrives, the timer ends, or a control node exits (then stop the rest). If the
 # recorder exits (e.g. a full disk), say so and go on: control does not depend on the recording.
+# A host that runs only the recorder stops when it does.
 watch=("${control[@]}")
 if [[ -n "${pids[sea_recorder]:-}" ]]; then watch+=("${pids[sea_recorder]}"); fi
 while true; do
     ended=""
     wait -n -p ended "${watch[@]}" || true
-    if [[ -n "${pids[sea_recorder]:-}" && "$ended" == "${pids[sea_recorder]}" ]]; then
+    if [[ -n "${pids[sea_recorder]:-}" && "$ended" == "${pids[sea_recorder]}" && ${#control[@]} -gt 0 ]]; then
         echo "run_suite: the recorder stopped (see its message above); control goes on unrecorded" >&2
         unset "pids[sea_recorder]"
         watch=("${control[@]}")
@@ -162,7 +227,8 @@ while true; do
     fi
     break
 done
-for node in sea_driver sea_torque_controller sea_impedance; do
+for node in sea_driver sea_torque_controller sea_impedance sea_recorder; do
+    [[ -n "${pids[$node]:-}" ]] || continue
     running "${pids[$node]}" || echo "run_suite: $node exited; stopping the suite" >&2
 done
 unset "pids[timer]"

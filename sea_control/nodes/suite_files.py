@@ -10,11 +10,18 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ["PROFILE_ENV", "LOCALHOST_PROFILE", "params_file", "fastdds_profile", "flag"]
+__all__ = ["PROFILE_ENV", "RANGE_ENV", "INTERFACE_ENV", "LOCALHOST_PROFILE", "MULTIHOST_PROFILE", "ROLES",
+           "params_file", "fastdds_profile", "discovery_range", "roles", "flag"]
 
 PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 """The variable Fast DDS 2.14 (Jazzy) reads its XML profiles from."""
+RANGE_ENV = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+INTERFACE_ENV = "SEA_DDS_INTERFACE"
+"""This host's address on the control network, read by the multihost profile."""
 LOCALHOST_PROFILE = "fastdds_localhost.xml"
+MULTIHOST_PROFILE = "fastdds_multihost.xml"
+ROLES = ("driver", "controller", "impedance", "recorder")
+"""The nodes a host can run, as ``run_suite.sh --roles`` and the launch file's ``roles`` name them."""
 
 
 def params_file(value: str, config_dir: Path) -> Path:
@@ -33,17 +40,41 @@ def fastdds_profile(value: str, environ: Mapping[str, str], config_dir: Path) ->
     """The profile file to export, or None to leave the environment as the user set it.
 
     ``""`` keeps the user's ``FASTRTPS_DEFAULT_PROFILES_FILE`` and falls back to the shipped
-    localhost profile only when it is unset; ``"localhost"`` forces the shipped one; anything else
-    is a path that must exist.
+    localhost profile only when it is unset; ``"localhost"`` forces the shipped one; ``"multihost"``
+    the shipped multi-host one, which needs ``SEA_DDS_INTERFACE``; anything else is a path that must
+    exist.
     """
     if value == "":
         return None if environ.get(PROFILE_ENV) else str((config_dir / LOCALHOST_PROFILE).resolve())
     if value == "localhost":
         return str((config_dir / LOCALHOST_PROFILE).resolve())
+    if value == "multihost":
+        if not environ.get(INTERFACE_ENV):
+            raise ValueError(f"the multihost Fast DDS profile needs ${INTERFACE_ENV}, this host's address on the control network")
+        return str((config_dir / MULTIHOST_PROFILE).resolve())
     path = Path(value).expanduser()
     if not path.is_file():
-        raise FileNotFoundError(f"no Fast DDS profile {value!r} (use '' to keep ${PROFILE_ENV}, 'localhost', or a path)")
+        raise FileNotFoundError(f"no Fast DDS profile {value!r} (use '' to keep ${PROFILE_ENV}, 'localhost', 'multihost', or a path)")
     return str(path.resolve())
+
+
+def discovery_range(value: str) -> str | None:
+    """The ``ROS_AUTOMATIC_DISCOVERY_RANGE`` a profile choice needs, or None to keep the user's.
+
+    With ``LOCALHOST``, rmw_fastrtps adds its own localhost-only discovery (no multicast, peer
+    127.0.0.1) over the profile's, so the multi-host profile needs ``SUBNET``.
+    """
+    return "SUBNET" if value == "multihost" else None
+
+
+def roles(value: str) -> tuple[str, ...]:
+    """The roles named in a comma-separated list, in :data:`ROLES` order; a clear error for a typo."""
+    named = [part.strip() for part in value.split(",") if part.strip()]
+    unknown = [name for name in named if name not in ROLES]
+    if unknown or not named:
+        raise ValueError(f"roles {value!r}: {'unknown ' + ', '.join(map(repr, unknown)) if unknown else 'none named'} "
+                         f"(roles: {', '.join(ROLES)})")
+    return tuple(role for role in ROLES if role in named)
 
 
 def flag(value: str, name: str) -> bool:

@@ -12,7 +12,8 @@ import ast
 
 import pytest
 
-from sea_control.nodes.suite_files import LOCALHOST_PROFILE, PROFILE_ENV, fastdds_profile, flag, params_file
+from sea_control.nodes.suite_files import (INTERFACE_ENV, LOCALHOST_PROFILE, MULTIHOST_PROFILE, PROFILE_ENV, ROLES,
+                                           discovery_range, fastdds_profile, flag, params_file, roles)
 from sea_node_harness import CONFIG, REPO
 
 LAUNCH = REPO / "launch" / "sea_suite.launch.py"
@@ -26,7 +27,8 @@ def _arguments() -> dict[str, tuple[str, str]]:
 
 def test_launch_arguments_are_declared_documented_and_safe_by_default() -> None:
     args = _arguments()
-    assert {"config", "namespace", "autostart", "fastdds_profile", "backend", "record", "log_level"} <= set(args)
+    assert {"config", "namespace", "autostart", "fastdds_profile", "roles", "backend", "record", "log_level"} <= set(args)
+    assert roles(args["roles"][0]) == ("driver", "controller", "impedance"), "by default one host runs the whole loop"
     assert args["autostart"][0] == "false", "the motor is enabled only by a deliberate activate"
     assert args["fastdds_profile"][0] == "", "the user's own Fast DDS profile is respected by default"
     doc = ast.get_docstring(ast.parse(LAUNCH.read_text()))
@@ -59,3 +61,22 @@ def test_flags_accept_true_false_and_refuse_anything_else() -> None:
     assert flag("True", "record") and not flag("false", "record") and flag("1", "x") and not flag("0", "x")
     with pytest.raises(ValueError, match="autostart:='yes' must be true or false"):
         flag("yes", "autostart")
+
+
+def test_the_multihost_profile_needs_this_hosts_address_and_the_subnet_discovery_range() -> None:
+    assert fastdds_profile("multihost", {INTERFACE_ENV: "192.168.10.2"}, CONFIG) == str((CONFIG / MULTIHOST_PROFILE).resolve())
+    with pytest.raises(ValueError, match=INTERFACE_ENV):
+        fastdds_profile("multihost", {}, CONFIG)
+    assert discovery_range("multihost") == "SUBNET"
+    assert discovery_range("localhost") is None and discovery_range("") is None
+    text = (CONFIG / MULTIHOST_PROFILE).read_text()
+    assert "${" + INTERFACE_ENV + "}" in text and "<useBuiltinTransports>false" in text
+
+
+def test_roles_are_read_in_a_fixed_order_and_a_typo_is_named() -> None:
+    assert roles("recorder, impedance") == ("impedance", "recorder")
+    assert roles(",".join(reversed(ROLES))) == ROLES
+    with pytest.raises(ValueError, match="unknown 'controler'.*roles: driver, controller"):
+        roles("driver,controler")
+    with pytest.raises(ValueError, match="none named"):
+        roles(" , ")

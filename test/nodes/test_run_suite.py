@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import sys
 from pathlib import Path
 
 import psutil
+import pytest
 
 import sea_msgs_py as contract
 from ros_support import Proc
@@ -137,3 +139,18 @@ def test_without_autostart_the_driver_is_configured_and_holds_zero_torque(probe,
         assert script.alive()
     finally:
         script.stop(signal.SIGTERM, 40.0)
+
+
+@pytest.mark.parametrize("args, env, says", [
+    (["--roles", "driver,controler"], {}, "unknown role 'controler'"),
+    (["--roles", ","], {}, "names no role"),
+    (["--dds", "multihost"], {"SEA_DDS_INTERFACE": ""}, "needs SEA_DDS_INTERFACE"),
+    (["--dds", "multihost"], {"SEA_DDS_INTERFACE": "192.0.2.77"}, "not an IPv4 address of this host"),
+    (["--dds", "nowhere.xml"], {}, "no Fast DDS profile 'nowhere.xml'"),
+    (["--colour"], {}, "unknown option --colour"),
+])
+def test_bad_roles_or_profiles_stop_the_script_before_any_node_starts(args, env, says, ros_env) -> None:
+    done = subprocess.run(["bash", str(SCRIPT), *args], env={**os.environ, **ros_env, **env}, capture_output=True,
+                          text=True, timeout=30)
+    assert done.returncode == 2 and says in done.stderr, done.stderr
+    assert "starting" not in done.stderr and "recording to" not in done.stderr
