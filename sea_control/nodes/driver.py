@@ -248,7 +248,7 @@ class SeaDriver(LifecycleNode):
         self._last_state = None
         self._rt_note = "not requested"
         self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
-        self._state_pub = self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS, event_callbacks=self._announcer.callbacks())
+        self._state_pub = self._announcer.watch(self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS))
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         # No executor spins this node: the loop thread takes its commands (module docstring). It
         # ignores the process-wide arguments: launch_ros's Node(name=...) and `ros2 run -r __node:=X`

@@ -100,7 +100,7 @@ class SeaImpedance(Node):
         self._setpoint_msg = Float64()
         self._internals_msg: JointState | None = None
         self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
-        self._setpoint_pub = self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS, event_callbacks=self._announcer.callbacks())
+        self._setpoint_pub = self._announcer.watch(self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS))
         self._internals_pub = self.create_publisher(JointState, contract.PASSIVITY_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)

@@ -33,16 +33,15 @@ Across hosts the names can be lost for good: a partition longer than the DDS lea
 remote participant, rmw forgets its node names, and when it is rediscovered its last graph message
 is not delivered again (seen with Fast DDS 2.14.5 and rmw_fastrtps 8.4.3: data flowed, the
 publisher stayed ``_NODE_NAME_UNKNOWN_``, its samples refused). :class:`GraphAnnouncer` makes every
-publisher a guard reads re-announce its node when a subscriber (re)matches it
-(docs/deployment.md).
+publisher a guard reads re-announce its node when it gains a subscriber (docs/deployment.md).
 """
 
 from __future__ import annotations
 
 import time
 
-from rclpy.event_handler import PublisherEventCallbacks, QoSPublisherMatchedInfo
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
 from std_msgs.msg import Empty
 
@@ -153,26 +152,36 @@ class SourceGuard:
 
 
 class GraphAnnouncer:
-    """Re-announces ``node`` on the ROS graph each time a subscriber newly matches one of its publishers.
+    """Re-announces ``node`` on the ROS graph when a subscriber newly matches one of its watched publishers.
 
     Creating and destroying a throwaway publisher (on a private topic nobody subscribes to) makes
     rmw publish the node's graph message anew, with a sequence number a rediscovered host has not
-    seen, so its :class:`SourceGuard` can name this node again. Pass :meth:`callbacks` as the
-    ``event_callbacks`` of each publisher whose subscribers check its name; ``announcements``
-    counts the re-announcements (diagnostics).
+    seen, so its :class:`SourceGuard` can name this node again. The matched-subscriber counts are
+    polled every :attr:`PERIOD` s (a counter the rmw keeps): publisher event callbacks would do it
+    without polling, but rclpy's EventsExecutor has open crashes with them (ros2/rclpy#1644).
+    ``announcements`` counts the re-announcements (diagnostics).
     """
 
     TOPIC = "~/_graph_announce"
+    PERIOD = 0.1
 
     def __init__(self, node: Node) -> None:
         self._node = node
+        self._watched: list[tuple[Publisher, list[int]]] = []
         self.announcements = 0
+        node.create_timer(self.PERIOD, self._poll)
 
-    def callbacks(self) -> PublisherEventCallbacks:
-        """Event callbacks for ``create_publisher(..., event_callbacks=...)``."""
-        return PublisherEventCallbacks(matched=self._matched)
+    def watch(self, publisher: Publisher) -> Publisher:
+        """Re-announce whenever ``publisher`` gains a subscriber; returns it."""
+        self._watched.append((publisher, [publisher.get_subscription_count()]))
+        return publisher
 
-    def _matched(self, info: QoSPublisherMatchedInfo) -> None:
-        if info.current_count_change > 0:
+    def _poll(self) -> None:
+        gained = False
+        for publisher, last in self._watched:
+            count = publisher.get_subscription_count()
+            gained |= count > last[0]
+            last[0] = count
+        if gained:
             self._node.destroy_publisher(self._node.create_publisher(Empty, self.TOPIC, 1))
             self.announcements += 1

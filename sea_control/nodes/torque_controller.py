@@ -146,7 +146,7 @@ class SeaTorqueController(Node):
         self._last_state_arrival: float | None = None
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
         self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
-        self._cmd_pub = self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS, event_callbacks=self._announcer.callbacks())
+        self._cmd_pub = self._announcer.watch(self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS))
         self._internals_pub = self.create_publisher(JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
