@@ -53,14 +53,21 @@ def loss_unavailable() -> str | None:
     return None if shutil.which("iptables") else "random packet loss needs iptables (Debian package iptables)"
 
 
+def _stale(name: str) -> bool:
+    """``name`` is ours (``seanet-<pid>-…``) and its process is gone (a killed pytest)."""
+    parts = name.split("-")
+    return len(parts) >= 3 and parts[0] == _PREFIX and parts[1].isdigit() and not Path(f"/proc/{parts[1]}").exists()
+
+
 def _remove_stale() -> None:
-    """Delete namespaces of earlier runs whose process is gone (a killed pytest)."""
+    """Delete the namespaces and shm directories of earlier runs whose process is gone."""
     listing = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
     for line in listing.splitlines():
-        name = line.split()[0] if line.split() else ""
-        parts = name.split("-")
-        if len(parts) >= 3 and parts[0] == _PREFIX and parts[1].isdigit() and not Path(f"/proc/{parts[1]}").exists():
-            _kill_namespace(name)
+        if line.split() and _stale(line.split()[0]):
+            _kill_namespace(line.split()[0])
+    for directory in Path("/dev/shm").glob(f"{_PREFIX}-*"):
+        if _stale(directory.name):
+            shutil.rmtree(directory, ignore_errors=True)
 
 
 def _kill_namespace(ns: str) -> None:

@@ -24,7 +24,9 @@ published for it (the torque controller then holds the last setpoint until its
 :class:`~sea_control.nodes.sources.SourceGuard`) and only if newer than the
 previous one; diagnostics report ERROR when a stranger publishes states, when
 no state came for ``STATES_STALE_AFTER`` (driver stopped or dead) and when a
-second node publishes on ``torque_setpoint``.
+second node publishes on ``torque_setpoint``, and WARN for each gap between states
+longer than ``STATES_STALE_AFTER`` since the last report (``state_gaps``: an outage
+shorter than the report period is said too).
 """
 
 from __future__ import annotations
@@ -91,7 +93,9 @@ class SeaImpedance(Node):
         self._law = ImpedanceController(config, float(self.get_parameter("dt").value))
         self._t0: float | None = None
         self._decimation = int(self.get_parameter("internals_decimation").value)
-        self._count = {"states": 0, "setpoints": 0, "invalid_states": 0, "rejected_changes": 0, "dropped_states": 0, "out_of_order_states": 0}
+        self._count = {"states": 0, "setpoints": 0, "invalid_states": 0, "rejected_changes": 0, "dropped_states": 0, "out_of_order_states": 0,
+                       "state_gaps": 0}
+        self._longest_gap_s = 0.0  # longest gap between accepted states since the last report
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
         self._last_stamp_ns: int | None = None
         self._last_state_arrival: float | None = None
@@ -165,7 +169,12 @@ class SeaImpedance(Node):
             self._last_reason["state"] = f"stamp {stamp_ns} not after the previous {self._last_stamp_ns}"
             return
         self._last_stamp_ns = stamp_ns
-        self._last_state_arrival = time.monotonic()
+        now = time.monotonic()
+        if self._last_state_arrival is not None and now - self._last_state_arrival > STATES_STALE_AFTER:
+            # An outage shorter than the 2 Hz report period would otherwise go unreported.
+            self._count["state_gaps"] += 1
+            self._longest_gap_s = max(self._longest_gap_s, now - self._last_state_arrival)
+        self._last_state_arrival = now
         if self._t0 is None:
             self._t0 = state.t
         s = state
@@ -197,12 +206,18 @@ class SeaImpedance(Node):
             warnings.append(f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})")
         if c["invalid_states"]:
             warnings.append(f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})")
+        if c["state_gaps"] > self._reported.get("state_gaps", 0):
+            warnings.append(f"{c['state_gaps'] - self._reported.get('state_gaps', 0)} gaps in joint_states over "
+                            f"{STATES_STALE_AFTER:g} s since the last report (longest {self._longest_gap_s:.2f} s): "
+                            "no setpoints published meanwhile")
+            self._longest_gap_s = 0.0
         degraded = self._law.degraded_intervals
         if degraded > self._reported.get("degraded_intervals", 0):
             warnings.append(f"degraded timing: {degraded - self._reported.get('degraded_intervals', 0)} sample intervals longer than "
                             f"{cfg.degraded_interval * 1e3:g} ms since the last report; rendering Z_d* meanwhile")
         self._reported["degraded_intervals"] = degraded
-        self._reported.update(dropped_states=c["dropped_states"], out_of_order_states=c["out_of_order_states"])
+        self._reported.update(dropped_states=c["dropped_states"], out_of_order_states=c["out_of_order_states"],
+                              state_gaps=c["state_gaps"])
         level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
         message = "; ".join(errors + warnings) or "running"
         st = status("sea_impedance", level, message, graph_announcements=self._announcer.announcements, energy=self._law.energy, f=self._law.f, ipc_enabled=cfg.ipc_enabled,

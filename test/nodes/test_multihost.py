@@ -297,8 +297,8 @@ def test_a_partition_zeroes_the_interaction_torque_in_time_and_control_resumes_w
               if began < ts < ended + 500_000_000 and "setpoint stale" in message]
     assert warned, "the controller's diagnostics said nothing of the stale setpoint"
     _loop_went_on(near, began, (began, ended + 2_000_000_000))  # the loop is local: the partition does not reach it
-    # ws: the impedance node reports that no states come.
-    assert any(began < ts < ended + 500_000_000 and level == 2 and "joint_states" in message
+    # ws: the impedance node reports that no states came (ERROR while it lasts, WARN for the gap after).
+    assert any(began < ts < ended + 1_500_000_000 and level >= 1 and "joint_states" in message
                for ts, level, message, _ in far.statuses("sea_impedance")), "ws did not report the missing states"
     # Resumes by itself: setpoints reach the controller again, τL,d follows them, without a step.
     setpoints = near.times(f"{NS}/{contract.TORQUE_SETPOINT}")
