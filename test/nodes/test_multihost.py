@@ -172,15 +172,16 @@ def _answered(side: Side, between: tuple[int, int]) -> float:
 
 
 def _loop_went_on(side: Side, began: int, between: tuple[int, int]) -> None:
-    """The local loop answered as well through the fault as in the 3 s before it.
+    """The local loop kept answering through the fault: at least 80 % of the ticks, and about as before it.
 
-    Over the network the fault would stop every command. The shared 2-core machine stalls the loop
-    now and then whatever the network does (a watchdog trip costs a few tens of ticks), so the
-    fault window is judged against the fault-free one of the same run.
+    Had the loop crossed the network, a partition would have stopped every command and 20 % loss
+    both ways would have left ~64 %. The shared 2-core VM has noisy spells whatever the network
+    does (a run without any fault went from 90 % to 94 % between two such windows), so the bound
+    is coarse and the fault-free 3 s before the fault are the reference.
     """
     before = _answered(side, (began - 3_000_000_000, began))
     during = _answered(side, between)
-    assert during >= before - 0.05 and during > 0.5, (
+    assert during >= 0.8 and during >= before - 0.15, (
         f"{during:.1%} of ticks answered through the fault against {before:.1%} before it")
 
 
@@ -206,8 +207,12 @@ def _no_step(side: Side, around: tuple[int, int]) -> None:
     # Decimated internals: allow the rate limit over the time between samples, plus rounding.
     assert np.all(steps <= RATE_LIMIT * np.maximum(dt, 1e-3) * 1.5 + 1e-6), f"τL,d stepped by {steps.max():.2f} N"
     tc, command = _commands(side)
-    normal = np.abs(np.diff(command[tc < around[0]]))
-    during = np.abs(np.diff(command[(tc > around[0]) & (tc < around[1] + 3_000_000_000)]))
+    # Steps between commands of consecutive ticks only: after a stall of the machine that tripped
+    # the driver's watchdog, the controller continues from the torque applied (zero), by design.
+    consecutive = np.diff(tc) < 1_500_000
+    steps_c = np.abs(np.diff(command))
+    normal = steps_c[consecutive & (tc[1:] < around[0])]
+    during = steps_c[consecutive & (tc[1:] > around[0]) & (tc[1:] < around[1] + 3_000_000_000)]
     assert during.max() <= max(3.0 * np.percentile(normal, 99.9), 2.0), (
         f"command jumped by {during.max():.2f} N (normal running: p99.9 {np.percentile(normal, 99.9):.2f} N per tick)")
 
