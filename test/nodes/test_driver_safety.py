@@ -225,8 +225,10 @@ def test_an_older_command_never_replaces_a_newer_one(make_suite, probe, recorded
     states, commander = recorded
 
     def old_state():
-        recent = states.since(time.monotonic() - 0.2)
-        return recent[len(recent) // 2].header.stamp  # a state ~0.1 s old: within the 0.5 s watchdog
+        # A state ~0.1 s old, within the 0.5 s watchdog. The probe spins at normal priority: under a
+        # CPU hog it can go 0.2 s without a state (CI run t5), so wait for one, bounded.
+        recent = wait_for(lambda: states.since(time.monotonic() - 0.2), 10.0, "a state received in the last 0.2 s")
+        return recent[len(recent) // 2].header.stamp
     # Keep-last-1: an old command arriving in the tick of a periodic one is overwritten, so not all 20 count.
     seen = applied_besides(probe, states, commander, 2.0, 9.0, old_state, "out_of_order")
     assert seen and 9.0 not in seen, "an older command replaced a newer one"
