@@ -30,6 +30,7 @@ import psutil
 
 import rclpy
 from rclpy.context import Context
+from rclpy.exceptions import InvalidHandle
 from rclpy.executors import SingleThreadedExecutor
 
 __all__ = ["REPO", "ros_environment", "wait_for", "Proc", "SpunNode", "DomainLease", "become_subreaper",
@@ -205,12 +206,19 @@ class SpunNode:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = threading.Event()
+        self.destroy_races = 0
         self._thread = threading.Thread(target=self._spin, name=f"{name}_spin", daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
         while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.05)
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except InvalidHandle:
+                # A test thread destroyed a subscription or client while the executor built its wait
+                # set from it. Harmless (the next spin leaves it out), but uncaught it ended this
+                # thread, and every later test on the shared probe then saw no messages at all.
+                self.destroy_races += 1
 
     def close(self) -> None:
         self._stop.set()

@@ -736,6 +736,7 @@ class SeaDriver(LifecycleNode):
                 # Late (a stall, SIGSTOP): resume at the current tick. No catch-up exchanges: a burst
                 # of frames would apply the held torque again after the stall. The lockstep twin and
                 # the plant backend pause meanwhile (their time falls behind the stamps by the stall).
+                st = self._stats  # activation may have begun a new window (and its gc pause) meanwhile
                 st.overruns += 1
                 missed = (now - deadline) // period + 1
                 st.skipped_ticks += missed
