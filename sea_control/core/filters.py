@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from scipy.signal import cont2discrete
-
 __all__ = ["DiscreteFilter"]
 
 
@@ -17,6 +15,10 @@ class DiscreteFilter:
     """
 
     def __init__(self, num: Sequence[float], den: Sequence[float], dt: float) -> None:
+        # Imported here: scipy.signal costs 1.2-4 s of every node's start-up on a 2-core host, and
+        # only the DOB builds a filter (the driver, MRAC and PI never do).
+        from scipy.signal import cont2discrete
+
         numd, dend, _ = cont2discrete((list(num), list(den)), dt, method="bilinear")
         b = [float(v) for v in numd.ravel()]
         a = [float(v) for v in dend]
