@@ -35,10 +35,12 @@ from .topics import (
     TORQUE_SETPOINT,
     qualified,
 )
+from .wire import CommandWire, JointStateLayout, StateWire, decode_float64, encode_float64
 
 __all__ = [
     "CLEAR_ESTOP_SERVICE",
     "COMMAND_JOINTS",
+    "CommandWire",
     "COMMAND_QOS",
     "CONTROLLER_STATE",
     "DIAGNOSTICS",
@@ -48,6 +50,7 @@ __all__ = [
     "IMPEDANCE_NODE",
     "INTERNALS_QOS",
     "InvalidMessage",
+    "JointStateLayout",
     "JOINT_STATES",
     "MOTOR_COMMAND",
     "NAMESPACE",
@@ -55,10 +58,13 @@ __all__ = [
     "SETPOINT_QOS",
     "STATE_JOINTS",
     "STATE_QOS",
+    "StateWire",
     "TORQUE_CONTROLLER_NODE",
     "TORQUE_SETPOINT",
     "check_finite",
     "command_to_msg",
+    "decode_float64",
+    "encode_float64",
     "joint_names",
     "internals_to_msg",
     "CONTROLLER_STATE_LEADING",

@@ -226,6 +226,8 @@ class SeaDriver(LifecycleNode):
         self._declare_parameters()
         declare_free_form(self, "load")  # the load tree's keys depend on load.type; make_load checks them
         self._joints = joint_names(self)
+        self._state_wire = contract.StateWire(self._joints)  # joint_states published as CDR bytes (sea_msgs_py.wire)
+        self._command_wire = contract.CommandWire(self._joints[0])
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._plant: SeaPlant | None = None
         self._backend: Backend | None = None
@@ -612,21 +614,21 @@ class SeaDriver(LifecycleNode):
             # A publisher matched since the last graph check may be a stranger: take nothing from
             # the topic until the check has vetted it (at most one check period, plus discovery).
             unvetted = sub.handle.get_publisher_count() > self._vetted_publishers
-            while (taken := sub.handle.take_message(JointState, False)) is not None:
+            while (taken := sub.handle.take_message(JointState, True)) is not None:  # raw: CDR bytes
                 if unvetted:
                     self._stats.unvetted += 1
                     continue
-                msg, info = taken
-                self._on_command(msg, int(info.get("received_timestamp") or 0))
+                data, info = taken
+                self._on_command(data, int(info.get("received_timestamp") or 0))
 
-    def _on_command(self, msg: JointState, arrival: int) -> None:
+    def _on_command(self, data: bytes, arrival: int) -> None:
         """Validate one command and make it the newest unless it answers an older state than the current one.
 
         ``arrival`` (the DDS reception stamp, wall clock; 0 if the rmw leaves it
         unset) only traces the latency: the age is monotonic (:class:`StateTimes`).
         """
         try:
-            tau, stamp_ns = contract.msg_to_command(msg, self._joints[0])
+            tau, stamp_ns = self._command_wire.decode(data)
         except contract.InvalidMessage as err:
             self._stats.invalid += 1
             self._last_invalid = str(err)
@@ -796,9 +798,8 @@ class SeaDriver(LifecycleNode):
         self._last_tau = tau
         self._last_state = state
         stamp = now  # the sampling instant: the CAN backend's SYNC goes out at the start of exchange()
-        self._msg = contract.state_to_msg(state, stamp, self._msg, self._joints)
         self._state_times.add(stamp, mono)
-        self._state_pub.publish(self._msg)
+        self._state_pub.publish(self._state_wire.encode(state, stamp))
         st.exchange.add(t1 - t0)
         st.state_publish.add(clock() - t1)
         self._previous_stamp = stamp
@@ -810,7 +811,6 @@ class SeaDriver(LifecycleNode):
                 self._fault = reason
                 self.get_logger().error(f"FAULT: {reason}: zero torque until ~/clear_estop")
 
-    _msg: JointState | None = None
     _drive_timeout = 0.0
     _duplicates = 0
     _speed_edge = float("inf")

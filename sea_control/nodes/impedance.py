@@ -101,13 +101,14 @@ class SeaImpedance(Node):
         self._last_state_arrival: float | None = None
         self._output_guard = SourceGuard(self, contract.TORQUE_SETPOINT, contract.IMPEDANCE_NODE)  # a second source of our output
         self._last_reason = {"state": "", "parameter": ""}
-        self._setpoint_msg = Float64()
         self._internals_msg: JointState | None = None
         self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
         self._setpoint_pub = self._announcer.watch(self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS))
         self._internals_pub = self.create_publisher(JointState, contract.PASSIVITY_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
-        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
+        # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
+        self._state_wire = contract.StateWire(self._joints)
+        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True)
         self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value, states)
         self.create_timer(0.5, self._publish_diagnostics)
         self.create_timer(0.02, self._state_guard.refresh)  # the window a stranger's samples may get through
@@ -152,18 +153,17 @@ class SeaImpedance(Node):
                 self._state_guard.set_accepted(str(p.value))
         return SetParametersResult(successful=True)
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, data: bytes) -> None:
         """One sample: validate, observe E_P, blend, publish τL,d at once."""
         if not self._state_guard.accept():  # a stranger publishes states: none can be trusted
             self._count["dropped_states"] += 1
             return
         try:
-            state = contract.msg_to_state(msg, self._joints)
+            state, stamp_ns = self._state_wire.decode(data)
         except contract.InvalidMessage as err:
             self._count["invalid_states"] += 1
             self._last_reason["state"] = str(err)
             return
-        stamp_ns = contract.stamp_to_ns(msg.header.stamp)
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             self._count["out_of_order_states"] += 1  # replayed or spoofed: E_P must not integrate it
             self._last_reason["state"] = f"stamp {stamp_ns} not after the previous {self._last_stamp_ns}"
@@ -179,12 +179,11 @@ class SeaImpedance(Node):
             self._t0 = state.t
         s = state
         state = SeaState(s.t - self._t0, s.theta_a, s.omega_a, s.theta_l, s.omega_l, s.tau_a, s.tau_l)
-        self._setpoint_msg.data = self._law.step(state)
-        self._setpoint_pub.publish(self._setpoint_msg)
+        self._setpoint_pub.publish(contract.encode_float64(self._law.step(state)))
         self._count["states"] += 1
         self._count["setpoints"] += 1
         if self._count["states"] % self._decimation == 0:
-            self._internals_msg = contract.internals_to_msg(self._law.telemetry(), msg.header.stamp, self._internals_msg)
+            self._internals_msg = contract.internals_to_msg(self._law.telemetry(), contract.ns_to_stamp(stamp_ns), self._internals_msg)
             self._internals_pub.publish(self._internals_msg)
 
     def _publish_diagnostics(self) -> None:

@@ -69,6 +69,7 @@ import math
 import time
 from typing import Any
 
+import scipy.signal  # noqa: F401  (the DOB's filter design: imported at start, not during a live switch to it)
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -141,7 +142,6 @@ class SeaTorqueController(Node):
         self._held_stamp_ns = -(1 << 62)  # stamp of the last held sample
         self._last_reason = {"state": "", "setpoint": "", "parameter": ""}
         self._setpoint_stale = True
-        self._command_msg: JointState | None = None
         self._internals_msg: JointState | None = None
         self._last_state_arrival: float | None = None
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
@@ -149,8 +149,11 @@ class SeaTorqueController(Node):
         self._cmd_pub = self._announcer.watch(self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS))
         self._internals_pub = self.create_publisher(JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
-        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS)
-        setpoints = self.create_subscription(Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS)
+        # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
+        self._state_wire = contract.StateWire(self._joints)
+        self._command_wire = contract.CommandWire(self._joints[0])
+        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True)
+        setpoints = self.create_subscription(Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS, raw=True)
         self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value, states)
         self._setpoint_guard = SourceGuard(self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value, setpoints)
         self.create_timer(0.5, self._publish_diagnostics)
@@ -229,11 +232,16 @@ class SeaTorqueController(Node):
         if not self._setpoint_guard.refresh() and trusted:
             self._setpoint_arrival = None  # the newest setpoint may be the stranger's: discard it
 
-    def _on_setpoint(self, msg: Float64) -> None:
+    def _on_setpoint(self, data: bytes) -> None:
         if not self._setpoint_guard.accept():  # a second source: no sample can be attributed
             self._count["dropped_setpoints"] += 1
             return
-        value = msg.data
+        try:
+            value = contract.decode_float64(data)
+        except contract.InvalidMessage as err:
+            self._count["invalid_setpoints"] += 1
+            self._last_reason["setpoint"] = str(err)
+            return
         if not math.isfinite(value):
             self._count["invalid_setpoints"] += 1
             self._last_reason["setpoint"] = f"setpoint {value!r} is not finite; keeping {self._setpoint:g}"
@@ -262,19 +270,18 @@ class SeaTorqueController(Node):
             return 0.0
         return self._setpoint
 
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, data: bytes) -> None:
         """One sample: validate, (switch or re-align if due), step, publish the command at once."""
         entered = time.time_ns()  # wall clock, as the driver's stamp: the state's delivery time (hop trace)
         if not self._state_guard.accept():  # a stranger publishes states: none can be trusted
             self._count["dropped_states"] += 1
             return
         try:
-            state = contract.msg_to_state(msg, self._joints)
+            state, stamp_ns = self._state_wire.decode(data)
         except contract.InvalidMessage as err:
             self._count["invalid_states"] += 1
             self._last_reason["state"] = str(err)
             return
-        stamp_ns = contract.stamp_to_ns(msg.header.stamp)
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             self._count["out_of_order_states"] += 1  # a replayed or spoofed sample: not answered
             self._last_reason["state"] = f"stamp {stamp_ns} not after the previous {self._last_stamp_ns}"
@@ -319,9 +326,9 @@ class SeaTorqueController(Node):
             self._last_reason["state"] = f"controller produced {tau!r}; not sent, controller re-aligned"
             controller.continue_from(state.tau_a, state)
             return
-        self._command_msg = contract.command_to_msg(tau, msg.header.stamp, self._command_msg, self._joints[0])
+        command = self._command_wire.encode(tau, stamp_ns)
         computed = time.time_ns()
-        self._cmd_pub.publish(self._command_msg)
+        self._cmd_pub.publish(command)
         hops = self._hops
         hops["state_delivery"].add(entered - stamp_ns)
         hops["step"].add(computed - entered)
@@ -331,7 +338,7 @@ class SeaTorqueController(Node):
         if self._count["states"] % self._decimation == 0:
             leading = (tau_ld, state.tau_l, state.tau_a, elapsed * 1e-9 if elapsed else self._dt)
             values = {**dict(zip(contract.CONTROLLER_STATE_LEADING, leading)), **controller.telemetry()}
-            self._internals_msg = contract.internals_to_msg(values, msg.header.stamp, self._internals_msg)
+            self._internals_msg = contract.internals_to_msg(values, contract.ns_to_stamp(stamp_ns), self._internals_msg)
             self._internals_pub.publish(self._internals_msg)
 
     # ------------------------------------------------------------------ diagnostics
