@@ -97,6 +97,11 @@ class MitSpecial(Enum):
     SET_ZERO_POSITION = _SPECIAL_PREFIX + b"\xfe"
 
 
+_RANGE_ATTRIBUTES = {field: (f"{prefix}_min", f"{prefix}_max")
+                     for field, prefix in {"position": "p", "velocity": "v", "kp": "kp", "kd": "kd", "torque": "t"}.items()}
+_SPECIALS = {member.value: member for member in MitSpecial}
+
+
 @dataclass(frozen=True, slots=True)
 class MitLimits:
     """Fixed-point ranges of one motor model; they must match the motor's firmware exactly.
@@ -150,8 +155,8 @@ class MitLimits:
 
     def range_of(self, field: str) -> tuple[float, float]:
         """Return ``(min, max)`` of a wire field: position, velocity, kp, kd or torque."""
-        prefix = {"position": "p", "velocity": "v", "kp": "kp", "kd": "kd", "torque": "t"}[field]
-        return getattr(self, f"{prefix}_min"), getattr(self, f"{prefix}_max")
+        low, high = _RANGE_ATTRIBUTES[field]  # ~20 calls per 1 kHz tick: no per-call dict or f-string
+        return getattr(self, low), getattr(self, high)
 
     def step(self, field: str) -> float:
         """Return the quantisation step (one LSB) of a wire field, in its SI unit."""
@@ -265,10 +270,7 @@ def _quantise(
 
 def special_kind(data: bytes) -> MitSpecial | None:
     """Return which special frame ``data`` is, or ``None`` for any other payload."""
-    try:
-        return MitSpecial(bytes(data))
-    except ValueError:
-        return None
+    return _SPECIALS.get(bytes(data))  # not MitSpecial(data): its ValueError for every ordinary frame cost ~5 us
 
 
 def encode_command(cmd: MitCommand, limits: MitLimits) -> EncodedFrame:
