@@ -67,7 +67,10 @@ def twin_and_driver(make_suite, probe, ros_env, tmp_path, request):
         suite = make_suite(CONFIG_FILE, roles=("driver",), overrides={"driver": {
             **common, "backend": "can", "watchdog_timeout": 0.5, "command_source": "sea_test_probe",
             "can.interface": "socketcand", "can.channel": twin.ready["bus"], "can.bus_options": twin.ready["bus_options"],
-            "can.reply_timeout_s": 0.005}})
+            # The twin process answers over loopback TCP at normal priority: right after activation a
+            # loaded host delayed its replies past 5 ms for 5 ticks in a row, and the driver faulted
+            # (correctly) before the test began. 50 ticks of tolerance keep the test on the SIGKILL.
+            "can.reply_timeout_s": 0.005, "can.max_consecutive_losses": 50}})
         states = probe.record(contract.JOINT_STATES)
         commander = Commander(probe.node, states)
         yield twin, suite, states, commander
