@@ -3,6 +3,7 @@
 Usage::
 
     .venv/bin/python bench/bench_suite.py [--duration 60] [--config sea_linear_mrac_ipc.yaml] [--json out/bench_suite.json]
+        [--record out/soak.mcap] [--hog 2] [--no-realtime] [--param sea_driver:realtime.cpu:=1 ...]
 
 Starts driver, torque controller and impedance node (as ``ros2 run`` would, in
 a private ROS domain on localhost with the shipped Fast DDS profile),
@@ -25,7 +26,11 @@ projection bound. Beside it, in the same window, the machine's own limit:
 loop where rt-tests is absent), its fraction of wake-ups within 1 ms of the deadline
 and the suite's answered-tick fraction minus it; and a fixed CPU-bound reference loop
 timed at the start, for the host's relative speed. ``--record PATH`` runs ``sea_recorder`` beside the nodes (the
-soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``).
+soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``); ``--hog N`` loads
+N CPUs at normal priority over the measured window (``stress-ng --cpu N``, or Python loops);
+``--no-realtime`` asks no SCHED_FIFO anywhere (the nodes' priorities 0, the Fast DDS profile
+without its real-time reception threads); ``--param NODE:NAME:=VALUE`` sets one parameter of
+one node after the params file (e.g. CPU placement, ``realtime.cpu``).
 Prints a table and writes JSON.
 """
 
@@ -35,6 +40,7 @@ import argparse
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -139,12 +145,22 @@ class Monitor:
         rclpy.try_shutdown()
 
 
-def start_nodes(config: Path, log_dir: Path, record: Path | None = None) -> dict[str, subprocess.Popen]:
+#: ``--no-realtime``: every node's SCHED_FIFO request off (the Fast DDS threads' too, see run()).
+NO_REALTIME = {"sea_driver": ["realtime.priority:=0", "realtime.executor_priority:=0"],
+               "sea_torque_controller": ["realtime.priority:=0"], "sea_impedance": ["realtime.priority:=0"]}
+
+
+def start_nodes(config: Path, log_dir: Path, record: Path | None = None,
+                params: dict[str, list[str]] | None = None, env: dict[str, str] | None = None) -> dict[str, subprocess.Popen]:
+    """Start the nodes (``params``: extra ``name:=value`` per node, after the params file)."""
     procs = {}
     for name, module in NODES.items():
         log = open(log_dir / f"{name}.log", "wb")
         cmd = [sys.executable, "-m", f"sea_control.nodes.{module}", "--ros-args", "-r", f"__ns:={contract.NAMESPACE}", "--params-file", str(config)]
-        procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        for assignment in (params or {}).get(name, []):
+            cmd += ["-p", assignment]
+        procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                       env={**os.environ, **(env or {})})
     if record is not None:
         log = open(log_dir / "sea_recorder.log", "wb")
         cmd = [sys.executable, "-m", "sea_control.nodes.recorder", "--ros-args", "-p", f"output:={record}", "-p", f"namespace:={contract.NAMESPACE}"]
@@ -223,6 +239,24 @@ def start_machine_limit(duration: float, priority: int, out: Path) -> tuple[str,
                                                  stdout=out.open("w"), stderr=subprocess.DEVNULL)
 
 
+def start_hog(workers: int, duration: float) -> tuple[str, list[subprocess.Popen]]:
+    """CPU-bound load at normal priority on ``workers`` CPUs for ``duration`` s (``stress-ng --cpu``, else Python loops)."""
+    seconds = str(int(math.ceil(duration)))
+    if shutil.which("stress-ng"):
+        return f"stress-ng --cpu {workers}", [subprocess.Popen(["stress-ng", "--cpu", str(workers), "--timeout", seconds],
+                                                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    loop = "import sys, time\nend = time.monotonic() + float(sys.argv[1])\nwhile time.monotonic() < end:\n    sum(range(1000))"
+    return f"{workers} Python busy loops", [subprocess.Popen([sys.executable, "-c", loop, seconds]) for _ in range(workers)]
+
+
+def stripped_profile(log_dir: Path) -> Path:
+    """The shipped Fast DDS profile without its SCHED_FIFO reception threads (``--no-realtime``)."""
+    text = (REPO / "config" / "fastdds_localhost.xml").read_text()
+    out = log_dir / "fastdds_no_realtime.xml"
+    out.write_text(re.sub(r"<default_reception_threads>.*?</default_reception_threads>", "", text, flags=re.S))
+    return out
+
+
 def machine_limit(tool: str, proc: subprocess.Popen, out: Path) -> dict[str, Any]:
     """Wait for :func:`start_machine_limit`'s run; the fraction of wake-ups within 1 ms and the max."""
     proc.wait(60)
@@ -289,11 +323,19 @@ def _f(d: dict[str, str], key: str) -> float:
         return math.nan
 
 
-def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None = None) -> dict[str, Any]:
-    """Run the suite (and the recorder, given ``record``) and return the measured numbers."""
+def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None = None,
+        params: dict[str, list[str]] | None = None, realtime: bool = True, hog: int = 0) -> dict[str, Any]:
+    """Run the suite (and the recorder, given ``record``) and return the measured numbers.
+
+    ``params`` adds ``name:=value`` per node; ``realtime=False`` turns every SCHED_FIFO request
+    off; ``hog`` loads that many CPUs at normal priority over the measured window.
+    """
     reference_ms = reference_loop_ms()
     log_dir = Path(tempfile.mkdtemp(prefix="sea_bench_"))
-    procs = start_nodes(config, log_dir, record)
+    params = {name: [*(params or {}).get(name, []), *([] if realtime else NO_REALTIME[name])] for name in NODES}
+    env = {} if realtime else {"FASTRTPS_DEFAULT_PROFILES_FILE": str(stripped_profile(log_dir))}
+    procs = start_nodes(config, log_dir, record, params, env)
+    hog_tool, hogs = "", []
     monitor = Monitor()
     try:
         monitor.lifecycle("configure", "activate")
@@ -306,6 +348,7 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         steal0 = cpu_steal_seconds()
         limit_out = log_dir / "machine_limit.json"
         limit_tool, limit_proc = start_machine_limit(duration, loop_priority(config), limit_out)
+        hog_tool, hogs = start_hog(hog, duration) if hog else ("", [])
         t0 = time.monotonic()
         monitor.measuring = True
         while time.monotonic() - t0 < duration:
@@ -322,6 +365,9 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         twin_cpu = (_f(monitor.fresh_diag("sea_driver: backend", time.monotonic()), "twin_cpu_s") - twin0) / wall * 100.0
         limit = machine_limit(limit_tool, limit_proc, limit_out)
     finally:
+        for h in hogs:
+            h.kill()
+            h.wait()
         monitor.close()
         stop_nodes(procs)
     tracking = [e for _, e, _ in monitor.tracking]
@@ -340,6 +386,9 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
     ticks = _f(loop, "ticks")
     result = {
         "config": config.name,
+        "params": {name: p for name, p in params.items() if p},
+        "realtime": realtime,
+        "hog": hog_tool,
         "duration_s": wall,
         "ticks": ticks,
         "mean_rate_hz": _f(loop, "mean_rate_hz"),
@@ -378,6 +427,8 @@ def table(r: dict[str, Any]) -> str:
         return " / ".join(f"{d[k]:.0f}" for k in ("p50", "p99", "max"))
     rows = [
         ("config", r["config"]),
+        ("parameters added", "; ".join(f"{n}: {' '.join(p)}" for n, p in r["params"].items()) or "none"),
+        ("SCHED_FIFO requested / CPU hog", f"{'yes' if r['realtime'] else 'no'} / {r['hog'] or 'none'}"),
         ("duration [s]", f"{r['duration_s']:.1f}"),
         ("mean rate [Hz]", f"{r['mean_rate_hz']:.2f}"),
         ("period error p50/p99/max [us]", trio(r["period_error_us"])),
@@ -418,11 +469,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--config", default="sea_linear_mrac_ipc.yaml", help="params file (path or name in config/)")
     parser.add_argument("--json", default=str(REPO / "out" / "bench_suite.json"), help="where to write the JSON result")
     parser.add_argument("--record", help="also run sea_recorder, writing this MCAP file")
+    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                        help="a parameter for one node after the params file, e.g. sea_driver:realtime.cpu:=1 (repeatable)")
+    parser.add_argument("--no-realtime", action="store_true", help="no SCHED_FIFO anywhere (nodes and Fast DDS threads)")
+    parser.add_argument("--hog", type=int, default=0, metavar="N", help="load N CPUs at normal priority over the measured window")
     opts = parser.parse_args(argv)
     config = Path(opts.config)
     if not config.is_file():
         config = REPO / "config" / opts.config
-    result = run(opts.duration, config, record=Path(opts.record).resolve() if opts.record else None)
+    params: dict[str, list[str]] = {}
+    for item in opts.param:
+        node, _, assignment = item.partition(":")
+        if node not in NODES or ":=" not in assignment:
+            parser.error(f"--param {item!r}: expected NODE:NAME:=VALUE with NODE one of {', '.join(NODES)}")
+        params.setdefault(node, []).append(assignment)
+    result = run(opts.duration, config, record=Path(opts.record).resolve() if opts.record else None,
+                 params=params, realtime=not opts.no_realtime, hog=opts.hog)
     print(table(result))
     out = Path(opts.json)
     out.parent.mkdir(parents=True, exist_ok=True)
