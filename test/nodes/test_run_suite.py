@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import psutil
@@ -36,6 +37,9 @@ def _active(probe) -> bool:
 def _start(tmp_path: Path, ros_env: dict[str, str], **env: str) -> Proc:
     return Proc(["bash", str(SCRIPT), "sea_linear_mrac_ipc.yaml"], tmp_path / "run_suite.log",
                 {**ros_env, "SEA_AUTOSTART": "1", **env})
+
+
+RECORDED = {"/sea/joint_states", "/sea/motor_command", "/sea/passivity_state", "/diagnostics"}
 
 
 def _wait_active(probe, script: Proc) -> list[psutil.Process]:
@@ -72,7 +76,12 @@ def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> 
         nodes = _wait_active(probe, script)
         names = " ".join(_cmdline(p) for p in nodes)
         assert all(n in names for n in NODES), names
-        wait_for(lambda: recording.exists() and recording.stat().st_size > 50_000, 30.0, "the recording to grow", period=0.2)
+        # Until the recorder has taken each topic: the nodes start at different speeds, and a file of
+        # 50 kB once held joint_states only, before the controller's first command.
+        def recorded() -> bool:
+            values = probe.diag("sea_recorder", after=time.monotonic())
+            return all(int(values.get(f"{topic}.received", 0)) >= 10 for topic in RECORDED)
+        wait_for(recorded, 30.0, f"the recorder to take 10 messages of each of {sorted(RECORDED)}", period=0.2)
         output = _stop_and_check(script, nodes)
     finally:
         script.stop(signal.SIGTERM, 40.0)  # on a failure above: the script and everything it started
@@ -82,7 +91,7 @@ def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> 
 
     messages = list(Recording.open(recording).messages(decode=False))
     topics = {m.topic for m in messages}
-    assert {"/sea/joint_states", "/sea/motor_command", "/sea/passivity_state", "/diagnostics"} <= topics
+    assert RECORDED <= topics
     # configure and activate, each as two transition events (to the transition state, then the goal):
     # the script lets the recorder subscribe before it configures.
     transitions = [m for m in messages if m.topic == "/sea/sea_driver/transition_event"]
