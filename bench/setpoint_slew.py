@@ -14,7 +14,7 @@ from pathlib import Path
 
 import yaml
 
-from sea_control.core.controllers import make_controller
+from sea_control.core.controllers import TorqueController, make_controller
 from sea_control.core.loads import FixedLoad
 from sea_control.core.plant import PlantParams, SeaPlant
 from sea_control.core.setpoint import SlewLimiter
@@ -22,15 +22,18 @@ from sea_control.core.setpoint import SlewLimiter
 CONFIG = Path(__file__).resolve().parent.parent / "config"
 
 
-def run(cfg: dict, name: str, rate: float, start: float, end: float, delay: int) -> tuple[float, float, float, int]:
-    """Peak |command|, |spring torque|, |actuator speed| and clamped ticks in the 1.5 s after the step."""
+def loop_parts(cfg: dict, name: str, rate: float, start: float) -> tuple[SeaPlant, float, TorqueController, SlewLimiter]:
+    """The config's plant (fixed load, at rest), the driver's torque clamp, controller ``name`` and a ramp from ``start``."""
     drv, ctl = cfg["/**/sea_driver"]["ros__parameters"], cfg["/**/sea_torque_controller"]["ros__parameters"]
     p = drv["plant"]
     plant = SeaPlant(PlantParams(inertia=p["inertia"], damping=p["damping"], stiffness=p["stiffness"], torque_limit=1e9), FixedLoad(), 1e-3, 4)
     plant.reset()
-    clamp = float(drv["limits"]["torque"])
-    controller = make_controller(name, ctl.get(name, {}), 1e-3)
-    slew = SlewLimiter(rate or 1e12, start)
+    return plant, float(drv["limits"]["torque"]), make_controller(name, ctl.get(name, {}), 1e-3), SlewLimiter(rate or 1e12, start)
+
+
+def run(cfg: dict, name: str, rate: float, start: float, end: float, delay: int) -> tuple[float, float, float, int]:
+    """Peak |command|, |spring torque|, |actuator speed| and clamped ticks in the 1.5 s after the step."""
+    plant, clamp, controller, slew = loop_parts(cfg, name, rate, start)
     queue = [0.0] * delay
     peaks = [0.0, 0.0, 0.0]
     clamped = 0

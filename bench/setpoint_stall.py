@@ -16,11 +16,7 @@ from __future__ import annotations
 
 import yaml
 
-from sea_control.core.controllers import make_controller
-from sea_control.core.loads import FixedLoad
-from sea_control.core.plant import PlantParams, SeaPlant
-from sea_control.core.setpoint import SlewLimiter
-from setpoint_slew import CONFIG
+from setpoint_slew import CONFIG, loop_parts
 
 RATE = 500.0  # N/s, the shipped setpoint_rate_limit
 DELAY = 2  # ticks
@@ -28,13 +24,7 @@ DELAY = 2  # ticks
 
 def run(cfg: dict, name: str, stall: int, at: int) -> tuple[float, int]:
     """Peak |command| and clamped ticks over the 1.5 s after the step, with a stall ``at`` ticks into it."""
-    drv, ctl = cfg["/**/sea_driver"]["ros__parameters"], cfg["/**/sea_torque_controller"]["ros__parameters"]
-    p = drv["plant"]
-    plant = SeaPlant(PlantParams(inertia=p["inertia"], damping=p["damping"], stiffness=p["stiffness"], torque_limit=1e9), FixedLoad(), 1e-3, 4)
-    plant.reset()
-    clamp = float(drv["limits"]["torque"])
-    controller = make_controller(name, ctl.get(name, {}), 1e-3)
-    slew = SlewLimiter(RATE, -40.0)
+    plant, clamp, controller, slew = loop_parts(cfg, name, RATE, -40.0)
     queue, held, peak, clamped, k = [0.0] * DELAY, 0.0, 0.0, 0, 0
     while k < 3000:
         target = -40.0 if k < 1500 else 40.0
