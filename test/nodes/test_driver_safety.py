@@ -172,11 +172,19 @@ def test_after_a_stall_the_loop_resumes_without_a_catch_up_burst(make_suite, pro
     holds(states, 2.0, "active driver to apply the command")
 
     def exchanges_minus_samples() -> tuple[int, int]:
-        """CAN exchanges of the backend minus published samples, and skipped ticks (one diagnostics report)."""
-        after = time.monotonic()
-        loop = probe.diag("sea_driver: loop", after=after)
-        backend = probe.diag("sea_driver: backend", after=after)
-        return int(backend["ticks"]) - int(loop["ticks"]), int(loop["skipped_ticks"])
+        """CAN exchanges of the backend minus published samples, and skipped ticks.
+
+        The report reads the two counters a few ticks apart (the loop runs on meanwhile; 6 ticks
+        on a slow host), so the least difference of three reports is taken: a catch-up burst
+        would leave a lasting offset of up to 200 in every report.
+        """
+        reports = []
+        for _ in range(3):
+            after = time.monotonic()
+            loop = probe.diag("sea_driver: loop", after=after)
+            backend = probe.diag("sea_driver: backend", after=after)
+            reports.append((int(backend["ticks"]) - int(loop["ticks"]), int(loop["skipped_ticks"])))
+        return min(r[0] for r in reports), reports[-1][1]
 
     before, skipped_before = exchanges_minus_samples()
     pid = suite.processes["driver"].popen.pid
@@ -186,8 +194,7 @@ def test_after_a_stall_the_loop_resumes_without_a_catch_up_burst(make_suite, pro
     after, skipped_after = wait_for(lambda: (lambda v: v if v[1] > skipped_before else None)(exchanges_minus_samples()),
                                     10.0, "the stall to show as skipped ticks")
     assert skipped_after - skipped_before >= 100, "SIGSTOP for 0.3 s must skip ticks"
-    # A catch-up burst sends up to 200 exchanges without samples; the report's two counters are
-    # read a few ticks apart, hence the small slack.
+    # A catch-up burst sends up to 200 exchanges without samples; a little slack for the report.
     assert after - before <= 3, f"{after - before} exchanges without a sample after the stall"
 
 
