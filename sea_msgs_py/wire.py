@@ -31,7 +31,7 @@ from std_msgs.msg import Float64
 
 from sea_control.core.types import SeaState
 
-from .joint_state import STATE_JOINTS, InvalidMessage, msg_to_command, msg_to_state
+from .joint_state import STATE_JOINTS, InvalidMessage, msg_to_command, msg_to_state, stamp_to_ns
 
 __all__ = ["JointStateLayout", "StateWire", "CommandWire", "encode_float64", "decode_float64"]
 
@@ -143,9 +143,7 @@ class StateWire:
             if math.isfinite(pa + pl + va + vl + ea + el):  # else the slow path names the culprit
                 return SeaState(stamp_ns * 1e-9, pa, va, pl, vl, ea, el), stamp_ns
         msg = _deserialize(data, JointState)
-        state = msg_to_state(msg, self.names)  # type: ignore[arg-type]
-        stamp = msg.header.stamp  # type: ignore[attr-defined]
-        return state, stamp.sec * 1_000_000_000 + stamp.nanosec
+        return msg_to_state(msg, self.names), stamp_to_ns(msg.header.stamp)  # type: ignore[arg-type, attr-defined]
 
 
 class CommandWire:
