@@ -206,7 +206,6 @@ class SpunNode:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._stop = threading.Event()
-        self.destroy_races = 0
         self._thread = threading.Thread(target=self._spin, name=f"{name}_spin", daemon=True)
         self._thread.start()
 
@@ -218,7 +217,7 @@ class SpunNode:
                 # A test thread destroyed a subscription or client while the executor built its wait
                 # set from it. Harmless (the next spin leaves it out), but uncaught it ended this
                 # thread, and every later test on the shared probe then saw no messages at all.
-                self.destroy_races += 1
+                continue
 
     def close(self) -> None:
         self._stop.set()
