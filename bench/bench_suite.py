@@ -348,7 +348,8 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         steal0 = cpu_steal_seconds()
         limit_out = log_dir / "machine_limit.json"
         limit_tool, limit_proc = start_machine_limit(duration, loop_priority(config), limit_out)
-        hog_tool, hogs = start_hog(hog, duration) if hog else ("", [])
+        if hog:
+            hog_tool, hogs = start_hog(hog, duration)
         t0 = time.monotonic()
         monitor.measuring = True
         while time.monotonic() - t0 < duration:
