@@ -7,7 +7,9 @@ Arguments (``ros2 launch sea_control sea_suite.launch.py --show-args``):
 - ``namespace``: default ``/sea``.
 - ``autostart``: ``false`` (default) configures the driver — the loop runs, states are published,
   the motor gets zero torque — but leaves it *inactive*; torque is enabled only by a deliberate
-  ``ros2 lifecycle set /sea/sea_driver activate``. ``true`` activates it once configured.
+  ``ros2 lifecycle set /sea/sea_driver activate``. ``true`` activates it once configured and, with
+  the controller on this host, once the driver has vetted the controller's publisher (the loop is
+  closed from the first tick).
 - ``fastdds_profile``: ``''`` (default) keeps your ``FASTRTPS_DEFAULT_PROFILES_FILE``, using the
   shipped localhost-only profile only if it is unset; ``localhost`` forces the shipped one;
   ``multihost`` the shipped multi-host one (set ``SEA_DDS_INTERFACE`` to this host's address on the
@@ -82,9 +84,13 @@ def _suite(context, *_):
                             parameters=[{"output": path, "namespace": namespace}], ros_arguments=ros_args, output="screen"))
     if "driver" in here:
         if flag(arg["autostart"], "autostart"):
+            # With the controller here, activate once the driver has vetted its publisher (as
+            # run_suite.sh does), so the loop is closed from the first tick.
+            activate = [Node(package="sea_control", executable="sea_lifecycle", output="screen",
+                             arguments=["--node", f"{namespace.rstrip('/')}/sea_driver", "--await-commander", "20", "activate"])
+                        ] if "controller" in here else [transition(Transition.TRANSITION_ACTIVATE)]
             actions.append(RegisterEventHandler(OnStateTransition(target_lifecycle_node=driver, start_state="configuring",
-                                                                  goal_state="inactive",
-                                                                  entities=[transition(Transition.TRANSITION_ACTIVATE)])))
+                                                                  goal_state="inactive", entities=activate)))
         actions += [driver, transition(Transition.TRANSITION_CONFIGURE)]
     for role, executable in (("controller", "sea_torque_controller"), ("impedance", "sea_impedance")):
         if role in here:

@@ -134,6 +134,37 @@ class LifecycleClient:
         finally:
             self.node.destroy_subscription(sub)
 
+    def await_commander(self, timeout: float) -> bool:
+        """Wait until the target driver vets its ``command_source`` as a publisher of its commands; False after ``timeout``.
+
+        Read from the driver's diagnostics (``commanders`` in ``sea_driver: commands``, beside the
+        loop report naming the node). Activating before then runs the motor in zero-torque mode with
+        no controller while an autostarted suite's load and passivity observer already move on.
+        """
+        deadline = time.monotonic() + timeout
+        seen: dict[str, bool] = {}
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            reports = [{kv.key: kv.value for kv in status.values} for status in msg.status]
+            if not any(r.get("node") == self.target for r in reports):
+                return  # another driver's report
+            for r in reports:
+                if "commanders" in r and "command_source" in r:
+                    seen["matched"] = r["command_source"] in r["commanders"].split(", ")
+
+        sub = self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+        try:
+            while time.monotonic() < deadline:
+                if self._spins:
+                    rclpy.spin_once(self.node, timeout_sec=0.05)
+                else:
+                    time.sleep(0.05)
+                if seen.get("matched"):
+                    return True
+            return False
+        finally:
+            self.node.destroy_subscription(sub)
+
     def get(self, timeout: float = 10.0) -> str:
         """Label of the current state, e.g. ``"active"``."""
         return self._call(self._get, GetState.Request(), timeout).current_state.label
@@ -182,6 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--await-subscriber", type=float, default=0.0, metavar="SECONDS",
                         help="before the first transition, wait up to SECONDS for a subscriber of the node's "
                              "transition_event (a recorder), so the recording shows every transition")
+    parser.add_argument("--await-commander", type=float, default=0.0, metavar="SECONDS",
+                        help="before 'activate', wait up to SECONDS until the driver has vetted its command_source "
+                             "(the controller) as a publisher of its commands, so the loop is closed from the first tick")
     parser.add_argument("steps", nargs="+", help="transitions to request in order (labels, as ros2 lifecycle set), or 'get'")
     opts = parser.parse_args(argv)
     rclpy.init(args=["sea_lifecycle", *ros_args])
@@ -196,6 +230,9 @@ def main(argv: list[str] | None = None) -> int:
             if step == "get":
                 print(client.get(opts.timeout))
                 continue
+            if step == "activate" and opts.await_commander > 0 and not client.await_commander(opts.await_commander):
+                print(f"sea_lifecycle: {opts.node} saw no publisher of its command_source after {opts.await_commander:g} s; "
+                      "activating anyway (zero torque until commands arrive)", file=sys.stderr)
             ok = client.change(step, opts.timeout)
             print(f"{opts.node}: {step} {'ok' if ok else 'REFUSED'}")
             if not ok:

@@ -73,3 +73,20 @@ def test_await_subscriber_lets_a_new_subscriber_see_the_first_transition(make_su
     diag = probe.diag("sea_driver: loop", after=time.monotonic())
     assert diag["node"] == TARGET and int(diag["transition_event_subscribers"]) >= 1
     events.close()
+
+
+def test_await_commander_activates_once_the_controller_is_vetted_and_warns_without_one(make_suite, probe, ros_env) -> None:
+    """``--await-commander`` (run_suite.sh's autostart): ``activate`` waits until the driver vets its
+    ``command_source``. Without a controller it warns after the timeout and activates anyway (zero
+    torque until commands arrive); with one, it activates without the warning."""
+    make_suite(roles=("driver",), activate=False)
+    alone = _sea_lifecycle(ros_env, "--await-commander", "2", "configure", "activate")
+    assert alone.returncode == 0, alone.stdout + alone.stderr
+    assert "saw no publisher of its command_source after 2 s; activating anyway" in alone.stderr, alone.stderr
+    assert probe.lifecycle_state() == "active"
+    _sea_lifecycle(ros_env, "deactivate")
+    make_suite(roles=("controller",), activate=False)
+    paired = _sea_lifecycle(ros_env, "--await-commander", "60", "activate")
+    assert paired.returncode == 0 and "saw no publisher" not in paired.stderr, paired.stdout + paired.stderr
+    diag = probe.diag("sea_driver: commands", after=time.monotonic())
+    assert f"{contract.NAMESPACE}/{contract.TORQUE_CONTROLLER_NODE}" in diag["commanders"].split(", "), diag

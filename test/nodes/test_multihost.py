@@ -268,7 +268,10 @@ def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(suite: Spl
     _loop_went_on(near, window[0], window)
     stale = _counter(near, "sea_torque_controller", "stale_setpoint_samples", window)
     assert stale == 0, f"{stale} samples with a stale setpoint under {probability:.0%} loss"
-    # The passivity observer on ws (it sees the states that arrive) keeps E_P above -E_L.
+    # The passivity observer on ws (it sees the states that arrive) keeps E_P above -E_L, over the
+    # whole run: autostart activates the driver once it has vetted the controller, so the loop is
+    # closed from the first tick. (Before, the first second ran without a controller while the load
+    # moved; E_P dipped to -2.4 mJ in 4 of 6 runs whatever the loss: docs/controller_safety.md.)
     energy = [m.position[list(m.name).index("energy")] for _, m in far.topics[f"{NS}/{contract.PASSIVITY_STATE}"]]
     assert min(energy) >= -E_LOWER, f"E_P fell to {min(energy) * 1e3:.2f} mJ"
     # The remote recorder counts the joint_states it lost, and says so.
