@@ -5,8 +5,9 @@ On each valid state it calls ``controller.step(state, tau_ld)`` and publishes
 (the state subscription keeps only the newest) are made up for by stepping
 the law once per missed driver tick with the newest measurement, so the
 controller's clock stays the driver's (counted as ``missed_states``); those
-catch-up steps do not adapt (``adapt=False``): each measurement is adapted on once. The desired load
-torque τL,d is the newest ``torque_setpoint`` (counted as ``setpoints``; a sample stepped with no new
+catch-up steps do not adapt (``adapt=False``): each measurement is adapted on once. Runs of
+``STALL_TICKS`` or more are counted as ``stalls``; ``longest_missed_run`` is the longest since the
+last report. The desired load torque τL,d is the newest ``torque_setpoint`` (counted as ``setpoints``; a sample stepped with no new
 setpoint since the previous one, lost or late, as ``setpoint_misses``).
 
 Parameters: ``controller`` (``mrac``, ``dob`` or ``pi``) and, for every
@@ -92,6 +93,10 @@ __all__ = ["SeaTorqueController", "main"]
 
 #: No accepted joint_states for this long [s] is reported as an ERROR (driver stopped or dead).
 STATES_STALE_AFTER = 0.2
+#: A run of at least this many driver ticks in a row without a state (shorter than ``state_timeout``)
+#: is counted as a stall (``stalls``): the drive held an old torque meanwhile. The cascaded PI can
+#: reach the torque clamp after one during a whole-range ramp (docs/controller_safety.md).
+STALL_TICKS = 3
 #: Period [s] of the graph check of the input topics' publishers (the window a stranger's samples may get through).
 SOURCE_CHECK_PERIOD = 0.02
 
@@ -137,7 +142,8 @@ class SeaTorqueController(Node):
                        "clamped_setpoints": 0, "state_gaps": 0, "missed_states": 0, "stale_setpoint_samples": 0,
                        "switches": 0, "rejected_changes": 0, "held_samples": 0, "rate_limited_samples": 0,
                        "dropped_states": 0, "dropped_setpoints": 0, "out_of_order_states": 0,
-                       "setpoints": 0, "setpoint_misses": 0}
+                       "setpoints": 0, "setpoint_misses": 0, "stalls": 0}
+        self._longest_missed_run = 0  # ticks, since the last report
         self._applied = SubstitutionDetector()
         self._held_stamp_ns = -(1 << 62)  # stamp of the last held sample
         self._last_reason = {"state": "", "setpoint": "", "parameter": ""}
@@ -316,6 +322,9 @@ class SeaTorqueController(Node):
         target = self._current_setpoint()
         if missed:
             self._count["missed_states"] += missed
+            self._longest_missed_run = max(self._longest_missed_run, missed)
+            if missed >= STALL_TICKS:
+                self._count["stalls"] += 1
             for _ in range(missed):
                 controller.step(state, self._slew.update(target, self._dt), adapt=False)  # a repeated measurement: no adaptation
         tau_ld = self._slew.update(target, self._dt)
@@ -371,10 +380,11 @@ class SeaTorqueController(Node):
         message = "; ".join(errors + warnings) or f"{self._name} running"
         st = status("sea_torque_controller", level, message, controller=self._name, graph_announcements=self._announcer.announcements, setpoint=self._setpoint,
                     setpoint_stale=self._setpoint_stale, last_rejected_change=self._last_reason["parameter"],
-                    last_command=self._controller.last_command, state_age_s=age,
+                    last_command=self._controller.last_command, state_age_s=age, longest_missed_run=self._longest_missed_run,
                     state_publishers=" ".join(self._state_guard.publishers), setpoint_publishers=" ".join(self._setpoint_guard.publishers), **c,
                     **{k: v for name, h in self._hops.items() for k, v in prefixed(f"{name}_us", h.summary_us()).items()})
         publish_statuses(self, self._diag_pub, st)
+        self._longest_missed_run = 0
 
 
 def main(args: list[str] | None = None) -> None:

@@ -9,6 +9,8 @@ or the impedance node would) and reads the spring torque back from
 from __future__ import annotations
 
 import math
+import os
+import signal
 import statistics
 import threading
 import time
@@ -356,28 +358,69 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> No
     wait_tracking(internals, 5.0, 0.5)
 
 
+#: Configs whose controller may reach the clamp after a loop stall during the ramp (offline fine scan,
+#: ``bench/setpoint_stall.py --scan``: the cascaded PI from a 3-tick stall at 3 ticks of delay, a
+#: 6-tick one at 2; the MRAC and the DOB stay below 46 N for stalls up to 20 ticks at any delay 1-3).
+STALL_SENSITIVE = {"sea_linear_pi.yaml"}
+
+
+def _stalls(diag: dict[str, str]) -> int:
+    """Stalls the controller saw: runs of >= STALL_TICKS missed states, and gaps beyond state_timeout."""
+    return int(diag["stalls"]) + int(diag["state_gaps"])
+
+
 @pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
 def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe, config) -> None:
     """0 -> +setpoint_limit -> -setpoint_limit, published as steps: the controller ramps tau_L,d at
     setpoint_rate_limit, so the driver clamps no command and nothing faults. Without the rate
     limit the +40 N step alone gave ~375 N of PI command (19 ticks at the 60 N clamp, offline);
-    the MRAC also needs its normalised adaptation (without it the estimates burst, command ~460 N)."""
+    the MRAC also needs its normalised adaptation (without it the estimates burst, command ~460 N).
+
+    The claim is for a loop that runs on time. A clamp in a run during which the controller saw a
+    stall is, for a config in ``STALL_SENSITIVE`` only, reported and the steps repeated from 0 N, up
+    to three times; a clamp without a stall, or with any other config, fails at once."""
     make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
     internals = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 0.0)
     limit = float(probe.get_params(NODE, ["setpoint_limit"])["setpoint_limit"])
+    attempts: list[tuple[int, int]] = []  # (commands clamped, stalls) per run of the steps
     try:
-        wait_tracking(internals, 0.0, 0.3)
-        before = probe.diag("sea_driver: commands", after=time.monotonic())
-        for target in (limit, -limit):
-            source.value = target
-            wait_tracking(internals, target, 0.05 * limit)
-        after = probe.diag("sea_driver: commands", after=time.monotonic())
+        for _ in range(3):
+            source.value = 0.0
+            wait_tracking(internals, 0.0, 0.3)
+            before = probe.diag("sea_driver: commands", after=time.monotonic())
+            stalls_before = _stalls(probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic()))
+            for target in (limit, -limit):
+                source.value = target
+                wait_tracking(internals, target, 0.05 * limit)
+            after = probe.diag("sea_driver: commands", after=time.monotonic())
+            diag = probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic())
+            attempts.append((int(after["clamped"]) - int(before["clamped"]), _stalls(diag) - stalls_before))
+            clamped, stalls = attempts[-1]
+            if not clamped or not stalls or config not in STALL_SENSITIVE:
+                break
         safety = probe.diag("sea_driver: safety", after=time.monotonic())
-        diag = probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic())
     finally:
         source.close()
         internals.close()
-    assert int(after["clamped"]) == int(before["clamped"]), f"driver clamped {int(after['clamped']) - int(before['clamped'])} commands"
+    clamped, stalls = attempts[-1]
+    assert clamped == 0, f"driver clamped {clamped} commands with {stalls} stalls in the steps (clamped, stalls per run: {attempts})"
     assert safety["level"] == 0 and safety["fault"] == "", safety
     assert int(diag["rate_limited_samples"]) > 100, diag  # the ramps took > 0.1 s at 500 N/s
+
+
+def test_a_stall_of_the_controller_is_counted(make_suite, probe) -> None:
+    """SIGSTOP of the controller for ~10 ms: the states it missed come as one run, counted as a
+    stall (>= STALL_TICKS missed ticks) with its length in ``longest_missed_run``, or, if the host
+    overslept past ``state_timeout``, as a state gap. Both are what the clamp test reads."""
+    suite = make_suite("sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
+                       overrides={"driver": {"load.type": "fixed"}, "controller": {"controller": "pi", **PROBE_SOURCE}})
+    before = controller_diag(probe, lambda d: int(d["states"]) > 500, "the controller answering states")
+    pid = suite.processes["controller"].popen.pid
+    os.kill(pid, signal.SIGSTOP)
+    time.sleep(0.01)
+    os.kill(pid, signal.SIGCONT)
+    after = controller_diag(probe, lambda d: int(d["stalls"]) + int(d["state_gaps"]) > int(before["stalls"]) + int(before["state_gaps"]),
+                            "the stall to be counted")
+    if int(after["state_gaps"]) == int(before["state_gaps"]):
+        assert int(after["missed_states"]) - int(before["missed_states"]) >= 3, (before, after)
