@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import uuid
 from collections.abc import Iterator
 from typing import Any
 
+import can
 import pytest
 from twin_rig import Rig, RigFactory, build_rig
 
@@ -23,3 +25,16 @@ def make_rig() -> Iterator[RigFactory]:
     for rig in rigs:
         rig.backend.close()
         rig.twin.stop()
+
+
+@pytest.fixture
+def bus_pair() -> Iterator[tuple[can.BusABC, can.BusABC]]:
+    """Two ends of a python-can ``virtual`` bus of this test alone: (host, device)."""
+    channel = f"test_{uuid.uuid4().hex}"
+    host = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    device = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    try:
+        yield host, device
+    finally:
+        host.shutdown()
+        device.shutdown()

@@ -24,7 +24,7 @@ from sea_control.hardware.mit_protocol import FIELD_BITS, MitCommand, decode_com
 from sea_control.hardware.sim_backend import SimBackend
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 
-from twin_rig import PARAMS, RigFactory, run
+from twin_rig import PARAMS, RigFactory, run, wait_until
 
 ROTARY_ENCODER = Cia406Config(
     node_id=2, counts_per_revolution=131072.0, offset_counts=65536, measuring_range=131072, velocity_lsb=1e-3
@@ -354,7 +354,8 @@ def test_lifecycle_calls_from_another_thread_while_the_loop_ticks(make_rig: RigF
     try:
         for step in (backend.enable, backend.health, backend.disable, backend.enable, backend.emergency_stop,
                      backend.enable, backend.disable):
-            time.sleep(0.03)
+            since = ticks  # each call lands between loop ticks, at least 10 apart (not a fixed sleep)
+            wait_until(lambda since=since: ticks >= since + 10 or bool(errors), 5.0, "10 loop ticks")
             step()
     finally:
         stop.set()

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import math
-import uuid
-from collections.abc import Iterator
 
 import can
 import pytest
@@ -299,19 +297,7 @@ def test_property_linear_round_trip_within_half_a_count(
     assert sample.velocity is not None and abs(sample.velocity - velocity) <= 0.05 * (1 + 1e-9)
 
 
-# --- python-can virtual bus ---------------------------------------------------
-
-
-@pytest.fixture
-def bus_pair() -> Iterator[tuple[can.BusABC, can.BusABC]]:
-    channel = f"test_cia406_{uuid.uuid4().hex}"
-    master = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    encoder = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    try:
-        yield master, encoder
-    finally:
-        master.shutdown()
-        encoder.shutdown()
+# --- python-can virtual bus (bus_pair: conftest.py) ------------------------------
 
 
 def test_round_trip_through_a_virtual_bus(bus_pair: tuple[can.BusABC, can.BusABC]) -> None:

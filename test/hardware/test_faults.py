@@ -13,7 +13,7 @@ import time
 
 import can
 import pytest
-from twin_rig import Rig, RigFactory, run
+from twin_rig import Rig, RigFactory, run, wait_until
 
 from sea_control.hardware.backend import Lifecycle
 from sea_control.hardware.can_backend import CanBackend
@@ -272,13 +272,12 @@ def test_bus_off_with_the_fault_policy(make_rig: RigFactory) -> None:
     assert "bus-off" in str(health["last_fault"])
     # Off the bus, the stop frames cannot reach the drive: its own CAN timeout zeroes the torque.
     assert rig.twin.bus_off and rig.twin.motor_mode
-    time.sleep(0.04)
+    wait_until(lambda: rig.twin.counts["can_timeouts"] >= 1, 5.0, "the drive's CAN timeout")
     assert rig.twin.motor_torque == 0.0 and rig.twin.counts["can_timeouts"] == 1
     # The way back: close, wait for the bus (the twin restarts after 100 ms, like SocketCAN's
     # restart-ms), open (which sends exit motor mode), enable.
     backend.close()
-    while rig.twin.bus_off:
-        time.sleep(0.01)
+    wait_until(lambda: not rig.twin.bus_off, 5.0, "the twin's bus-off restart")
     backend.open()
     assert_left_safe(rig)
     backend.enable()
@@ -319,6 +318,5 @@ def test_bus_off_restart_gives_up_after_max_restarts(make_rig: RigFactory) -> No
     health = backend.health()
     assert health["recovery_attempts"] == 2 and health["lifecycle"] == "faulted"
     assert backend.lifecycle is Lifecycle.FAULTED
-    while rig.twin.bus_off:
-        time.sleep(0.01)
+    wait_until(lambda: not rig.twin.bus_off, 5.0, "the twin's bus-off restart")
     recover(rig)

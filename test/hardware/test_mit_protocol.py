@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import uuid
-from collections.abc import Iterator
 
 import can
 import pytest
@@ -362,19 +360,7 @@ def test_property_reply_round_trip_clamps_then_quantises(position: float, veloci
         assert_within_one_step(min(max(sent, lo), hi), getattr(back, name), AK80_9.step(name))
 
 
-# --- python-can virtual bus -------------------------------------------------
-
-
-@pytest.fixture
-def bus_pair() -> Iterator[tuple[can.BusABC, can.BusABC]]:
-    channel = f"test_mit_{uuid.uuid4().hex}"
-    host = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    motor = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    try:
-        yield host, motor
-    finally:
-        host.shutdown()
-        motor.shutdown()
+# --- python-can virtual bus (bus_pair: conftest.py) ------------------------------
 
 
 def test_round_trip_through_a_virtual_bus(bus_pair: tuple[can.BusABC, can.BusABC]) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 
-__all__ = ["PARAMS", "Rig", "RigFactory", "build_rig", "run"]
+__all__ = ["PARAMS", "Rig", "RigFactory", "build_rig", "run", "wait_until"]
 
 PARAMS = PlantParams(inertia=0.05, damping=0.5, stiffness=400.0, torque_limit=18.0)
 """A small rotary SEA whose torque limit equals the AK80-9's MIT range."""
@@ -65,3 +66,16 @@ def build_rig(
 def run(backend: Backend, taus: list[float]) -> list[SeaState]:
     """Exchange each torque in turn; return the samples."""
     return [backend.exchange(tau) for tau in taus]
+
+
+def wait_until(condition: Callable[[], bool], timeout: float, what: str) -> None:
+    """Poll ``condition`` every 5 ms until it holds; fail naming ``what`` after ``timeout`` seconds.
+
+    For a twin thread's reaction (its CAN timeout, a bus-off restart): on a loaded machine it can
+    come late, so a test waits for it with a bound instead of sleeping a fixed time.
+    """
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"{what} did not happen within {timeout:g} s")
+        time.sleep(0.005)
