@@ -83,15 +83,19 @@ def _suite(context, *_):
         actions.append(Node(package="sea_control", executable="sea_recorder", name="sea_recorder",
                             parameters=[{"output": path, "namespace": namespace}], ros_arguments=ros_args, output="screen"))
     if "driver" in here:
-        if flag(arg["autostart"], "autostart"):
-            # With the controller here, activate once the driver has vetted its publisher (as
-            # run_suite.sh does), so the loop is closed from the first tick.
-            activate = [Node(package="sea_control", executable="sea_lifecycle", output="screen",
-                             arguments=["--node", f"{namespace.rstrip('/')}/sea_driver", "--await-commander", "20", "activate"])
-                        ] if "controller" in here else [transition(Transition.TRANSITION_ACTIVATE)]
-            actions.append(RegisterEventHandler(OnStateTransition(target_lifecycle_node=driver, start_state="configuring",
-                                                                  goal_state="inactive", entities=activate)))
-        actions += [driver, transition(Transition.TRANSITION_CONFIGURE)]
+        autostart = flag(arg["autostart"], "autostart")
+        if autostart and "controller" in here:
+            # As run_suite.sh: configure once the driver has vetted the controller's publisher, then
+            # activate at once, so the loop is closed from the first tick.
+            actions += [driver, Node(package="sea_control", executable="sea_lifecycle", output="screen",
+                                     arguments=["--node", f"{namespace.rstrip('/')}/sea_driver", "--await-commander", "20",
+                                                "configure", "activate"])]
+        else:
+            if autostart:
+                actions.append(RegisterEventHandler(OnStateTransition(
+                    target_lifecycle_node=driver, start_state="configuring", goal_state="inactive",
+                    entities=[transition(Transition.TRANSITION_ACTIVATE)])))
+            actions += [driver, transition(Transition.TRANSITION_CONFIGURE)]
     for role, executable in (("controller", "sea_torque_controller"), ("impedance", "sea_impedance")):
         if role in here:
             actions.append(Node(package="sea_control", executable=executable, name=executable, namespace=namespace,

@@ -190,8 +190,8 @@ if [[ -n "${local_role[driver]:-}" ]]; then
     if [[ "${SEA_AUTOSTART:-0}" == 1 ]]; then steps+=(activate); fi
     await=()  # the recorder subscribes to the driver's transitions at start; let it see them all
     if [[ "$record" == 1 ]]; then await=(--await-subscriber 20); fi
-    # Autostart closes the loop from the first tick: activate once the driver has vetted the
-    # local controller's publisher (going on after 20 s with a warning).
+    # Autostart closes the loop from the first tick: configure once the driver has vetted the
+    # local controller's publisher (going on after 20 s with a warning), then activate at once.
     if [[ "${SEA_AUTOSTART:-0}" == 1 && -n "${local_role[controller]:-}" ]]; then await+=(--await-commander 20); fi
     "${launcher[@]}" sea_lifecycle --node "$ns/sea_driver" --timeout 60 "${await[@]}" "${steps[@]}" &
     pids[sea_lifecycle]=$!

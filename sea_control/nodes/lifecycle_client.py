@@ -214,8 +214,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="before the first transition, wait up to SECONDS for a subscriber of the node's "
                              "transition_event (a recorder), so the recording shows every transition")
     parser.add_argument("--await-commander", type=float, default=0.0, metavar="SECONDS",
-                        help="before 'activate', wait up to SECONDS until the driver has vetted its command_source "
-                             "(the controller) as a publisher of its commands, so the loop is closed from the first tick")
+                        help="with 'activate' among the steps, wait up to SECONDS before the first of them until the "
+                             "driver has vetted its command_source (the controller) as a publisher of its commands, "
+                             "so that activate follows configure at once and the loop is closed from the first tick")
     parser.add_argument("steps", nargs="+", help="transitions to request in order (labels, as ros2 lifecycle set), or 'get'")
     opts = parser.parse_args(argv)
     rclpy.init(args=["sea_lifecycle", *ros_args])
@@ -226,13 +227,13 @@ def main(argv: list[str] | None = None) -> int:
         if opts.await_subscriber > 0 and not client.await_subscriber(opts.await_subscriber):
             print(f"sea_lifecycle: no subscriber of {opts.node}/transition_event after {opts.await_subscriber:g} s; "
                   "going on (the recording may miss these transitions)", file=sys.stderr)
+        if "activate" in opts.steps and opts.await_commander > 0 and not client.await_commander(opts.await_commander):
+            print(f"sea_lifecycle: {opts.node} saw no publisher of its command_source after {opts.await_commander:g} s; "
+                  "activating anyway (zero torque until commands arrive)", file=sys.stderr)
         for step in opts.steps:
             if step == "get":
                 print(client.get(opts.timeout))
                 continue
-            if step == "activate" and opts.await_commander > 0 and not client.await_commander(opts.await_commander):
-                print(f"sea_lifecycle: {opts.node} saw no publisher of its command_source after {opts.await_commander:g} s; "
-                      "activating anyway (zero torque until commands arrive)", file=sys.stderr)
             ok = client.change(step, opts.timeout)
             print(f"{opts.node}: {step} {'ok' if ok else 'REFUSED'}")
             if not ok:

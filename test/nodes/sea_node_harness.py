@@ -267,11 +267,21 @@ class Suite:
             for role in roles:
                 self.wait_ready(role)
             if activate and "driver" in self.processes:
+                if "controller" in self.processes:
+                    self.wait_vetted()
                 assert probe.lifecycle("configure"), self.processes["driver"].output()
                 assert probe.lifecycle("activate"), self.processes["driver"].output()
         except BaseException:
             self.stop()
             raise
+
+    def wait_vetted(self) -> None:
+        """Until the driver's own graph check has vetted the controller, before configure (as
+        ``run_suite.sh``'s autostart waits): then activate follows configure at once, with commands
+        from the first tick and the load where configure left it (docs/controller_safety.md)."""
+        source = f"{contract.NAMESPACE}/{contract.TORQUE_CONTROLLER_NODE}"
+        wait_for(lambda: source in self.probe.diag("sea_driver: commands", after=time.monotonic())["commanders"].split(", "),
+                 READY_TIMEOUT, "the driver to vet the controller's publisher", period=0.1)
 
     def start(self, role: str) -> NodeProcess:
         proc = NodeProcess(role, self.files, self.env, self.tmp)
