@@ -10,7 +10,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 export FASTRTPS_DEFAULT_PROFILES_FILE ?= $(CURDIR)/config/fastdds_localhost.xml
 
-.PHONY: setup demo reproduce test bench clean
+.PHONY: setup demo reproduce lint test bench clean
 
 $(VENV)/.installed: requirements.txt requirements-test.txt setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -27,10 +27,17 @@ demo: setup
 reproduce: setup
 	$(VENV)/bin/sea reproduce --out out/reproduce
 
-# The whole suite (every shipped config drives the CAN twin, backend: sim), then the driver,
+# ruff (ruff.toml) over everything; mypy strict on the ROS-free core and hardware layers, and
+# with the defaults on the whole package (setup.cfg [mypy]).
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/mypy --strict sea_control/core sea_control/hardware
+	$(VENV)/bin/mypy sea_control sea_msgs_py
+
+# Lint, then the whole suite (every shipped config drives the CAN twin, backend: sim), then the driver,
 # whole-suite and closed-loop node tests again with every driver on the bus-less plant backend.
 PLANT_PASS := test/nodes/test_driver.py test/nodes/test_suite.py test/nodes/test_torque_controller.py test/nodes/test_impedance.py
-test: setup
+test: lint
 	$(PY) -m pytest -q test
 	SEA_TEST_BACKEND=plant $(PY) -m pytest -q $(PLANT_PASS)
 

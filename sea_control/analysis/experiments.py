@@ -8,7 +8,7 @@ paper's claims, so both judge the same numbers.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
@@ -47,7 +47,13 @@ def _run_all(path: Path, progress: Progress | None, mrac: dict[str, Any] | None 
     return out
 
 
-def model_error_windows(r: SimResult, window: float = 2.0) -> np.ndarray:
+class Signals(Protocol):
+    """Named, equally sampled signals: a :class:`SimResult` or a recorded run."""
+
+    def __getitem__(self, key: str) -> np.ndarray: ...
+
+
+def model_error_windows(r: Signals, window: float = 2.0) -> np.ndarray:
     """2-s windowed L2 norm of x_A[k] − x_A,m[k], same sample (Figs. 7 and 8)."""
     return windowed_l2(r["t"], model_following_error(r["theta_a"], r["ctrl.theta_am"]), window)[1]
 

@@ -149,8 +149,9 @@ class ImpedanceController:
             self.degraded_intervals += 1
             self._degraded_until = t + c.degraded_hold
         a = 1.0 - math.exp(-elapsed / BUMPLESS_TIME_CONSTANT)  # bumpless gain changes: first-order approach
-        k_d, b_d, k_star, b_star = self.gains = tuple(
+        k_d, b_d, k_star, b_star = (
             target if abs(target - g) <= 1e-9 * max(abs(target), 1.0) else g + a * (target - g) for g, target in zip(self.gains, self._targets()))
+        self.gains = (k_d, b_d, k_star, b_star)
         th_ld, om_ld = self._reference.value(t), self._reference.rate(t)
         # Eq. (23): τ'_L = τL − τ_ref, with τ_ref the torque the reference path asks for
         # (ideal tracking, using the impedance rendered at the previous sample).

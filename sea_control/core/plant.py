@@ -19,7 +19,7 @@ from scipy.linalg import expm
 from .config import require, require_finite
 from .params import check_ranges, param
 from .friction import friction_basis
-from .loads import FixedLoad, HumanLoad, Load, ServoLoad
+from .loads import FixedLoad, HumanLoad, Load, MotionLoad, ServoLoad
 from .types import SeaState
 
 __all__ = ["PlantParams", "SeaPlant"]
@@ -121,8 +121,8 @@ class SeaPlant:
         self._one_step = not (params.mu_pos or params.mu_neg) and isinstance(self.load, FixedLoad)
         if self._one_step:
             self._ad, self._bd = self._discretise(dt)
-        self._motion = None if self._coupled else self.load.motion()
-        self._force = self.load.force() if self._coupled else None  # type: ignore[union-attr]
+        self._motion = self.load.motion() if isinstance(self.load, (FixedLoad, MotionLoad)) else None
+        self._force = self.load.force() if isinstance(self.load, (HumanLoad, ServoLoad)) else None
         self._table: tuple[float, float, list[float], list[float]] | None = None
         self.reset()
 

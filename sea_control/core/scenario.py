@@ -62,7 +62,7 @@ class Scenario:
     setpoint_rate_limit: float = 0.0  # |dτL,d/dt| bound applied before the torque controller, as the node does (0: off)
 
 
-def _deep_merge(base: dict, over: Mapping) -> dict:
+def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     """Merge ``over`` into a copy of ``base``; a sub-mapping with a different ``type`` replaces."""
     out = copy.deepcopy(base)
     for k, v in over.items():

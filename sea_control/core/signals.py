@@ -39,10 +39,10 @@ class Constant:
         return 0.0
 
     def values(self, t: np.ndarray) -> np.ndarray:
-        return np.full(np.shape(t), self.level)
+        return np.asarray(np.full(np.shape(t), self.level), dtype=float)
 
     def rates(self, t: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(t))
+        return np.asarray(np.zeros(np.shape(t)), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -65,11 +65,11 @@ class Sine:
         return self.amplitude * w * math.cos(w * t + self.phase)
 
     def values(self, t: np.ndarray) -> np.ndarray:
-        return self.offset + self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase)
+        return np.asarray(self.offset + self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase), dtype=float)
 
     def rates(self, t: np.ndarray) -> np.ndarray:
         w = 2 * np.pi * self.frequency
-        return self.amplitude * w * np.cos(w * t + self.phase)
+        return np.asarray(self.amplitude * w * np.cos(w * t + self.phase), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -95,10 +95,10 @@ class Square:
 
     def values(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
-        return self.offset + np.where(np.mod(t * self.frequency, 1.0) < 0.5, self.amplitude, -self.amplitude)
+        return np.asarray(self.offset + np.where(np.mod(t * self.frequency, 1.0) < 0.5, self.amplitude, -self.amplitude), dtype=float)
 
     def rates(self, t: np.ndarray) -> np.ndarray:
-        return np.zeros(np.shape(t))
+        return np.asarray(np.zeros(np.shape(t)), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -121,11 +121,11 @@ class OffsetCosine:
         return -self.amplitude * w * math.sin(w * t)
 
     def values(self, t: np.ndarray) -> np.ndarray:
-        return self.offset + self.amplitude * np.cos(2 * np.pi * self.frequency * t)
+        return np.asarray(self.offset + self.amplitude * np.cos(2 * np.pi * self.frequency * t), dtype=float)
 
     def rates(self, t: np.ndarray) -> np.ndarray:
         w = 2 * np.pi * self.frequency
-        return -self.amplitude * w * np.sin(w * t)
+        return np.asarray(-self.amplitude * w * np.sin(w * t), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -166,13 +166,13 @@ class Multisine:
     def values(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         arg = 2 * np.pi * np.multiply.outer(t, self._freqs) + self._phases
-        return self._gain * np.cos(arg).sum(axis=-1)
+        return np.asarray(self._gain * np.cos(arg).sum(axis=-1), dtype=float)
 
     def rates(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         w = 2 * np.pi * self._freqs
         arg = 2 * np.pi * np.multiply.outer(t, self._freqs) + self._phases
-        return -self._gain * (w * np.sin(arg)).sum(axis=-1)
+        return np.asarray(-self._gain * (w * np.sin(arg)).sum(axis=-1), dtype=float)
 
 
 _SIGNALS: dict[str, type] = {
@@ -188,4 +188,5 @@ def make_signal(spec: Mapping[str, Any] | float | int) -> Signal:
     """Build a signal from ``{"type": "sine", "amplitude": ..., ...}`` or a plain number."""
     if isinstance(spec, (int, float)):
         return Constant(float(spec))
-    return build(_SIGNALS, spec, "signal")
+    signal: Signal = build(_SIGNALS, spec, "signal")
+    return signal

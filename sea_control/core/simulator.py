@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
@@ -50,7 +50,7 @@ class SimResult:
     scenario: Scenario
     signals: dict[str, np.ndarray]
     wall_time: float = 0.0
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, key: str) -> np.ndarray:
         return self.signals[key]
@@ -80,7 +80,7 @@ def simulate(sc: Scenario, progress: Callable[[float], None] | None = None,
     if plant is None:
         plant = build_plant(sc)
     plant.tabulate_load(sc.duration + 2 * sc.dt)
-    ctrl: TorqueController = make_controller(sc.controller_name, sc.controller_params, sc.dt)
+    ctrl: TorqueController[Any] = make_controller(sc.controller_name, sc.controller_params, sc.dt)
     imp = ImpedanceController(sc.impedance, sc.dt) if sc.impedance is not None else None
     n = int(round(sc.duration / sc.dt))
     times = np.arange(n) * sc.dt + plant.t
@@ -89,9 +89,9 @@ def simulate(sc: Scenario, progress: Callable[[float], None] | None = None,
     ctrl_keys = list(ctrl.telemetry())
     imp_keys = list(imp.telemetry()) if imp else []
     cols = ["t", "theta_a", "omega_a", "theta_l", "omega_l", "tau_a", "tau_l", "tau_ld", "command"]
-    rows: list[tuple] = []
-    ctrl_rows: list[tuple] = []
-    imp_rows: list[tuple] = []
+    rows: list[tuple[float, ...]] = []
+    ctrl_rows: list[tuple[float, ...]] = []
+    imp_rows: list[tuple[float, ...]] = []
     # Commands in flight, oldest first: the plant applies pending[0] (zero before the first
     # arrives); a backend's exchange applies what it is given over the period after it.
     pending = deque([0.0] * (sc.command_delay - (backend is not None)))

@@ -355,7 +355,7 @@ def encode_reply(reply: MitReply, limits: MitLimits) -> EncodedFrame:
     (p, v, t), clamped = _quantise(_REPLY_FIELDS, values, limits)
     data = bytes((reply.motor_id, p >> 8, p & 0xFF, v >> 4, ((v & 0xF) << 4) | (t >> 8), t & 0xFF))
     if extras[0] is not None and extras[1] is not None:
-        data += bytes(extras)
+        data += bytes((extras[0], extras[1]))
     return EncodedFrame(data, clamped)
 
 

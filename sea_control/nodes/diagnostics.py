@@ -21,9 +21,9 @@ def prefixed(prefix: str, values: dict[str, float]) -> dict[str, float]:
     return {f"{prefix}_{k}": v for k, v in values.items()}
 
 
-def status(name: str, level: bytes, message: str, hardware_id: str = "", **values: Any) -> DiagnosticStatus:
+def status(name: str, level: bytes, message: str, **values: Any) -> DiagnosticStatus:
     """One DiagnosticStatus with its key/values."""
-    return DiagnosticStatus(name=name, level=level, message=message, hardware_id=hardware_id, values=key_values(**values))
+    return DiagnosticStatus(name=name, level=level, message=message, values=key_values(**values))
 
 
 def publish_statuses(node: Node, publisher: Publisher, *statuses: DiagnosticStatus) -> None:

@@ -77,6 +77,7 @@ import sea_msgs_py as contract
 from sea_control.core.errors import ConfigError
 from sea_control.core.loads import layered_load_spec, make_load
 from sea_control.core.plant import PlantParams, SeaPlant
+from sea_control.core.types import SeaState
 from sea_control.hardware.backend import Backend, Health, Lifecycle
 from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig
@@ -247,7 +248,7 @@ class SeaDriver(LifecycleNode):
         self._last_invalid = ""
         self._watchdog_tripped = False
         self._stats = DriverStats()
-        self._last_state = None
+        self._last_state: SeaState | None = None
         self._rt_note = "not requested"
         self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
         self._state_pub = self._announcer.watch(self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS))

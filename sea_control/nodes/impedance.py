@@ -190,7 +190,8 @@ class SeaImpedance(Node):
         """ERROR for untrusted or missing states and a second torque_setpoint source; WARN for the rest."""
         c = self._count
         cfg = self._law.config
-        errors, warnings = [], []
+        errors: list[str] = []
+        warnings: list[str] = []
         age = time.monotonic() - self._last_state_arrival if self._last_state_arrival is not None else math.inf
         if age > STATES_STALE_AFTER:
             since = f"for {age:.1f} s" if math.isfinite(age) else "yet"

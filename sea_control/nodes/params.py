@@ -91,7 +91,7 @@ def nested_by_prefix(node: Node, prefix: str) -> dict[str, Any] | None:
         d = out
         for part in parts[:-1]:
             d = d.setdefault(part, {})
-        d[parts[-1]] = p.value
+        d[parts[-1]] = p.value  # type: ignore[union-attr]  # rclpy 7.1.6 annotates Parameters as their values
     return out
 
 

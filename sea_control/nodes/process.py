@@ -135,7 +135,7 @@ def build_node(factory: Callable[[], N], name: str, args: list[str] | None = Non
         node = factory()
         check_overrides(node)
         return node
-    except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException, *errors) as err:
+    except (ConfigError, InvalidParameterValueException, InvalidParameterTypeException) + errors as err:
         print(f"{name}: invalid configuration: {err}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         raise SystemExit(2) from None

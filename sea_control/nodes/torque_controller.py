@@ -354,7 +354,8 @@ class SeaTorqueController(Node):
     def _publish_diagnostics(self) -> None:
         """ERROR for untrusted or missing states and a conflicting setpoint source; WARN for the rest."""
         c = self._count
-        errors, warnings = [], []
+        errors: list[str] = []
+        warnings: list[str] = []
         now = time.monotonic()
         age = now - self._last_state_arrival if self._last_state_arrival is not None else math.inf
         if age > STATES_STALE_AFTER:

@@ -137,7 +137,8 @@ class RecordingWriter:
     def _open(self, index: int) -> None:
         path = split_path(self._base, index)
         stream = _DirectFile(path)
-        writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression,
+        # mcap's hint names file types only; it uses write() and tell(), which _DirectFile has.
+        writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression,  # type: ignore[arg-type]
                         index_types=IndexType.ALL, use_chunking=True)
         self._file = _File(path, stream, writer)
         self.paths.append(path)

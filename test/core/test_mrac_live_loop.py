@@ -45,7 +45,7 @@ def test_no_adaptation_while_the_command_decays_from_the_torque_applied_in_a_gap
     for k in range(250):
         c.step(_state(0.003 + 1e-5 * k, 0.03), 5.0)  # errors the law would adapt on
     assert c.phi == phi
-    for k in range(10):
+    for _ in range(10):
         c.step(_state(0.0036, 0.05), 5.0)
     assert c.phi != phi  # and adaptation resumes
 

@@ -7,6 +7,7 @@ import signal
 from pathlib import Path
 
 import pytest
+from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
@@ -85,7 +86,7 @@ def test_sigkill_leaves_completed_chunks_readable(procs, tmp_path, publisher_scr
     wait_for(lambda: _alive(rec) and out.exists() and out.stat().st_size > 100_000, 40.0, "several chunks on disk")
     rec.stop(signal.SIGKILL)
     pub.stop(signal.SIGTERM)
-    with pytest.raises(Exception):  # no summary: a seeking reader refuses the file
+    with pytest.raises(McapError):  # no summary: a seeking reader refuses the file
         with open(out, "rb") as f:
             list(make_reader(f).iter_messages())
     recording = Recording.open(out)
@@ -215,7 +216,7 @@ def test_replaying_joint_states_into_the_impedance_node_reproduces_its_outputs(p
     start_ns = 1_700_000_000_000_000_000
     path = tmp_path / "sim.mcap"
     write_sim_recording(result, path, start_ns=start_ns)
-    for attempt in range(3):
+    for _ in range(3):
         outputs = _replay_into_impedance(procs, probe, path, start_ns + int(round(result["t"][-1] * 1e9)))
         stamps = sorted(outputs)
         index = np.array([int(round((s - start_ns) / 1e6)) for s in stamps])

@@ -26,11 +26,11 @@ __all__ = [
     "make_controller",
 ]
 
-CONTROLLERS: dict[str, type[TorqueController]] = {"mrac": Mrac, "dob": Dob, "pi": CascadedPi}
+CONTROLLERS: dict[str, type[TorqueController[Any]]] = {"mrac": Mrac, "dob": Dob, "pi": CascadedPi}
 CONTROLLER_CONFIGS: dict[str, type] = {name: cls.config_type for name, cls in CONTROLLERS.items()}
 
 
-def make_controller(name: str, params: Mapping[str, Any] | None = None, dt: float = 1e-3) -> TorqueController:
+def make_controller(name: str, params: Mapping[str, Any] | None = None, dt: float = 1e-3) -> TorqueController[Any]:
     """Build the controller called ``name`` ('mrac', 'dob' or 'pi') from a parameter mapping."""
     if name not in CONTROLLERS:
         raise ConfigError("controller", f"unknown controller {name!r} (choose from {', '.join(CONTROLLERS)})")

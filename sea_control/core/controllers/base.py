@@ -85,7 +85,7 @@ class TorqueController(ABC, Generic[C]):
         if the new config is invalid. Keys not given keep their current values.
         """
         merged = {**dataclasses.asdict(self.config), **dict(params)}  # type: ignore[call-overload]
-        new = from_mapping(self.config_type, merged)
+        new: C = from_mapping(self.config_type, merged)
         self._configure(new)
         self.config = new
         self._bump_pending = True

@@ -47,6 +47,9 @@ class Dob(TorqueController[DobConfig]):
 
     name = "dob"
     config_type = DobConfig
+    model: ReferenceModel  # these three are set by _configure/_reset and kept across reconfigurations
+    _theta_last: float
+    _u_last: float
 
     def _configure(self, config: DobConfig) -> None:
         self.config = config

@@ -154,7 +154,7 @@ class MracConfig:
         p = solve_continuous_lyapunov(am.T, -q)
         if not np.all(np.isfinite(p)) or not np.all(np.linalg.eigvalsh(0.5 * (p + p.T)) > 0):
             raise ConfigError("q_position", "Q must be positive definite so that P is")
-        return p
+        return np.asarray(p, dtype=float)
 
 
 def torque_code_s_rms(config: MracConfig, dt: float) -> float:
@@ -194,6 +194,7 @@ class Mrac(TorqueController[MracConfig]):
 
     name = "mrac"
     config_type = MracConfig
+    model: ReferenceModel  # set by _configure (kept across reconfigurations)
 
     def _configure(self, config: MracConfig) -> None:
         old = getattr(self, "config", None)
@@ -235,7 +236,7 @@ class Mrac(TorqueController[MracConfig]):
             config.mu_max,
         )
         if not hasattr(self, "_history") or self._history.maxlen != config.command_delay + 2:
-            self._history: deque = deque(maxlen=config.command_delay + 2)  # (w[j], Xm[j]), newest last
+            self._history: deque[tuple[tuple[float, ...], float, float]] = deque(maxlen=config.command_delay + 2)  # (w[j], Xm[j]), newest last
         if old is not None and hasattr(self, "model"):
             pos, vel = self.model.position, self.model.velocity
             self.model = ReferenceModel(config.omega_n, config.zeta, self.dt)
@@ -336,7 +337,7 @@ class Mrac(TorqueController[MracConfig]):
         """Eq. (17) delay-aligned, with dead zone and σ/e-modification (module docstring)."""
         hist = self._history
         hist.append((w, self.model.position, self.model.velocity))
-        if len(hist) < hist.maxlen:
+        if len(hist) < (hist.maxlen or 0):
             return  # not enough history since reset/hold: the regressor of this sample is unknown
         w_old = hist[0][0]  # w[k−d−1]: its command is the one the plant answered last
         _, pm, vm = hist[1]  # Xm[k−d]
