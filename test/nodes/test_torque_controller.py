@@ -14,7 +14,7 @@ import signal
 import statistics
 import threading
 import time
-from typing import Callable
+from typing import Any, Callable
 
 import pytest
 import rclpy
@@ -358,54 +358,64 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> No
     wait_tracking(internals, 5.0, 0.5)
 
 
-#: Configs whose controller may reach the clamp after a loop stall during the ramp (offline fine scan,
-#: ``bench/setpoint_stall.py --scan``: the cascaded PI from a 3-tick stall at 3 ticks of delay, a
-#: 6-tick one at 2; the MRAC and the DOB stay below 46 N for stalls up to 20 ticks at any delay 1-3).
-STALL_SENSITIVE = {"sea_linear_pi.yaml"}
-
-
 def _stalls(diag: dict[str, str]) -> int:
     """Stalls the controller saw: runs of >= STALL_TICKS missed states, and gaps beyond state_timeout."""
     return int(diag["stalls"]) + int(diag["state_gaps"])
 
 
-@pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
-def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe, config) -> None:
-    """0 -> +setpoint_limit -> -setpoint_limit, published as steps: the controller ramps tau_L,d at
-    setpoint_rate_limit, so the driver clamps no command and nothing faults. Without the rate
-    limit the +40 N step alone gave ~375 N of PI command (19 ticks at the 60 N clamp, offline);
-    the MRAC also needs its normalised adaptation (without it the estimates burst, command ~460 N).
-
-    The claim is for a loop that runs on time. A clamp in a run during which the controller saw a
-    stall is, for a config in ``STALL_SENSITIVE`` only, reported and the steps repeated from 0 N, up
-    to three times; a clamp without a stall, or with any other config, fails at once."""
-    make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
+def _steps_once(make_suite, probe, config: str) -> tuple[Any, str | None, int, dict[str, str]]:
+    """One fresh suite through the steps: (the suite, what went wrong or None, stalls in the steps, controller diag)."""
+    suite = make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
     internals = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 0.0)
     limit = float(probe.get_params(NODE, ["setpoint_limit"])["setpoint_limit"])
-    attempts: list[tuple[int, int]] = []  # (commands clamped, stalls) per run of the steps
+    problem = None
     try:
-        for _ in range(3):
-            source.value = 0.0
-            wait_tracking(internals, 0.0, 0.3)
-            before = probe.diag("sea_driver: commands", after=time.monotonic())
-            stalls_before = _stalls(probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic()))
+        wait_tracking(internals, 0.0, 0.3)
+        before = probe.diag("sea_driver: commands", after=time.monotonic())
+        stalls_before = _stalls(probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic()))
+        try:
             for target in (limit, -limit):
                 source.value = target
                 wait_tracking(internals, target, 0.05 * limit)
-            after = probe.diag("sea_driver: commands", after=time.monotonic())
-            diag = probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic())
-            attempts.append((int(after["clamped"]) - int(before["clamped"]), _stalls(diag) - stalls_before))
-            clamped, stalls = attempts[-1]
-            if not clamped or not stalls or config not in STALL_SENSITIVE:
-                break
+        except AssertionError as err:
+            problem = str(err)
+        after = probe.diag("sea_driver: commands", after=time.monotonic())
         safety = probe.diag("sea_driver: safety", after=time.monotonic())
+        diag = probe.diag(contract.TORQUE_CONTROLLER_NODE, after=time.monotonic())
     finally:
         source.close()
         internals.close()
-    clamped, stalls = attempts[-1]
-    assert clamped == 0, f"driver clamped {clamped} commands with {stalls} stalls in the steps (clamped, stalls per run: {attempts})"
-    assert safety["level"] == 0 and safety["fault"] == "", safety
+    clamped = int(after["clamped"]) - int(before["clamped"])
+    if clamped:
+        problem = f"driver clamped {clamped} commands" + (f"; {problem}" if problem else "")
+    if safety["level"] != 0 or safety["fault"]:
+        problem = f"driver safety {safety['message']!r}" + (f"; {problem}" if problem else "")
+    return suite, problem, _stalls(diag) - stalls_before, diag
+
+
+@pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
+def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe, config) -> None:
+    """0 -> +setpoint_limit -> -setpoint_limit, published as steps: the controller ramps tau_L,d at
+    setpoint_rate_limit, so the driver clamps no command, nothing faults and tau_L tracks each level.
+    Without the rate limit the +40 N step alone gave ~375 N of PI command (19 ticks at the 60 N
+    clamp, offline); the MRAC also needs its normalised adaptation (without it the estimates burst,
+    command ~460 N).
+
+    The claim is for a loop that runs on time. A loop stall during a ramp hands the actuator a held
+    torque (``bench/setpoint_stall.py --scan``: the cascaded PI reaches the clamp after a 3-tick
+    stall at 3 ticks of delay; on a host slowed by its neighbours, 841 Hz and 350 stalls in the
+    steps, the PI also tripped the speed limit and the MRAC settled 2 N short). So a run in which
+    the controller saw a stall and something went wrong is reported and repeated with a fresh suite,
+    up to three times; a run without a stall that goes wrong fails at once, and so does the third."""
+    runs = []
+    for attempt in range(3):
+        suite, problem, stalls, diag = _steps_once(make_suite, probe, config)
+        runs.append(f"{problem or 'ok'} ({stalls} stalls)")
+        if problem is None:
+            break
+        assert stalls and attempt < 2, f"{problem}, with {stalls} stalls in the steps (runs: {runs})"
+        suite.stop()
     assert int(diag["rate_limited_samples"]) > 100, diag  # the ramps took > 0.1 s at 500 N/s
 
 
