@@ -14,6 +14,7 @@ from typing import Any, Mapping
 
 from sea_control.core.config import from_mapping, require, require_finite
 from sea_control.core.errors import ConfigError
+from sea_control.core.params import param
 
 from .cia406 import Cia406Config, heartbeat_cob_id, tpdo_cob_id
 from .frames import MAX_STANDARD_ID
@@ -152,32 +153,46 @@ class CanBackendConfig:
     """
 
     stiffness: float
-    interface: str = "virtual"
-    channel: str = "sea_can0"
-    bitrate: int = 1_000_000
-    bus_options: str = ""
-    rate_hz: float = 1000.0
-    motor_id: int = 1
-    mit_model: str = "AK80-9"
-    mit_reply_id: int = 0
-    mit_reply_dlc: int = 6
-    transmission: float = 1.0
+    interface: str = param("virtual", "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); "
+                                      "backend 'can' only, 'sim' uses virtual")
+    channel: str = param("sea_can0", "python-can channel (backend 'can'; 'sim' uses a virtual channel "
+                                     "unique to this process)")
+    bitrate: int = param(1_000_000, "CAN bitrate [bit/s], also used for the bus budget")
+    bus_options: str = param("", "Further python-can bus arguments, comma-separated key=value "
+                                 "(socketcand: host=127.0.0.1,port=29536,tcp_tune=true; docs/hardware.md); "
+                                 "backend 'can' only")
+    rate_hz: float = param(1000.0, "Tick rate [Hz] of the bus budget (the driver passes its own rate_hz)")
+    motor_id: int = param(1, "MIT drive CAN id (1..127)")
+    mit_model: str = param("AK80-9", "MIT motor model (fixed-point ranges): AK80-9, AK80-64, "
+                                     "mini-cheetah, ...")
+    mit_reply_id: int = param(0, "Arbitration id the MIT drive replies on (CAN_MASTER)")
+    mit_reply_dlc: int = param(6, "MIT reply length, 6 or 8")
+    transmission: float = param(1.0, "Actuator units per motor radian (1 rotary direct; m/rad for a screw)")
     encoder: Cia406Config = field(default_factory=_default_encoder)
-    encoder_measures: str = "deflection"
-    reply_timeout_s: float = 0.0005
-    open_timeout_s: float = 0.1
-    max_consecutive_losses: int = 5
-    encoder_max_step: float = 0.02
-    encoder_stuck_ticks: int = 0
-    encoder_stuck_motion: float = 0.05
-    bus_off_policy: str = "fault"
-    max_restarts: int = 3
-    restart_timeout_s: float = 0.2
-    state_poll_ticks: int = 100
-    budget_warn_percent: float = 80.0
-    drive_can_timeout_s: float = 0.0
-    torque_error_feedback: bool = True
-    mit_reply_truncated: bool = True
+    encoder_measures: str = param("deflection", "What the CiA 406 encoder reads: deflection or load_position")
+    reply_timeout_s: float = param(0.0005, "How long a tick waits for the replies [s] (backend 'can'; 'sim' "
+                                           "uses twin.reply_timeout_s)")
+    open_timeout_s: float = param(0.1, "How long configure/activate/deactivate wait for a device [s]")
+    max_consecutive_losses: int = param(5, "Ticks in a row a device may miss before the backend faults")
+    encoder_max_step: float = param(0.02, "Largest plausible encoder change per tick [rad or m]")
+    encoder_stuck_ticks: int = param(0, "Stuck-encoder fault after this many identical counts (0: off)")
+    encoder_stuck_motion: float = param(0.05, "Actuator travel that must show in the encoder for the stuck "
+                                              "check")
+    bus_off_policy: str = param("fault", "Bus-off reaction: fault or restart")
+    max_restarts: int = param(3, "Bus-off restarts allowed per configure (policy restart)")
+    restart_timeout_s: float = param(0.2, "How long one bus restart waits for the devices [s]")
+    state_poll_ticks: int = param(100, "Read python-can's bus.state every this many ticks (0: never)")
+    budget_warn_percent: float = param(80.0, "Bus load [%] above which the budget is a warning")
+    drive_can_timeout_s: float = param(0.0, "CAN timeout set in the drive's firmware [s] (AK: 'CAN Timeout' "
+                                            "setting, docs/safety.md); the MIT protocol cannot read it back, "
+                                            "so this states it; the sim twin runs it. 0: not set (warned at "
+                                            "configure)")
+    torque_error_feedback: bool = param(True, "Carry each MIT command's 12-bit quantisation error into the "
+                                              "next frame, so the torque on the wire averages to the "
+                                              "command (docs/hardware.md); read at configure")
+    mit_reply_truncated: bool = param(True, "The drive's firmware truncates its replies (bgkatz/CubeMars): "
+                                            "read each at the middle of its code (+1/2 LSB), unbiased "
+                                            "(docs/hardware.md); read at configure")
 
     def __post_init__(self) -> None:
         require_finite(self.stiffness, "stiffness", positive=True)

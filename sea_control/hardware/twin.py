@@ -53,6 +53,7 @@ import can
 from can.interfaces.virtual import VirtualBus
 
 from sea_control.core.config import require, require_finite
+from sea_control.core.params import param
 from sea_control.core.plant import SeaPlant
 
 from .bus_health import CAN_ERR_BUSOFF, CAN_ERR_CRTL, CAN_ERR_RESTARTED, CRTL_ACTIVE, error_frame
@@ -76,53 +77,30 @@ _CRTL_TX_PASSIVE = 0x20
 
 @dataclass(frozen=True)
 class TwinFaults:
-    """Faults the twin injects; the default injects none.
+    """Faults the twin injects; the default injects none. Each field's description is its reference
+    (the driver declares them as ``twin.*`` parameters from it)."""
 
-    Attributes
-    ----------
-    seed
-        Seed of the generator behind every rate below (reproducible runs).
-    drop_drive, drop_encoder
-        Probability that one reply of the drive / TPDO of the encoder is not sent.
-    silent_drive, silent_encoder
-        The device still receives and acts (the drive still obeys commands)
-        but never transmits: a broken transmitter or a wrong reply id.
-    delay_drive_s, delay_encoder_s
-        Every reply of the device is sent this late [s].
-    corrupt_rate
-        Probability that a reply is replaced by a corrupted one of ``corrupt_kind``.
-    corrupt_kind
-        ``"wrong_length"`` (truncated payload) or ``"unknown_id"`` (drive: wrong
-        motor id byte; encoder: another node's TPDO COB-ID).
-    encoder_stuck
-        The encoder repeats its last TPDO whatever the position.
-    encoder_jump_counts, encoder_jump_rate
-        With probability ``encoder_jump_rate`` a TPDO is off by this many counts (a glitch).
-    error_passive_at, error_passive_for
-        At the ``error_passive_at``-th SYNC (1-based, 0: never) report error-passive,
-        and error-active again ``error_passive_for`` SYNCs later.
-    bus_off_at, bus_off_s
-        At the ``bus_off_at``-th SYNC (0: never) go bus-off: report it, ignore
-        every frame for ``bus_off_s`` seconds (no plant steps), then report the
-        controller restarted (as SocketCAN's ``restart-ms`` does) and answer again.
-    """
-
-    seed: int = 0
-    drop_drive: float = 0.0
-    drop_encoder: float = 0.0
-    silent_drive: bool = False
-    silent_encoder: bool = False
-    delay_drive_s: float = 0.0
-    delay_encoder_s: float = 0.0
-    corrupt_rate: float = 0.0
-    corrupt_kind: str = "wrong_length"
-    encoder_stuck: bool = False
-    encoder_jump_counts: int = 0
-    encoder_jump_rate: float = 0.0
-    error_passive_at: int = 0
-    error_passive_for: int = 10
-    bus_off_at: int = 0
-    bus_off_s: float = 0.05
+    seed: int = param(0, "Seed of the generator behind every fault rate (reproducible runs)", 0, 2**31 - 1)
+    drop_drive: float = param(0.0, "Probability that one reply of the drive is not sent", 0.0, 1.0)
+    drop_encoder: float = param(0.0, "Probability that one TPDO of the encoder is not sent", 0.0, 1.0)
+    silent_drive: bool = param(False, "The drive obeys commands but never transmits (broken transmitter, "
+                                      "wrong reply id)")
+    silent_encoder: bool = param(False, "The encoder never transmits its TPDO")
+    delay_drive_s: float = param(0.0, "Every reply of the drive is sent this late [s]", 0.0, 10.0)
+    delay_encoder_s: float = param(0.0, "Every TPDO of the encoder is sent this late [s]", 0.0, 10.0)
+    corrupt_rate: float = param(0.0, "Probability that a reply is replaced by a corrupted one of corrupt_kind",
+                                0.0, 1.0)
+    corrupt_kind: str = param("wrong_length", "wrong_length (truncated payload) or unknown_id (drive: wrong "
+                                              "motor id byte; encoder: another node's TPDO COB-ID)")
+    encoder_stuck: bool = param(False, "The encoder repeats its last TPDO whatever the position")
+    encoder_jump_counts: int = param(0, "A glitched TPDO is off by this many counts", -2**31, 2**31 - 1)
+    encoder_jump_rate: float = param(0.0, "Probability that a TPDO is glitched by encoder_jump_counts", 0.0, 1.0)
+    error_passive_at: int = param(0, "At this SYNC (1-based; 0: never) report error-passive", 0, 2**31 - 1)
+    error_passive_for: int = param(10, "... and error-active again this many SYNCs later", 0, 2**31 - 1)
+    bus_off_at: int = param(0, "At this SYNC (0: never) go bus-off: report it and ignore every frame (no plant "
+                               "steps) for bus_off_s, then report a restart (SocketCAN's restart-ms) and answer "
+                               "again", 0, 2**31 - 1)
+    bus_off_s: float = param(0.05, "How long a bus-off lasts [s]", 0.0, 60.0)
 
     def __post_init__(self) -> None:
         for name in ("drop_drive", "drop_encoder", "corrupt_rate", "encoder_jump_rate"):

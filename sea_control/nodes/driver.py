@@ -35,7 +35,9 @@ stamp: a stamp of no recent state is never applied, and an answer to an older
 state never replaces the command in force); only ``command_source`` may
 publish ``motor_command`` (another publisher is a latched fault); ``~/estop``
 latches zero torque until ``~/clear_estop``, which also clears a fault once
-the state is back within the limits. Invalid commands (NaN/inf, wrong layout)
+the state is back within the limits. These decisions are the ROS-free
+:class:`~sea_control.hardware.supervisor.SafetySupervisor`'s; the node feeds it and
+applies what it decides. Invalid commands (NaN/inf, wrong layout)
 are rejected and counted, never applied. A lifecycle request the current
 state does not allow is refused; whatever ends the process's spinning, the
 backend gets zero torque before it is released. docs/safety.md is the
@@ -81,6 +83,7 @@ from sea_control.core.types import SeaState
 from sea_control.hardware.backend import Backend, Health, Lifecycle
 from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig
+from sea_control.hardware.supervisor import Command, Outcome, SafetySupervisor
 from sea_control.hardware.errors import BackendError
 from sea_control.hardware.lockstep import twin_config
 from sea_control.hardware.sim_backend import SimBackend
@@ -121,38 +124,6 @@ _ENCODER_DESCRIPTIONS = {
     "velocity_lsb": "Speed per raw unit of 6030h sub 1 in the TPDO (0: the TPDO carries position only)",
     "measuring_range": "Measuring range of an unsigned position in counts (0: no check)",
     "tpdo": "Which TPDO (1..4) carries the encoder data",
-}
-_CAN_DESCRIPTIONS = {
-    "interface": "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); backend 'can' only, 'sim' uses virtual",
-    "channel": "python-can channel (backend 'can'; 'sim' uses a virtual channel unique to this process)",
-    "bitrate": "CAN bitrate [bit/s], also used for the bus budget",
-    "bus_options": "Further python-can bus arguments, comma-separated key=value (socketcand: "
-                   "host=127.0.0.1,port=29536,tcp_tune=true; docs/hardware.md); backend 'can' only",
-    "rate_hz": "Unused: the tick rate is rate_hz",
-    "motor_id": "MIT drive CAN id (1..127)",
-    "mit_model": "MIT motor model (fixed-point ranges): AK80-9, AK80-64, mini-cheetah, ...",
-    "mit_reply_id": "Arbitration id the MIT drive replies on (CAN_MASTER)",
-    "mit_reply_dlc": "MIT reply length, 6 or 8",
-    "transmission": "Actuator units per motor radian (1 rotary direct; m/rad for a screw)",
-    "encoder_measures": "What the CiA 406 encoder reads: deflection or load_position",
-    "reply_timeout_s": "How long a tick waits for the replies [s] (backend 'can'; 'sim' uses twin.reply_timeout_s)",
-    "open_timeout_s": "How long configure/activate/deactivate wait for a device [s]",
-    "max_consecutive_losses": "Ticks in a row a device may miss before the backend faults",
-    "encoder_max_step": "Largest plausible encoder change per tick [rad or m]",
-    "encoder_stuck_ticks": "Stuck-encoder fault after this many identical counts (0: off)",
-    "encoder_stuck_motion": "Actuator travel that must show in the encoder for the stuck check",
-    "bus_off_policy": "Bus-off reaction: fault or restart",
-    "max_restarts": "Bus-off restarts allowed per configure (policy restart)",
-    "restart_timeout_s": "How long one bus restart waits for the devices [s]",
-    "state_poll_ticks": "Read python-can's bus.state every this many ticks (0: never)",
-    "budget_warn_percent": "Bus load [%] above which the budget is a warning",
-    "drive_can_timeout_s": "CAN timeout set in the drive's firmware [s] (AK: 'CAN Timeout' setting, docs/safety.md); "
-                           "the MIT protocol cannot read it back, so this states it; the sim twin runs it. "
-                           "0: not set (warned at configure)",
-    "torque_error_feedback": "Carry each MIT command's 12-bit quantisation error into the next frame, so the torque "
-                             "on the wire averages to the command (docs/hardware.md); read at configure",
-    "mit_reply_truncated": "The drive's firmware truncates its replies (bgkatz/CubeMars): read each at the middle of "
-                           "its code (+1/2 LSB), unbiased (docs/hardware.md); read at configure",
 }
 _TWIN_REPLY_TIMEOUT_S = 0.005
 _COMMANDER_CHECK_S = 0.1
@@ -240,13 +211,11 @@ class SeaDriver(LifecycleNode):
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self._active = False
-        self._estop = False
-        self._fault: str | None = None
-        self._command: tuple[float, int, int, int] | None = None  # (tau, stamp_ns, seq, state_mono_ns), replaced atomically
+        self._safety = SafetySupervisor()  # limits, watchdog, e-stop and fault latches (set at configure)
+        self._command: Command | None = None  # (tau, stamp_ns, seq, state_mono_ns), replaced atomically
         self._state_times = StateTimes(0)
         self._command_seq = 0
         self._last_invalid = ""
-        self._watchdog_tripped = False
         self._stats = DriverStats()
         self._last_state: SeaState | None = None
         self._rt_note = "not requested"
@@ -307,7 +276,7 @@ class SeaDriver(LifecycleNode):
         self._declare("realtime.executor_priority", 0, "SCHED_FIFO priority of the executor thread that takes commands and "
                       "serves services (0: off; refused -> warning); read at start", 0, 99)
         self._plant_fields = declare_config(self, PlantParams, "plant")
-        self._can_fields = [n for n in declare_config(self, CanBackendConfig, "can", _CAN_DESCRIPTIONS) if n != "rate_hz"]
+        self._can_fields = [n for n in declare_config(self, CanBackendConfig, "can") if n != "rate_hz"]
         for name, default in _ENCODER_DEFAULTS.items():
             self._declare(f"can.encoder.{name}", default, _ENCODER_DESCRIPTIONS[name])
         self._twin_fields = declare_config(self, TwinFaults, "twin")
@@ -330,14 +299,14 @@ class SeaDriver(LifecycleNode):
     def _apply_bound(self, name: str, value: float) -> None:
         """A tightened safety bound, in force from the loop's next tick (each is one attribute store)."""
         if name == "limits.torque":
-            self._torque_limit = value
+            self._safety.torque_limit = value
         elif name == "limits.deflection":
-            self._deflection_limit = value
+            self._safety.deflection_limit = value
         elif name == "limits.velocity":
-            self._velocity_limit = value
+            self._safety.velocity_limit = value
         elif name == "watchdog_timeout":
             self._timeout_ns = int(value * 1e9)
-            self._watchdog_ns = max(self._timeout_ns - (self._period_ns if self._backend_kind != "plant" else 0), 0)
+            self._safety.watchdog_ns = max(self._timeout_ns - (self._period_ns if self._backend_kind != "plant" else 0), 0)
         self.get_logger().info(f"{name} tightened to {value:g}, in force now")
 
     def _device_id(self, kind: str, backend: Backend) -> str:
@@ -378,7 +347,7 @@ class SeaDriver(LifecycleNode):
             self.get_logger().error(f"backend: unknown backend {kind!r} (available: {', '.join(BACKENDS)})")
             return TransitionCallbackReturn.FAILURE
         rate = float(self.get_parameter("rate_hz").value)
-        self._fault = None
+        self._safety.fault = None
         self._backend_fault = None
         try:
             params = PlantParams(**config_values(self, "plant", self._plant_fields))
@@ -413,16 +382,17 @@ class SeaDriver(LifecycleNode):
             self._report_drive_timeout(backend.config, twin)
         self._plant = plant if kind != "can" else None
         self._period_ns = int(round(1e9 / rate))
-        self._torque_limit = float(self.get_parameter("limits.torque").value)
-        self._deflection_limit = float(self.get_parameter("limits.deflection").value)
-        self._velocity_limit = float(self.get_parameter("limits.velocity").value)
+        safety = self._safety
+        safety.torque_limit = float(self.get_parameter("limits.torque").value)
+        safety.deflection_limit = float(self.get_parameter("limits.deflection").value)
+        safety.velocity_limit = float(self.get_parameter("limits.velocity").value)
         self._timeout_ns = int(float(self.get_parameter("watchdog_timeout").value) * 1e9)
         # On the CAN path a torque sent at this tick acts until the next sample (which reports
         # it): the watchdog must stop it one period earlier to keep the command's age at the
         # end of its application within watchdog_timeout. The plant backend applies at once.
-        self._watchdog_ns = max(self._timeout_ns - (self._period_ns if kind != "plant" else 0), 0)
+        safety.watchdog_ns = max(self._timeout_ns - (self._period_ns if kind != "plant" else 0), 0)
         self._state_times = StateTimes(self._timeout_ns + self._period_ns)
-        self._speed_edge = backend.config.measurable_speed if isinstance(backend, CanBackend) else float("inf")
+        safety.speed_edge = backend.config.measurable_speed if isinstance(backend, CanBackend) else float("inf")
         self._spin_ns = int(self.get_parameter("spin_wait_us").value) * 1000
         self._active = False
         self._command = None
@@ -463,9 +433,9 @@ class SeaDriver(LifecycleNode):
 
     def _backend_failed(self, what: str, err: BackendError) -> TransitionCallbackReturn:
         """A backend call of a transition failed: record the fault, take the error path."""
-        self._fault = f"backend fault ({type(err).__name__}) at {what}: {err.message}"
+        self._safety.fault = f"backend fault ({type(err).__name__}) at {what}: {err.message}"
         self._backend_fault = err
-        self.get_logger().error(f"{self._fault}; {err.hint}" if err.hint else self._fault)
+        self.get_logger().error(f"{self._safety.fault}; {err.hint}" if err.hint else self._safety.fault)
         return TransitionCallbackReturn.ERROR
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -480,8 +450,8 @@ class SeaDriver(LifecycleNode):
             self._backend.enable()
         except BackendError as err:
             return self._backend_failed("activate", err)
-        self._fault = None
-        self._watchdog_tripped = False
+        self._safety.fault = None
+        self._safety.watchdog_tripped = False
         self._stats = DriverStats(started_ns=time.monotonic_ns())
         gc.collect()
         gc.freeze()  # fewer, shorter collector pauses in the loop
@@ -593,9 +563,8 @@ class SeaDriver(LifecycleNode):
         if strangers:
             problem = f"{self._command_topic} has publishers besides {self._command_source}: {', '.join(strangers)}"
         self._commander_problem = problem
-        if problem and self._backend is not None and self._fault is None:
-            self._fault = f"second commander: {problem}"
-            self.get_logger().error(f"FAULT: {self._fault}: zero torque until it is gone and ~/clear_estop")
+        if problem and self._backend is not None and self._safety.latch_fault(f"second commander: {problem}"):
+            self.get_logger().error(f"FAULT: {self._safety.fault}: zero torque until it is gone and ~/clear_estop")
 
     def _check_backend_fault(self) -> None:
         """Executor side of a fault the loop caught: leave active/inactive through the error path."""
@@ -648,7 +617,7 @@ class SeaDriver(LifecycleNode):
         self._command = (tau, stamp_ns, self._command_seq, sampled)
 
     def _on_estop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self._estop = True
+        self._safety.emergency_stop()
         backend = self._backend
         if backend is not None:
             backend.emergency_stop()
@@ -663,12 +632,9 @@ class SeaDriver(LifecycleNode):
             response.success = False
             response.message = f"not cleared: {reason}"
             return response
-        was = "e-stop" if self._estop else "nothing latched"
-        if self._fault:
-            was = f"{was}; fault '{self._fault}'"
         if self._backend_fault is not None:
             response.success = False
-            response.message = f"not cleared: {self._fault}; the driver takes the error path, configure again"
+            response.message = f"not cleared: {self._safety.fault}; the driver takes the error path, configure again"
             return response
         if self._commander_problem:
             response.success = False
@@ -682,28 +648,15 @@ class SeaDriver(LifecycleNode):
                 response.success = False
                 response.message = f"not cleared: {err}"
                 return response
-        self._estop = False
-        self._fault = None
+        was = self._safety.clear()
         self.get_logger().info(f"cleared: {was}")
         response.success = True
         response.message = f"cleared ({was})"
         return response
 
     def _limit_violation(self) -> str | None:
-        """Why the current state is outside the hard limits (None if within)."""
-        s = self._last_state
-        if s is None:
-            return None
-        deflection = s.theta_a - s.theta_l  # the sampled state, as a hardware driver sees it
-        if abs(deflection) > self._deflection_limit:
-            return f"spring deflection {deflection:.4g} beyond limit {self._deflection_limit:g}"
-        speed = max(abs(s.omega_a), abs(s.omega_l))
-        if speed > self._velocity_limit:
-            return f"speed {speed:.4g} beyond limit {self._velocity_limit:g}"
-        if getattr(self._backend, "velocity_pinned", False):
-            return (f"actuator speed reading {s.omega_a:.4g} pinned at the drive's range edge "
-                    f"+-{self._speed_edge:g}: the true speed is at or beyond it")
-        return None
+        """Why the last sampled state is outside the hard limits (None if within)."""
+        return self._safety.violation(self._last_state, bool(getattr(self._backend, "velocity_pinned", False)))
 
     # ------------------------------------------------------------------ the loop
     def _run(self) -> None:
@@ -730,9 +683,8 @@ class SeaDriver(LifecycleNode):
             except Exception as err:  # a backend failure must not leave torque applied
                 if not self.context.ok():
                     break
-                if self._fault is None:
-                    self._fault = f"backend error: {err!r}"
-                    self.get_logger().error(self._fault)
+                if self._safety.latch_fault(f"backend error: {err!r}"):
+                    self.get_logger().error(f"backend error: {err!r}")
             deadline += period
             now = mono()
             if now >= deadline:
@@ -747,10 +699,10 @@ class SeaDriver(LifecycleNode):
 
     def _backend_fault_in_loop(self, err: BackendError) -> None:
         """The backend faulted in a tick (it already commanded zero torque): latch, report, error path."""
-        self._fault = f"backend fault ({type(err).__name__}): {err.message}"
+        self._safety.fault = f"backend fault ({type(err).__name__}): {err.message}"
         self._backend_fault = err
         self._active = False
-        self.get_logger().error(f"FAULT: {self._fault}; {err.hint}: zero torque, error path")
+        self.get_logger().error(f"FAULT: {self._safety.fault}; {err.hint}: zero torque, error path")
 
     def _tick(self) -> None:
         """Apply the newest valid command (or zero), step the backend, sample, publish."""
@@ -761,33 +713,27 @@ class SeaDriver(LifecycleNode):
         self._take_commands()
         now = time.time_ns()  # the stamp of this tick's state (ROS time, for tracing and matching)
         mono = time.monotonic_ns()  # what ages commands (StateTimes)
-        tau = 0.0
-        if self._active and not self._estop and self._fault is None:
+        decision = self._safety.decide(self._active, self._command, mono, self._previous_stamp)
+        outcome = decision.outcome
+        if outcome is not Outcome.OFF:
             st.active_ticks += 1
-            cmd = self._command
-            if cmd is None or mono - cmd[3] > self._watchdog_ns:
-                st.stale_ticks += 1
-                if not self._watchdog_tripped:
-                    self._watchdog_tripped = True
-                    st.watchdog_trips += 1
-                    age = "no command yet" if cmd is None else f"last command answers a state {(mono - cmd[3]) / 1e6:.1f} ms old"
-                    self.get_logger().warning(f"watchdog: {age} (timeout {self._timeout_ns / 1e6:g} ms): zero torque")
+        if outcome is Outcome.STALE:
+            st.stale_ticks += 1
+            if decision.tripped:
+                st.watchdog_trips += 1
+                age = "no command yet" if decision.age_ns is None else f"last command answers a state {decision.age_ns / 1e6:.1f} ms old"
+                self.get_logger().warning(f"watchdog: {age} (timeout {self._timeout_ns / 1e6:g} ms): zero torque")
+        elif outcome is Outcome.REPEATED:
+            st.missing += 1
+        elif outcome is not Outcome.OFF:
+            st.apply_latency.add(decision.age_ns or 0)
+            if outcome is Outcome.ON_TIME:
+                st.on_time += 1
             else:
-                self._watchdog_tripped = False
-                tau = cmd[0]
-                if cmd[2] != self._applied_seq:
-                    self._applied_seq = cmd[2]
-                    st.apply_latency.add(mono - cmd[3])
-                    if cmd[1] == self._previous_stamp:
-                        st.on_time += 1
-                    else:
-                        st.late += 1
-                else:
-                    st.missing += 1
-                lim = self._torque_limit
-                if tau > lim or tau < -lim:
-                    tau = lim if tau > 0 else -lim
-                    st.clamped += 1
+                st.late += 1
+        if decision.clamped:
+            st.clamped += 1
+        tau = decision.torque
         clock = time.perf_counter_ns
         t0 = clock()
         try:
@@ -806,18 +752,14 @@ class SeaDriver(LifecycleNode):
         self._previous_stamp = stamp
         st.ticks += 1
         st.last_tick_ns = time.monotonic_ns()
-        if self._fault is None:
-            reason = self._limit_violation()
-            if reason:
-                self._fault = reason
-                self.get_logger().error(f"FAULT: {reason}: zero torque until ~/clear_estop")
+        reason = self._safety.check(state, bool(getattr(backend, "velocity_pinned", False)))
+        if reason:
+            self.get_logger().error(f"FAULT: {reason}: zero torque until ~/clear_estop")
 
     _drive_timeout = 0.0
     _duplicates = 0
-    _speed_edge = float("inf")
     _last_tau = 0.0
     _previous_stamp = 0
-    _applied_seq = 0
 
     # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
@@ -861,7 +803,7 @@ class SeaDriver(LifecycleNode):
             commanders=", ".join(self._commanders),
             stale_ticks=st.stale_ticks,
             watchdog_trips=st.watchdog_trips,
-            watchdog_tripped=self._watchdog_tripped,
+            watchdog_tripped=self._safety.watchdog_tripped,
             graph_announcements=self._announcer.announcements,
             answered_previous_tick_fraction=answered,
             clamped=st.clamped,
@@ -874,7 +816,7 @@ class SeaDriver(LifecycleNode):
             cmd.level = DiagnosticStatus.WARN
             cmd.message = (f"{self._duplicates} publishers named {self._command_source} on {self._command_topic}: "
                            "a restarted controller (the old one times out in DDS) or an impostor")
-        elif self._active and self._watchdog_tripped:
+        elif self._active and self._safety.watchdog_tripped:
             cmd.level = DiagnosticStatus.WARN
             cmd.message = f"watchdog: no fresh command within {self._timeout_ns / 1e6:g} ms: zero torque"
         elif st.invalid:
@@ -882,10 +824,10 @@ class SeaDriver(LifecycleNode):
         else:
             cmd.level, cmd.message = DiagnosticStatus.OK, "commands fresh" if self._active else "not active: zero torque"
         safety = DiagnosticStatus(name="sea_driver: safety", hardware_id=self._hardware_id)
-        safety.values = key_values(estop=self._estop, fault=self._fault or "", torque_limit=getattr(self, "_torque_limit", float("nan")))
-        if self._fault:
-            safety.level, safety.message = DiagnosticStatus.ERROR, f"FAULT: {self._fault}: zero torque"
-        elif self._estop:
+        safety.values = key_values(estop=self._safety.estop, fault=self._safety.fault or "", torque_limit=self._safety.torque_limit)
+        if self._safety.fault:
+            safety.level, safety.message = DiagnosticStatus.ERROR, f"FAULT: {self._safety.fault}: zero torque"
+        elif self._safety.estop:
             safety.level, safety.message = DiagnosticStatus.ERROR, "emergency stop latched: zero torque"
         else:
             safety.level, safety.message = DiagnosticStatus.OK, "ok"

@@ -50,13 +50,13 @@ def declare(node: Node, name: str, default: Any, desc: ParameterDescriptor) -> N
     node.declare_parameter(name, default, desc)
 
 
-def declare_config(node: Node, cls: type, prefix: str, descriptions: Mapping[str, str] | None = None) -> list[str]:
+def declare_config(node: Node, cls: type, prefix: str) -> list[str]:
     """Declare ``<prefix>.<field>`` for every scalar field of config dataclass ``cls``.
 
-    Defaults, descriptions and ranges come from the fields; ``descriptions``
-    fills in text for fields without metadata. A value from the params file
-    overrides the default (and is range-checked by rclpy on declaration).
-    Returns the field names declared.
+    Defaults, descriptions and ranges come from the fields' :func:`~sea_control.core.params.param`
+    metadata, the one place configuration is declared; a scalar field without it is a programming
+    error. A value from the params file overrides the default (and is range-checked by rclpy on
+    declaration). Returns the field names declared.
     """
     names = []
     for f in dataclasses.fields(cls):
@@ -64,9 +64,10 @@ def declare_config(node: Node, cls: type, prefix: str, descriptions: Mapping[str
         if default is dataclasses.MISSING or not isinstance(default, (bool, int, float, str)):
             continue
         meta = f.metadata
-        text = meta.get("description") or (descriptions or {}).get(f.name, f.name)
+        if "description" not in meta:
+            raise TypeError(f"{cls.__name__}.{f.name} has no param() metadata: declare it with param(default, description)")
         kind = bool if isinstance(default, bool) else type(default)
-        desc = descriptor(text, meta.get("min"), meta.get("max"), kind)
+        desc = descriptor(meta["description"], meta.get("min"), meta.get("max"), kind)
         full = f"{prefix}.{f.name}" if prefix else f.name
         declare(node, full, default, desc)
         names.append(f.name)

@@ -123,7 +123,7 @@ import sys
 from sea_control.nodes import driver
 publish = driver.SeaDriver._publish_diagnostics
 def failing(self):
-    if self._active and self._applied_seq:  # once a command was applied (not at activation: CI s3, loaded)
+    if self._active and (self._stats.on_time or self._stats.late):  # once a command was applied (not at activation: CI s3, loaded)
         raise RuntimeError("injected failure in an executor callback")
     publish(self)
 driver.SeaDriver._publish_diagnostics = failing
