@@ -51,8 +51,9 @@ class Lifecycle(Enum):
 class Backend(ABC):
     """Abstract device backend: configure, activate, tick, deactivate, clean up.
 
-    Subclasses implement the ``_do_*`` hooks; this class keeps the lifecycle
-    state and refuses calls that make no sense in it, with a hint.
+    Subclasses implement ``open``, ``enable``, ``disable``, ``emergency_stop``, ``close``,
+    ``exchange`` and ``health``; this class keeps the lifecycle state, and ``_require``
+    refuses calls that make no sense in it, with a hint.
     """
 
     def __init__(self) -> None:
