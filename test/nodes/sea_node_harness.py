@@ -306,7 +306,10 @@ class Suite:
             services = {n for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)}
             return self.probe.publisher_count(topic) > 0 and f"{contract.NAMESPACE}/{name}/set_parameters" in services
 
-        wait_for(ready, READY_TIMEOUT, f"{role} to appear in the ROS graph", period=0.05)
+        try:
+            wait_for(ready, READY_TIMEOUT, f"{role} to appear in the ROS graph", period=0.05)
+        except AssertionError as err:  # say what the process printed (a silent start was seen twice)
+            raise AssertionError(f"{err}; its output:\n{proc.output() or '(nothing)'}") from None
 
     def restart(self, role: str) -> None:
         self.start(role)

@@ -150,7 +150,9 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
         applied = [contract.msg_to_internals(m)["applied_torque"] for m in internals.since(cleared)]
         resumed = next(i for i, a in enumerate(applied) if a != 0.0)
         first = applied[resumed: resumed + 50]
-        assert abs(first[0]) < 5.0 and max(abs(a) for a in first) < 20.0, first[:10]
+        # A wound-up PI starts at the 60 N clamp. The probe (normal priority, 1 kHz internals) can
+        # miss the ramp's first samples under a CPU hog: the first it saw was 5.5 N once (run v5).
+        assert abs(first[0]) < 10.0 and max(abs(a) for a in first) < 20.0, first[:10]
     finally:
         every_sample(probe, False)
         source.close()
