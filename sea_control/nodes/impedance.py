@@ -170,7 +170,10 @@ class SeaImpedance(Node):
             return
         self._last_stamp_ns = stamp_ns
         now = time.monotonic()
-        if self._last_state_arrival is not None and now - self._last_state_arrival > STATES_STALE_AFTER:
+        if self._last_state_arrival is None:
+            # Once: the operator (and the multi-host tests) can see when the loop closed here.
+            self.get_logger().info(f"joint_states from {self._state_guard.accepted} arriving: publishing torque_setpoint")
+        elif now - self._last_state_arrival > STATES_STALE_AFTER:
             # An outage shorter than the 2 Hz report period would otherwise go unreported.
             self._count["state_gaps"] += 1
             self._longest_gap_s = max(self._longest_gap_s, now - self._last_state_arrival)

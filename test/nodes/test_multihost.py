@@ -92,11 +92,18 @@ class SplitSuite:
         return proc
 
     def wait_active(self) -> None:
-        rt = self.procs["rt"]
+        """Until the driver on rt is active and the impedance on ws gets its states: the loop is closed.
+
+        The second condition is the cross-host one (discovery and the ROS graph's node names, which
+        the impedance's source check needs): a fault injected before it would test start-up instead.
+        """
+        rt, ws = self.procs["rt"], self.procs["ws"]
         try:
             wait_for(lambda: "activate ok" in rt.output(), 60.0, "the driver on host rt to be activated", period=0.2)
+            wait_for(lambda: "publishing torque_setpoint" in ws.output(), 60.0,
+                     "the impedance on host ws to get joint_states from rt", period=0.2)
         except AssertionError as err:
-            raise AssertionError(f"{err}\n{rt.output()}\n{self.procs['ws'].output()}") from None
+            raise AssertionError(f"{err}\n{rt.output()}\n{ws.output()}") from None
 
     def stop(self, name: str) -> str:
         proc = self.procs.pop(name)
@@ -198,6 +205,15 @@ def _counter(side: Side, status: str, key: str, between: tuple[int, int]) -> flo
     return float(ends[1] - ends[0])
 
 
+def _said(side: Side, status: str, between: tuple[int, int]) -> list[str]:
+    """The distinct messages of ``status`` reported in ``between``, in order (for a failure's text)."""
+    seen: list[str] = []
+    for t, _, message, _ in side.statuses(status):
+        if between[0] <= t <= between[1] and message not in seen:
+            seen.append(message)
+    return seen
+
+
 def _no_step(side: Side, around: tuple[int, int]) -> None:
     """Through the fault and the recovery, τL,d moved no faster than its rate limit and the command had no jump."""
     t, tau_ld = _setpoint_path(side)
@@ -255,6 +271,7 @@ def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(suite: Spl
     near, far = suite.recording("rt"), suite.recording("ws")
     assert dropped["packets"] > 0
     published = _counter(far, "sea_impedance", "setpoints", window)
+    assert published > 0, f"the impedance on ws published no setpoints in the window: {_said(far, 'sea_impedance', window)}"
     fraction = 1.0 - _counter(near, "sea_torque_controller", "setpoints", window) / published
     # Each setpoint is one datagram: the loss seen is the probability, within a binomial 5 sigma and
     # one point of counter misalignment (each host's counters are interpolated between 2 Hz reports),
