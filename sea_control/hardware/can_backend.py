@@ -1,21 +1,25 @@
-"""The CAN backend: an MIT-mode drive and a CiA 406 encoder on a python-can bus.
+"""The CAN backend: a drive (MIT mode or CiA 402) and a CiA 406 encoder on a python-can bus.
 
-One tick (:meth:`CanBackend.exchange`), about 420 bits at 1 Mbit/s:
+The backend owns the bus, the tick, the fault policy and the bus health; the drive's
+protocol is an adapter (:mod:`~sea_control.hardware.drive`: :class:`MitDrive`,
+:class:`Cia402Drive`), chosen by ``drive``. One tick (:meth:`CanBackend.exchange`),
+about 420 bits at 1 Mbit/s with the MIT drive:
 
 1. drain frames that arrived since the last tick (late replies, error frames);
-2. send SYNC (0x080): the encoder samples and answers with its TPDO;
-3. send the MIT command to the drive, torque only (p = v = kp = kd = 0);
-   the drive answers with its 6- or 8-byte state reply;
-4. wait up to ``reply_timeout_s`` for both answers, then build the sample.
+2. send the drive's tick frames with SYNC (0x080) among them: MIT sends SYNC, then the
+   torque-only command, which the drive answers with its state reply; CiA 402 sends
+   RPDO1 (controlword, target torque), then SYNC, which the drive answers with TPDO1
+   and TPDO2. At the SYNC the encoder samples and answers with its TPDO;
+3. wait up to ``reply_timeout_s`` for all answers, then build the sample.
 
 The sample is the state at the SYNC, before this tick's torque acts (the
 torque acts over the next period, as on real hardware), so ``tau_a`` of the
 sample is the torque commanded in the previous tick: as the driver asked,
 clamped to the drive's MIT range, zero when not enabled. The wire's 12-bit
-quantisation is not in it (one code is 8.8 mN·m on an AK80-9; a commanded zero
-is sent as the code nearest zero, 4.4 mN·m off). With
-``torque_error_feedback`` (default) each frame carries the previous frame's
-quantisation error, so the torque on the wire averages to ``tau_a``.
+quantisation is not in it (MIT: one code is 8.8 mN·m on an AK80-9; a commanded zero
+is sent as the code nearest zero, 4.4 mN·m off; with ``torque_error_feedback``
+each frame carries the previous frame's quantisation error, so the torque on the
+wire averages to ``tau_a``. CiA 402: one per mille of the rated torque).
 
 Fault reactions (see :meth:`CanBackend.health` for the counter names):
 
@@ -25,11 +29,13 @@ event                            reaction                                       
 reply slow but within timeout    none                                            ``latency_max_us.*``
 reply missing or late            hold the device's last values                   ``lost.*``, ``late.*``
 malformed frame                  drop it; a missing reply then counts as lost    ``malformed.<kind>``
-torque beyond the MIT range      clamp to the range edge                         ``clamped.torque``
+torque beyond the drive's range  clamp to the range edge (MIT range, 6072h)      ``clamped.torque``
 NaN/inf torque                   send zero torque instead                        ``rejected.non_finite``
 encoder jump > encoder_max_step  reject the sample, hold the last one            ``encoder.jumps``
 N ticks lost/rejected in a row   fault: DeviceTimeout / SensorFault              ``last_fault``, ``faults``
 encoder stuck (when enabled)     fault: SensorFault                              ``encoder.stuck_ticks``
+CiA 402 statusword: fault, or    fault: DriveFault                               ``drive.state``,
+left operation enabled                                                           ``drive.last_emcy``
 error frame, warning/passive     count, report the state, carry on               ``error_frames``, ``bus_state``
 bus-off, policy ``fault``        fault: BusOffError                              ``bus_off_events``
 bus-off, policy ``restart``      zero torque, hold the sample, reopen the bus;   ``recovery_attempts``,
@@ -38,13 +44,15 @@ bus-off, policy ``restart``      zero torque, hold the sample, reopen the bus;  
 ===============================  ==============================================  =========================
 
 A reply later than a whole tick period cannot be told from the next tick's
-(the MIT reply carries no sequence number): it would be taken as that tick's,
-one period stale. Replies that arrive between ticks are drained and counted late.
+(neither the MIT reply nor a PDO carries a sequence number): it would be taken as
+that tick's, one period stale. Replies that arrive between ticks are drained and
+counted late.
 
-Every fault sends a zero-torque command and then "exit motor mode" before it
-is raised, as far as the bus allows. A bus-off controller cannot send: the
-drive's own CAN timeout (bgkatz firmware ``CAN_TIMEOUT``; set it) is then what
-stops a stale torque, and the first frames after recovery are zero torque.
+Every fault sends the drive's stop frames (MIT: zero torque, then "exit motor
+mode"; CiA 402: quick stop by SDO) before it is raised, as far as the bus allows.
+A bus-off controller cannot send: the drive's own supervision (the MIT firmware's
+``CAN_TIMEOUT``, the CiA 402 heartbeat consumer) is then what stops a stale torque,
+and the first frames after recovery are zero torque.
 """
 
 from __future__ import annotations
@@ -53,7 +61,7 @@ import logging
 import math
 import threading
 import time
-from typing import NoReturn
+from typing import Callable, Iterator, NoReturn
 
 import can
 
@@ -63,31 +71,25 @@ from .backend import Backend, Health, Lifecycle
 from .budget import BusBudget, bus_budget, frame_bits
 from .bus_health import BusHealthState, state_from_bus_state, state_from_error_frame
 from .can_config import SYNC_COB_ID, CanBackendConfig
+from .cia402_drive import Cia402Drive
 from .cia406 import EncoderSample, NmtCommand, decode_heartbeat, decode_tpdo, heartbeat_cob_id, nmt_message
+from .drive import Drive, Step
 from .errors import (
     BackendFault,
     BusOffError,
     BusOpenError,
     DeviceTimeout,
+    DriveFault,
     MalformedFrameError,
     RawValueOutOfRangeError,
     SensorFault,
     UnexpectedIdError,
+    WrongLengthError,
 )
 from .frames import make_message, payload_of
-from .mit_protocol import (
-    REPLY_DLCS,
-    MitCommand,
-    MitReply,
-    MitSpecial,
-    command_message,
-    decode_command,
-    decode_reply,
-    encode_command,
-    special_message,
-)
+from .mit_drive import MitDrive
 
-__all__ = ["CanBackend"]
+__all__ = ["CanBackend", "make_drive"]
 
 log = logging.getLogger(__name__)
 
@@ -99,15 +101,16 @@ _SEVERITY = {BusHealthState.ACTIVE: 0, BusHealthState.WARNING: 1, BusHealthState
 _MALFORMED_KINDS = ("wrong_length", "unknown_id", "out_of_range", "bad_frame")
 
 
-class _WrongLength(MalformedFrameError):
-    """A frame on a known id with a length its protocol never uses (counted as ``malformed.wrong_length``)."""
-
-    def __init__(self, what: str, data: bytes) -> None:
-        super().__init__(f"{what} with {len(data)} bytes", data)
+def make_drive(config: CanBackendConfig) -> Drive:
+    """The drive adapter ``config.drive`` names."""
+    if config.drive == "cia402":
+        return Cia402Drive(config.cia402, config.open_timeout_s)
+    return MitDrive(config.motor_id, config.mit_reply_id, config.mit_reply_dlc, config.limits,
+                    config.torque_error_feedback, config.mit_reply_truncated, config.mit_model)
 
 
 class CanBackend(Backend):
-    """Backend speaking the MIT drive protocol and CiA 406 over a python-can bus.
+    """Backend speaking a drive's protocol (an adapter) and CiA 406 over a python-can bus.
 
     Thread safety: every public method takes one lock, so the lifecycle thread
     may call :meth:`enable`, :meth:`disable` or :meth:`emergency_stop` while
@@ -123,20 +126,16 @@ class CanBackend(Backend):
     def __init__(self, config: CanBackendConfig) -> None:
         super().__init__()
         self.config = config
-        self._limits = config.limits
+        self.drive = make_drive(config)
         self._encoder = config.encoder
         self._tpdo_id = config.tpdo_id
         self._heartbeat_id = heartbeat_cob_id(config.encoder.node_id)
-        self._span = self._limits.p_max - self._limits.p_min
         enc = config.encoder
         self._enc_span = 0.0 if enc.signed else (enc.measuring_range or 1 << 32) * enc.position_lsb
-        self._names = {
-            DRIVE: f"drive (MIT motor id {config.motor_id})",
-            ENCODER: f"encoder (CANopen node {config.encoder.node_id})",
-        }
+        self._names = {DRIVE: self.drive.name, ENCODER: f"encoder (CANopen node {config.encoder.node_id})"}
         self.budget: BusBudget = bus_budget(
-            (8, 0),
-            (config.mit_reply_dlc, config.encoder.dlc),
+            (*self.drive.tx_dlcs, 0),
+            (*self.drive.rx_dlcs, config.encoder.dlc),
             config.bitrate,
             config.rate_hz,
             config.budget_warn_percent,
@@ -158,8 +157,6 @@ class CanBackend(Backend):
                 *(f"late.{d}" for d in _DEVICES),
                 *(f"malformed.{k}" for k in _MALFORMED_KINDS),
                 "clamped.torque",
-                "saturated.velocity",
-                "saturated.torque",
                 "rejected.non_finite",
                 "encoder.jumps",
                 "error_frames",
@@ -175,14 +172,10 @@ class CanBackend(Backend):
         self._consecutive = dict.fromkeys(_DEVICES, 0)
         self._miss_reason = dict.fromkeys(_DEVICES, "lost")
         self._latency_max = dict.fromkeys(_DEVICES, 0.0)
-        self._acks_expected = 0
-        self._reply: MitReply | None = None
+        self.drive.reset()
         self._tpdo: EncoderSample | None = None
         self._pending_torque = 0.0
-        self._torque_residual = 0.0  # N·m at the motor not yet sent (torque_error_feedback)
-        self._reply_half_codes = (
-            (0.5 * self._limits.step("position"), 0.5 * self._limits.step("velocity")) if self.config.mit_reply_truncated else (0.0, 0.0)
-        )
+        self._last_sync = 0.0
         self._fault: BackendFault | None = None
         self._last_fault = ""
         self._frame_state = BusHealthState.ACTIVE
@@ -196,10 +189,6 @@ class CanBackend(Backend):
         self._applied = 0.0
         self._theta_a = 0.0
         self._omega_a = 0.0
-        self.velocity_pinned = False
-        """The last drive reply's velocity sat at the MIT range edge: the true speed is unknown (at or beyond it)."""
-        self._last_wrapped: float | None = None
-        self._turns = 0
         self._enc_pos = 0.0
         self._enc_vel = 0.0
         self._enc_tick = 0
@@ -208,12 +197,17 @@ class CanBackend(Backend):
         self._stuck_ticks = 0
         self._stuck_from = 0.0
 
+    @property
+    def velocity_pinned(self) -> bool:
+        """The last drive reply's velocity sat at its range edge: the true speed is unknown (at or beyond it)."""
+        return self.drive.velocity_pinned
+
     # ================================================================ lifecycle
     def open(self) -> None:
-        """Open the bus, start the encoder (NMT), check both devices answer, log the budget.
+        """Open the bus, configure the drive (SDO, CiA 402), start both devices, check they answer.
 
-        The drive is sent "exit motor mode" (safe whatever state a previous run
-        left it in) and must reply; the encoder is put through NMT
+        The drive is sent its start frames (MIT: "exit motor mode"; CiA 402: NMT start and
+        "disable voltage"), safe whatever state a previous run left it in, and must answer; the encoder is put through NMT
         pre-operational -> operational and must send its TPDO, as CiA 406
         encoders do on entering Operational.
 
@@ -224,6 +218,8 @@ class CanBackend(Backend):
         DeviceTimeout
             If a device does not answer within ``open_timeout_s`` three times in a
             row; the bus is closed again.
+        BackendError
+            If the drive's SDO configuration fails (CiA 402); the bus is closed again.
         """
         with self._lock:
             self._require(Lifecycle.CLOSED, action="open")
@@ -242,87 +238,127 @@ class CanBackend(Backend):
                 )
             self._bus = self._open_bus()
             try:
+                self.drive.configure(self._bus, self.config.open_timeout_s)
                 self._drain()
-                reply, tpdo = self._start_devices()
-                self._accept_drive(reply)
+                tpdo = self._start_devices()
+                self._drain(late=False)  # the devices' further answers to the start-up check itself
+                self._take_drive()
                 self._enc_pos, self._enc_vel = tpdo.position, tpdo.velocity or 0.0
             except BaseException:
                 self._shutdown_bus()
                 raise
             self._lifecycle = Lifecycle.OPEN
 
-    def _start_devices(self, attempts: int = 3) -> tuple[MitReply, EncoderSample]:
-        """Ask each device until it answers (a glitch at start-up must not fail configure)."""
-        reply: MitReply | None = None
+    def _start_devices(self, attempts: int = 3) -> EncoderSample:
+        """Ask each device until it answers (a glitch at start-up must not fail configure); the encoder's sample."""
+        drive_ok = False
         tpdo: EncoderSample | None = None
         node = self._encoder.node_id
         for _ in range(attempts):
             if tpdo is None:
                 self._send(nmt_message(NmtCommand.ENTER_PRE_OPERATIONAL, node))
                 self._send(nmt_message(NmtCommand.START_REMOTE_NODE, node))
-            if reply is None:
-                self._send(special_message(self.config.motor_id, MitSpecial.EXIT_MOTOR_MODE))
-            need = {device: 1 for device, got in ((DRIVE, reply), (ENCODER, tpdo)) if got is None}
-            self._collect(need, self.config.open_timeout_s, time.perf_counter())
-            reply, tpdo = reply or self._reply, tpdo or self._tpdo
-            if reply is not None and tpdo is not None:
-                return reply, tpdo
-        device = DRIVE if reply is None else ENCODER
-        raise self._not_answering(device, f"the start-up check (NMT start, exit motor mode; {attempts} tries)")
+            if not drive_ok:
+                for frame in self.drive.start_frames():
+                    self._send(frame)
+            need = {device: n for device, n, got in ((DRIVE, self.drive.answers_per_tick, drive_ok), (ENCODER, 1, tpdo))
+                    if not got}
+            missing = self._collect(need, self.config.open_timeout_s, time.perf_counter())
+            drive_ok = drive_ok or (DRIVE not in missing and self.drive.accept())
+            tpdo = tpdo or self._tpdo
+            if drive_ok and tpdo is not None:
+                return tpdo
+        device = DRIVE if not drive_ok else ENCODER
+        raise self._not_answering(device, f"the start-up check (NMT start, the drive's start frames; {attempts} tries)")
+
+    def _run_steps(self, steps: Iterator[Step], on_missing: Callable[[Step], None], attempts: int = 3) -> None:
+        """Send each step of a drive's sequence and collect its answers.
+
+        A step with a SYNC is one tick (paced at the period, answers within ``reply_timeout_s``); its
+        sequence decides what a lost answer means. Any other step is sent ``attempts`` times at most
+        (it is idempotent: a lost answer must not fail activate), then ``on_missing``.
+        """
+        cfg = self.config
+        for step in steps:
+            for _ in range(1 if step.sync else attempts):
+                if step.sync:  # keep SYNC at the tick period: a CST drive expects it there
+                    time.sleep(max(self._last_sync + cfg.period - time.perf_counter(), 0.0))
+                    self._last_sync = time.perf_counter()
+                for frame in step.frames:
+                    self._send(frame)
+                need = {DRIVE: step.answers, **({ENCODER: 1} if step.sync else {})}
+                missing = self._collect(need, cfg.reply_timeout_s if step.sync else cfg.open_timeout_s, time.perf_counter())
+                answered = DRIVE not in missing and self.drive.accept()
+                if answered:
+                    break
+            if not answered and not step.sync:
+                on_missing(step)
+            self._take_drive()
 
     def enable(self) -> None:
-        """Command zero torque, then enter motor mode; both must be answered.
+        """Command zero torque and enable the drive (MIT: enter motor mode; CiA 402: its state machine).
 
         Raises
         ------
         DeviceTimeout
-            If the drive does not answer; zero torque and exit were sent, the backend stays open.
+            If the drive does not answer; its stop frames were sent, the backend stays open.
+        DriveFault
+            If a CiA 402 drive does not reach operation enabled; likewise.
         """
         with self._lock:
             self._require(Lifecycle.OPEN, Lifecycle.ENABLED, action="enable")
             if self._lifecycle is Lifecycle.ENABLED:
                 return
-            self._send(self._command_frame(0.0))
-            self._send(special_message(self.config.motor_id, MitSpecial.ENTER_MOTOR_MODE))
-            if self._collect({DRIVE: 2}, self.config.open_timeout_s, time.perf_counter()) or self._reply is None:
+            self._clamped(0.0)
+
+            def missing(step: Step) -> None:
                 self._safe_stop()
-                raise self._not_answering(DRIVE, "enter motor mode")
-            self._accept_drive(self._reply)
+                raise self._not_answering(DRIVE, step.what)
+
+            try:
+                self._run_steps(self.drive.enable_steps(), missing)
+            except BackendFault:
+                self._safe_stop()
+                raise
             self._applied = self._pending_torque
             self._lifecycle = Lifecycle.ENABLED
 
     def disable(self) -> None:
-        """Command zero torque, then exit motor mode; both must be answered.
+        """Command zero torque and disable the drive (MIT: exit motor mode; CiA 402: shutdown); answered.
 
         Raises
         ------
         DeviceTimeout
             If the drive does not answer (the frames were sent; the backend is open either way).
+        DriveFault
+            If a CiA 402 drive keeps its power stage on.
         """
         with self._lock:
             if self._lifecycle is Lifecycle.FAULTED:
                 return  # the fault already sent zero torque and exit motor mode
             self._require(Lifecycle.OPEN, Lifecycle.ENABLED, action="disable")
             self._lifecycle = Lifecycle.OPEN
-            self._send(self._command_frame(0.0))
-            self._send(special_message(self.config.motor_id, MitSpecial.EXIT_MOTOR_MODE))
+            self._clamped(0.0)
             self._applied = 0.0
-            if self._collect({DRIVE: 2}, self.config.open_timeout_s, time.perf_counter()) or self._reply is None:
-                raise self._not_answering(DRIVE, "exit motor mode")
-            self._accept_drive(self._reply)
+
+            def missing(step: Step) -> None:
+                raise self._not_answering(DRIVE, step.what)
+
+            self._run_steps(self.drive.disable_steps(), missing)
 
     def emergency_stop(self) -> None:
-        """Send "exit motor mode" at once, then a zero-torque command; no waiting. Stays open."""
+        """Send the drive's stop frames at once, torque-off first (MIT: "exit motor mode"; CiA 402: quick
+        stop by SDO); no waiting. Stays open."""
         with self._lock:
             self._counts["emergency_stops"] += 1
             if self._bus is not None:
-                self._send(special_message(self.config.motor_id, MitSpecial.EXIT_MOTOR_MODE))
-                self._send(self._command_frame(0.0))
-                self._acks_expected += 2
+                self._clamped(0.0)
+                for frame in self.drive.stop_frames(urgent=True):
+                    self._send(frame)
             self._applied = 0.0
             if self._lifecycle is Lifecycle.ENABLED:
                 self._lifecycle = Lifecycle.OPEN
-            log.warning("emergency stop: exit motor mode sent to %s", self._names[DRIVE])
+            log.warning("emergency stop: stop frames sent to %s", self._names[DRIVE])
 
     def close(self) -> None:
         """Zero torque and exit motor mode (best effort, no waiting), then shut the bus down; idempotent.
@@ -374,14 +410,15 @@ class CanBackend(Backend):
             self._tick_frames = self._tick_bits = 0
             self._drain()
             enabled = self._lifecycle is Lifecycle.ENABLED and not self._recovering
-            sent_at = time.perf_counter()
-            self._send(self._sync)
-            self._send(self._command_frame(tau if enabled else 0.0))
-            self._collect({DRIVE: 1, ENCODER: 1}, self.config.reply_timeout_s, sent_at)
-            self._acks_expected = 0
-            reply, sample = self._reply, self._tpdo
-            if reply is not None:
-                self._accept_drive(reply)
+            sent_at = self._last_sync = time.perf_counter()
+            for frame in self.drive.tick_frames(self._sync, self._clamped(tau if enabled else 0.0), enabled):
+                self._send(frame)
+            missing = self._collect({DRIVE: self.drive.answers_per_tick, ENCODER: 1}, self.config.reply_timeout_s, sent_at)
+            self.drive.end_tick()
+            sample = self._tpdo
+            answered = DRIVE not in missing and self.drive.accept()
+            if answered:
+                self._take_drive()
                 self._consecutive[DRIVE] = 0
             else:
                 self._miss(DRIVE, "lost")
@@ -390,7 +427,7 @@ class CanBackend(Backend):
             else:
                 self._miss(ENCODER, "lost")
             self._poll_bus_state(tick)
-            self._check_faults(reply is not None and sample is not None)
+            self._check_faults(answered and sample is not None)
             state = self._sample(tick)
             self._applied = self._pending_torque if self._lifecycle is Lifecycle.ENABLED else 0.0
             self._last_tick_frames, self._last_tick_bits = self._tick_frames, self._tick_bits
@@ -409,23 +446,17 @@ class CanBackend(Backend):
         )
 
     # ================================================================ frames out
-    def _command_frame(self, tau: float) -> can.Message:
-        """Torque-only MIT command for actuator torque ``tau``; records it, clamped, as the torque to report."""
+    def _clamped(self, tau: float) -> float:
+        """Motor torque for actuator torque ``tau``, clamped to the drive's range; recorded as the torque to report."""
         if not math.isfinite(tau):
             self._counts["rejected.non_finite"] += 1
             tau = 0.0
-        lim, ratio = self._limits, self.config.transmission
-        wanted = min(max(tau * ratio, lim.t_min), lim.t_max)
+        drive, ratio = self.drive, self.config.transmission
+        wanted = min(max(tau * ratio, drive.t_min), drive.t_max)
         if tau * ratio != wanted:
             self._counts["clamped.torque"] += 1
-        # First-order error feedback (CanBackendConfig.torque_error_feedback): the residual
-        # stays within one 12-bit code; it is dropped at a zero command and at the clamp.
-        sent = wanted + self._torque_residual if self.config.torque_error_feedback and wanted != 0.0 else wanted
-        encoded = encode_command(MitCommand(0.0, 0.0, 0.0, 0.0, sent), lim)
-        on_wire = decode_command(encoded.data, lim).torque
-        self._torque_residual = sent - on_wire if wanted != 0.0 and not encoded.clamped else 0.0
         self._pending_torque = wanted / ratio
-        return command_message(self.config.motor_id, encoded)
+        return wanted
 
     def _send(self, msg: can.Message) -> None:
         """Send one frame; a failure is counted (the missing replies then count as lost)."""
@@ -441,30 +472,30 @@ class CanBackend(Backend):
         self._tick_bits += _BITS[msg.dlc]
 
     def _safe_stop(self) -> None:
-        """Zero torque, then exit motor mode, without waiting (their replies are drained as acks)."""
-        self._send(self._command_frame(0.0))
-        self._send(special_message(self.config.motor_id, MitSpecial.EXIT_MOTOR_MODE))
-        self._acks_expected += 2
+        """The drive's stop frames (zero torque, torque off), without waiting (their answers are consumed)."""
+        self._clamped(0.0)
+        for frame in self.drive.stop_frames(urgent=False):
+            self._send(frame)
         self._applied = 0.0
 
     # ================================================================ frames in
-    def _drain(self) -> None:
-        """Handle every frame already received: error frames, heartbeats, and late replies (counted)."""
+    def _drain(self, late: bool = True) -> None:
+        """Handle every frame already received: error frames, heartbeats, and late replies (counted if ``late``)."""
         assert self._bus is not None
         while (msg := self._bus.recv(0.0)) is not None:
             device = self._dispatch(msg, 0.0)
-            if device is not None:
+            if device is not None and late:
                 self._counts[f"late.{device}"] += 1
-        self._reply = self._tpdo = None
+        self._tpdo = None
 
     def _collect(self, need: dict[str, int], timeout: float, sent_at: float) -> list[str]:
         """Receive until each device in ``need`` answered that many times or ``timeout`` passed.
 
         Stops early when the controller goes bus-off meanwhile. Returns the
-        devices still missing; the newest answers are in ``self._reply`` and ``self._tpdo``.
+        devices still missing; the newest answers are in the drive adapter and ``self._tpdo``.
         """
         assert self._bus is not None
-        self._reply = self._tpdo = None
+        self._tpdo = None
         want = dict(need)
         clock = time.perf_counter
         deadline = clock() + timeout
@@ -502,7 +533,7 @@ class CanBackend(Backend):
         self._tick_bits += _BITS[min(msg.dlc, 8)]
         try:
             device = self._decode(msg)
-        except _WrongLength:
+        except WrongLengthError:
             device, kind = None, "wrong_length"
         except RawValueOutOfRangeError:
             device, kind = None, "out_of_range"
@@ -521,59 +552,36 @@ class CanBackend(Backend):
         return device
 
     def _decode(self, msg: can.Message) -> str | None:
-        """Decode a data frame into ``self._reply``/``self._tpdo``; return whose answer it is.
+        """Decode a data frame (into the drive adapter or ``self._tpdo``); return whose answer it is.
 
         Raises
         ------
         MalformedFrameError, UnexpectedIdError
-            Via the codecs; ``_WrongLength`` for a DLC the frame's protocol never uses.
+            Via the codecs; ``WrongLengthError`` for a DLC the frame's protocol never uses.
         """
         data = payload_of(msg)
         ident = msg.arbitration_id
-        if ident == self.config.mit_reply_id:
-            if len(data) not in REPLY_DLCS:
-                raise _WrongLength("MIT reply", data)
-            reply = decode_reply(data, self._limits, self.config.motor_id)
-            if self._acks_expected:
-                self._acks_expected -= 1
-                return None
-            self._reply = reply
-            return DRIVE
+        answer = self.drive.decode(ident, data)
+        if answer is not None:
+            return DRIVE if answer else None
         if ident == self._tpdo_id:
             if len(data) != self._encoder.dlc:
-                raise _WrongLength("TPDO", data)
+                raise WrongLengthError("TPDO", data)
             self._tpdo = decode_tpdo(data, self._encoder)
             return ENCODER
         if ident == self._heartbeat_id:
             if len(data) != 1:
-                raise _WrongLength("heartbeat", data)
+                raise WrongLengthError("heartbeat", data)
             self._nmt_state = decode_heartbeat(data).name.lower()
             return None
-        raise UnexpectedIdError("arbitration id", ident, (self.config.mit_reply_id, self._tpdo_id, self._heartbeat_id))
+        raise UnexpectedIdError("arbitration id", ident, (*self.drive.reply_ids, self._tpdo_id, self._heartbeat_id))
 
     # ================================================================ samples
-    def _accept_drive(self, reply: MitReply) -> None:
-        """Take the drive's position (unwrapped across the ±P_MAX wrap) and velocity."""
-        lim = self._limits
-        p = reply.position
-        if self._last_wrapped is not None:
-            step = p - self._last_wrapped
-            if step > 0.5 * self._span:
-                self._turns -= 1
-            elif step < -0.5 * self._span:
-                self._turns += 1
-        self._last_wrapped = p
+    def _take_drive(self) -> None:
+        """The drive adapter's newest position and velocity, at the actuator (times ``transmission``)."""
         ratio = self.config.transmission
-        # The firmware truncates (float_to_uint): a reading is the lower edge of its code's
-        # interval, on average half a code low; read it at the middle (mit_reply_truncated).
-        half_p, half_v = self._reply_half_codes
-        self._theta_a = ratio * (p + self._turns * self._span + half_p)
-        self._omega_a = ratio * (reply.velocity + half_v)
-        self.velocity_pinned = reply.velocity <= lim.v_min or reply.velocity >= lim.v_max
-        if self.velocity_pinned:
-            self._counts["saturated.velocity"] += 1
-        if reply.torque <= lim.t_min or reply.torque >= lim.t_max:
-            self._counts["saturated.torque"] += 1
+        self._theta_a = ratio * self.drive.position
+        self._omega_a = ratio * self.drive.velocity
 
     def _accept_encoder(self, sample: EncoderSample, tick: int) -> None:
         """Take an encoder sample unless it jumped; differentiate it when the TPDO has no speed.
@@ -645,6 +653,11 @@ class CanBackend(Backend):
             elif time.monotonic() > self._restart_deadline:
                 self._restart_or_fault("the devices did not answer after the restart")
             return
+        reported = self.drive.fault()
+        if reported:
+            self._trip(DriveFault(self._names[DRIVE], reported,
+                                  "the drive took its torque off by itself: read its error code (603Fh) and EMCY, clear "
+                                  "the cause, then configure again (a fault reset is part of activate)"))
         if self.bus_state is BusHealthState.BUS_OFF:
             if cfg.bus_off_policy == "fault":
                 self._trip(
@@ -715,12 +728,12 @@ class CanBackend(Backend):
         self._consecutive = dict.fromkeys(_DEVICES, 0)
         self._counts["recoveries"] += 1
         if self._lifecycle is Lifecycle.ENABLED:
-            self._send(special_message(self.config.motor_id, MitSpecial.ENTER_MOTOR_MODE))
-            self._acks_expected += 1
+            for frame in self.drive.resume_frames():
+                self._send(frame)
         log.warning("CAN bus recovered after %d restart(s)", self._restarts)
 
     def _trip(self, fault: BackendFault) -> NoReturn:
-        """Latch ``fault``, zero the torque, exit motor mode, and raise."""
+        """Latch ``fault``, send the drive's stop frames, and raise."""
         self._fault = fault
         self._last_fault = str(fault)
         self._counts["faults"] += 1
@@ -735,11 +748,7 @@ class CanBackend(Backend):
         """The DeviceTimeout for ``device`` not answering ``what``, with what to check."""
         cfg = self.config
         if device == DRIVE:
-            hint = (
-                f"check that the drive is powered, that motor_id {cfg.motor_id} is its CAN id and "
-                f"mit_reply_id 0x{cfg.mit_reply_id:03X} its master id, the bitrate ({cfg.bitrate} bit/s) "
-                "and the 120 ohm termination at both ends"
-            )
+            hint = self.drive.hint(cfg.interface, cfg.channel, cfg.bitrate)
         else:
             hint = (
                 f"check that the encoder is powered, node id {self._encoder.node_id}, the bitrate, and that "
@@ -777,19 +786,21 @@ class CanBackend(Backend):
     def health(self) -> Health:
         """Counters, states and the bus budget, as flat diagnostics entries.
 
-        Keys: ``lifecycle``, ``status`` (``ok``, ``recovering: ...`` or
+        Keys: ``drive`` (the protocol), ``lifecycle``, ``status`` (``ok``, ``recovering: ...`` or
         ``fault: ...``), ``ticks``, ``frames_sent``, ``frames_received``,
         ``lost.drive``/``lost.encoder``, ``consecutive_lost.*``, ``late.*``,
         ``latency_max_us.*``, ``malformed.wrong_length``/``unknown_id``/
         ``out_of_range``/``bad_frame``, ``clamped.torque``,
-        ``saturated.velocity``/``torque`` (replies at a range edge),
         ``rejected.non_finite``, ``encoder.jumps``, ``encoder.stuck_ticks``,
         ``encoder.nmt_state``, ``error_frames``, ``bus_state`` (active,
         warning, passive, bus-off), ``bus_off_events``, ``recovery_attempts``,
         ``recoveries``, ``send_errors``, ``emergency_stops``, ``faults``,
         ``last_fault``, ``budget.*`` (see :meth:`BusBudget.as_health`) and the
         measured ``load.frames_last_tick``, ``load.bits_last_tick`` (worst-case
-        length of the data frames the last tick carried), ``load.percent_last_tick``.
+        length of the data frames the last tick carried), ``load.percent_last_tick``; then the drive
+        adapter's own (MIT: ``saturated.velocity``/``torque``, replies at a range edge; CiA 402:
+        ``drive.state``, ``drive.statusword``, ``drive.last_emcy``, ``drive.emcy``, ``drive.nmt_state``,
+        ``drive.heartbeats_sent``, ``drive.heartbeat_consumer_ms``, ``drive.sdo_acks``).
         """
         with self._lock:
             cfg = self.config
@@ -804,9 +815,11 @@ class CanBackend(Backend):
                 "interface": cfg.interface,
                 "channel": cfg.channel,
                 "bitrate": cfg.bitrate,
+                "drive": cfg.drive,
                 "lifecycle": self._lifecycle.value,
                 "status": status,
                 **self._counts,
+                **self.drive.health(),
                 **{f"consecutive_lost.{d}": self._consecutive[d] for d in _DEVICES},
                 **{f"latency_max_us.{d}": round(self._latency_max[d] * 1e6, 1) for d in _DEVICES},
                 "encoder.stuck_ticks": self._stuck_ticks,

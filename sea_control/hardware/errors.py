@@ -21,6 +21,7 @@ from sea_control.core.errors import SeaError
 __all__ = [
     "CanProtocolError",
     "MalformedFrameError",
+    "WrongLengthError",
     "RawValueOutOfRangeError",
     "UnexpectedIdError",
     "NonFiniteValueError",
@@ -31,6 +32,7 @@ __all__ = [
     "BackendFault",
     "DeviceTimeout",
     "BusOffError",
+    "DriveFault",
     "SensorFault",
 ]
 
@@ -170,3 +172,26 @@ class SensorFault(BackendFault):
     def __init__(self, device: str, message: str, hint: str = "") -> None:
         self.device = device
         super().__init__(f"{device}: {message}", hint)
+
+
+class DriveFault(BackendFault):
+    """The drive reports a fault of its own (CiA 402 statusword fault bit, an EMCY, or it left operation enabled).
+
+    Parameters
+    ----------
+    device
+        Which device, e.g. ``"drive (CiA 402 node 3)"``.
+    message, hint
+        As :class:`BackendError`.
+    """
+
+    def __init__(self, device: str, message: str, hint: str = "") -> None:
+        self.device = device
+        super().__init__(f"{device}: {message}", hint)
+
+
+class WrongLengthError(MalformedFrameError):
+    """A frame on a known id with a length its protocol never uses (counted as ``malformed.wrong_length``)."""
+
+    def __init__(self, what: str, data: bytes) -> None:
+        super().__init__(f"{what} with {len(data)} bytes", data)

@@ -369,7 +369,7 @@ def test_lifecycle_calls_from_another_thread_while_the_loop_ticks(make_rig: RigF
 
 
 HEALTH_KEYS = {
-    "backend", "interface", "channel", "bitrate", "lifecycle", "status", "ticks", "frames_sent", "frames_received",
+    "backend", "drive", "interface", "channel", "bitrate", "lifecycle", "status", "ticks", "frames_sent", "frames_received",
     "lost.drive", "lost.encoder", "consecutive_lost.drive", "consecutive_lost.encoder", "late.drive", "late.encoder",
     "latency_max_us.drive", "latency_max_us.encoder", "malformed.wrong_length", "malformed.unknown_id",
     "malformed.out_of_range", "malformed.bad_frame", "clamped.torque", "saturated.velocity", "saturated.torque",
