@@ -31,7 +31,7 @@
   <exec_depend>python3-can</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-psutil</exec_depend>
-  <!-- mcap and mcap-ros2-support have no rosdep keys: pip install -r requirements.txt -->
+  <!-- mcap, mcap-ros2-support and canopen have no rosdep keys: pip install -r requirements.txt -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>

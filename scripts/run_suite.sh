@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Run the sea_control node suite on one SEA: driver, torque controller, impedance, recorder.
 #
-#   scripts/run_suite.sh [--roles ROLES] [--dds PROFILE] [CONFIG]
+#   scripts/run_suite.sh [--roles ROLES] [--dds PROFILE] [CONFIG [OVERRIDE ...]]
 #
 #   CONFIG    a params file path or a name in config/ (default sea_linear_mrac_ipc.yaml)
+#   OVERRIDE  further params files (paths or names in config/, e.g. drives/cia402_cst.yaml),
+#             applied after CONFIG in order: a later file overrides (ROS 2's --params-file rule)
 #   --roles   the nodes to start on this host, comma-separated, of driver, controller,
 #             impedance, recorder (default: all four; the recorder unless SEA_RECORD=0).
 #             Split over two hosts (docs/deployment.md): on the real-time PC
@@ -50,7 +52,7 @@ for candidate in "$here/../config" "$here/../../../share/sea_control/config"; do
     if [[ -f "$candidate/fastdds_localhost.xml" ]]; then config_dir="$(cd "$candidate" && pwd)"; break; fi
 done
 
-usage() { echo "usage: run_suite.sh [--roles driver,controller,impedance,recorder] [--dds localhost|multihost|PATH] [CONFIG]" >&2; exit 2; }
+usage() { echo "usage: run_suite.sh [--roles driver,controller,impedance,recorder] [--dds localhost|multihost|PATH] [CONFIG [OVERRIDE ...]]" >&2; exit 2; }
 roles_arg="" dds=""
 while [[ $# -gt 0 ]]; do
     case "$1" in
@@ -63,10 +65,14 @@ while [[ $# -gt 0 ]]; do
         *) break ;;
     esac
 done
-[[ $# -le 1 ]] || usage
-config="${1:-sea_linear_mrac_ipc.yaml}"
-if [[ ! -f "$config" && -n "$config_dir" && -f "$config_dir/$config" ]]; then config="$config_dir/$config"; fi
-if [[ ! -f "$config" ]]; then echo "run_suite: no params file '$config' (looked in ${config_dir:-nowhere})" >&2; exit 2; fi
+[[ $# -ge 1 ]] || set -- sea_linear_mrac_ipc.yaml
+params_files=()
+for config in "$@"; do
+    if [[ ! -f "$config" && -n "$config_dir" && -f "$config_dir/$config" ]]; then config="$config_dir/$config"; fi
+    if [[ ! -f "$config" ]]; then echo "run_suite: no params file '$config' (looked in ${config_dir:-nowhere})" >&2; exit 2; fi
+    params_files+=(--params-file "$config")
+done
+config="${params_files[1]}"
 
 # Which nodes run here (the rules of sea_control.nodes.suite_files.roles).
 declare -A local_role=()
@@ -125,7 +131,7 @@ else
     PATH="$bin:$PATH"
 fi
 
-ros_args=(--ros-args -r "__ns:=$ns" --params-file "$config")
+ros_args=(--ros-args -r "__ns:=$ns" "${params_files[@]}")
 declare -A pids=()
 
 start() {  # start NAME: one node in the background

@@ -16,14 +16,18 @@ from sea_control.core.config import from_mapping, require, require_finite
 from sea_control.core.errors import ConfigError
 from sea_control.core.params import param
 
+from .cia402 import Cia402Config, emcy_cob_id, rpdo1_cob_id, tpdo1_cob_id, tpdo2_cob_id
 from .cia406 import Cia406Config, heartbeat_cob_id, tpdo_cob_id
 from .frames import MAX_STANDARD_ID
 from .mit_protocol import MitLimits
 
-__all__ = ["SYNC_COB_ID", "ENCODER_MEASURES", "BUS_OFF_POLICIES", "ENCODER_ZERO_IS_UNSET", "CanBackendConfig"]
+__all__ = ["SYNC_COB_ID", "DRIVES", "ENCODER_MEASURES", "BUS_OFF_POLICIES", "ENCODER_ZERO_IS_UNSET", "CanBackendConfig"]
 
 SYNC_COB_ID = 0x080
 """CANopen SYNC (CiA 301 default COB-ID): the tick's sampling instant."""
+
+DRIVES = ("mit", "cia402")
+"""Drive protocols: MIT mode (the ``mit_*`` fields) or CANopen CiA 402 in CST mode (``cia402``)."""
 
 ENCODER_MEASURES = ("deflection", "load_position")
 """What the CiA 406 encoder reads: the spring deflection θA − θL, or θL itself."""
@@ -76,6 +80,12 @@ class CanBackendConfig:
         interface (``sea twin``, docs/hardware.md) or ``fd=false`` for ``pcan``.
     rate_hz
         Tick rate of the driver loop [Hz]; the budget and sample times use it.
+    drive
+        The drive's protocol, one of :data:`DRIVES`: ``"mit"`` (the ``motor_id`` and
+        ``mit_*`` fields) or ``"cia402"`` (the ``cia402`` block; configured by SDO at
+        ``open()``, see :mod:`~sea_control.hardware.cia402_drive`).
+    cia402
+        The CiA 402 drive: node ids, scalings checked at configure, heartbeat times.
     motor_id
         MIT drive id (command arbitration id and byte 0 of its replies), 1..127.
     mit_model
@@ -162,6 +172,9 @@ class CanBackendConfig:
                                  "(socketcand: host=127.0.0.1,port=29536,tcp_tune=true; docs/hardware.md); "
                                  "backend 'can' only")
     rate_hz: float = param(1000.0, "Tick rate [Hz] of the bus budget (the driver passes its own rate_hz)")
+    drive: str = param("mit", "Drive protocol: mit (MIT mode: motor_id, mit_*) or cia402 (CANopen CiA 402 "
+                              "cyclic synchronous torque: cia402.*, configured by SDO at configure)")
+    cia402: Cia402Config = field(default_factory=Cia402Config)
     motor_id: int = param(1, "MIT drive CAN id (1..127)")
     mit_model: str = param("AK80-9", "MIT motor model (fixed-point ranges): AK80-9, AK80-64, "
                                      "mini-cheetah, ...")
@@ -200,6 +213,8 @@ class CanBackendConfig:
         require(isinstance(self.bitrate, int) and self.bitrate > 0, "bitrate", f"must be a positive integer, got {self.bitrate!r}")
         self.bus_kwargs  # noqa: B018 -- parsed here so a typo fails at configure, with the field's name
         require_finite(self.rate_hz, "rate_hz", positive=True)
+        require(self.drive in DRIVES, "drive", f"must be one of {', '.join(DRIVES)}, got {self.drive!r}")
+        require(isinstance(self.cia402, Cia402Config), "cia402", "must be a Cia402Config (or a mapping via from_mapping)")
         require(_is_int(self.motor_id) and 1 <= self.motor_id <= 127, "motor_id", f"must be 1..127, got {self.motor_id!r}")
         try:
             MitLimits.for_model(self.mit_model)
@@ -230,6 +245,12 @@ class CanBackendConfig:
         )
         require_finite(self.budget_warn_percent, "budget_warn_percent", positive=True)
         require_finite(self.drive_can_timeout_s, "drive_can_timeout_s", nonneg=True)
+        if self.drive == "cia402":
+            c = self.cia402
+            # A tick that waits out its reply timeout delays the next heartbeat by that much.
+            require(self.reply_timeout_s * 1e3 + c.heartbeat_period_ms < c.heartbeat_consumer_ms, "cia402.heartbeat_consumer_ms",
+                    f"{c.heartbeat_consumer_ms} ms is not above heartbeat_period_ms + reply_timeout_s "
+                    f"({c.heartbeat_period_ms} + {self.reply_timeout_s * 1e3:g} ms): one lost reply would fault the drive")
         self._check_ids()
 
     @property
@@ -251,16 +272,25 @@ class CanBackendConfig:
         return out
 
     def _check_ids(self) -> None:
-        """Refuse a reply id that another frame of the tick already uses.
+        """Refuse two frames of the tick on one id.
 
-        The other ids cannot collide: motor ids are 1..127, SYNC is 0x080,
-        TPDOs start at 0x181 and heartbeats at 0x701.
+        MIT: motor ids are 1..127, SYNC is 0x080, TPDOs start at 0x181 and heartbeats at
+        0x701, so only the reply id can collide. CiA 402: the drive and the encoder must be
+        different nodes, and the driver's heartbeat must not be either's.
         """
+        encoder = self.encoder.node_id
+        if self.drive == "cia402":
+            c = self.cia402
+            require(c.node_id != encoder, "cia402.node_id", f"{c.node_id} is the encoder's node id too")
+            require(c.master_node_id != encoder, "cia402.master_node_id", f"{c.master_node_id} is the encoder's node id")
+            drive_ids = {rpdo1_cob_id(c.node_id), tpdo1_cob_id(c.node_id), tpdo2_cob_id(c.node_id), emcy_cob_id(c.node_id)}
+            require(self.tpdo_id not in drive_ids, "encoder.tpdo", f"COB-ID 0x{self.tpdo_id:03X} is one of the drive's PDOs")
+            return
         taken = {
             self.motor_id: "motor_id",
             SYNC_COB_ID: "SYNC",
             self.tpdo_id: "encoder TPDO",
-            heartbeat_cob_id(self.encoder.node_id): "encoder heartbeat",
+            heartbeat_cob_id(encoder): "encoder heartbeat",
         }
         clash = taken.get(self.mit_reply_id)
         require(clash is None, "mit_reply_id", f"0x{self.mit_reply_id:03X} is already the {clash} id")
@@ -272,7 +302,12 @@ class CanBackendConfig:
 
     @property
     def measurable_speed(self) -> float:
-        """Largest actuator speed the drive's reply can report [rad/s or m/s]; beyond it the reading pins at the edge."""
+        """Largest actuator speed the drive's reply can report [rad/s or m/s]; beyond it the reading pins at the edge.
+
+        A CiA 402 drive reports an INTEGER32 velocity: no edge this package reaches.
+        """
+        if self.drive == "cia402":
+            return float("inf")
         lim = self.limits
         return min(-lim.v_min, lim.v_max) * self.transmission
 
@@ -296,6 +331,11 @@ class CanBackendConfig:
             Naming the offending field, e.g. ``can.encoder.node_id``.
         """
         values = dict(mapping)
+        cia402 = values.pop("cia402", None)
+        if isinstance(cia402, Mapping):
+            values["cia402"] = from_mapping(Cia402Config, cia402, prefix=f"{prefix}.cia402")
+        elif cia402 is not None:
+            values["cia402"] = cia402
         encoder = values.pop("encoder", None)
         if isinstance(encoder, Mapping):
             # A ROS parameter cannot be None: 0 stands for "not set" in these fields.

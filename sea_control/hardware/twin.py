@@ -1,10 +1,12 @@
-"""The simulated SEA on the bus: an MIT-mode drive and a CiA 406 encoder answering real frames.
+"""The simulated SEA on the bus: a drive (MIT mode or CiA 402) and a CiA 406 encoder answering real frames.
 
 The twin opens its own python-can bus on the backend's channel (normally the
 ``virtual`` interface) and answers exactly the frames a real setup answers,
 so the backend runs the same code against it as against hardware:
 
-- drive (arbitration id = ``motor_id``): every frame is answered with a state
+- CiA 402 drive (``drive: cia402``): :class:`~sea_control.hardware.twin_cia402.Cia402TwinDrive`
+  (state machine, CST torque at SYNC, SDO server from the EDS, heartbeat consumer).
+- MIT drive (arbitration id = ``motor_id``): every frame is answered with a state
   reply on ``mit_reply_id`` (as the reference firmware does); the special
   frames enter/exit motor mode or set the zero; an 8-byte command is latched,
   and in motor mode the drive applies τ = kp(p − θ) + kd(v − θ̇) + τff, clamped
@@ -34,7 +36,8 @@ encoder's counts and the MIT fixed-point fields, the MIT position wrapped into
 
 Faults are injected by :class:`TwinFaults` (at start or later with
 :meth:`SeaTwin.set_faults`): dropped, delayed or corrupted replies, a silent
-device, a stuck or jumping encoder, error-passive and bus-off periods.
+device, a stuck or jumping encoder, error-passive and bus-off periods, and a
+fault of the CiA 402 drive.
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ from .cia406 import NMT_COB_ID, NmtCommand, NmtState, encode_tpdo, heartbeat_cob
 from .errors import CanProtocolError
 from .frames import make_message, payload_of
 from .mit_protocol import COMMAND_DLC, MitCommand, MitReply, MitSpecial, decode_command, encode_reply, special_kind
+from .twin_cia402 import Cia402TwinDrive
 
 __all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "Running", "deliver_in_senders_thread"]
 
@@ -101,6 +105,8 @@ class TwinFaults:
                                "steps) for bus_off_s, then report a restart (SocketCAN's restart-ms) and answer "
                                "again", 0, 2**31 - 1)
     bus_off_s: float = param(0.05, "How long a bus-off lasts [s]", 0.0, 60.0)
+    drive_fault_at: int = param(0, "At this SYNC (0: never) the CiA 402 drive faults by itself (EMCY 0x2310, "
+                                   "fault reaction, zero torque); drive cia402 only", 0, 2**31 - 1)
 
     def __post_init__(self) -> None:
         for name in ("drop_drive", "drop_encoder", "corrupt_rate", "encoder_jump_rate"):
@@ -110,7 +116,7 @@ class TwinFaults:
         for name in ("delay_drive_s", "delay_encoder_s", "bus_off_s"):
             require_finite(getattr(self, name), name, nonneg=True)
         require(self.corrupt_kind in CORRUPT_KINDS, "corrupt_kind", f"must be one of {', '.join(CORRUPT_KINDS)}")
-        for name in ("error_passive_at", "error_passive_for", "bus_off_at", "encoder_jump_counts"):
+        for name in ("error_passive_at", "error_passive_for", "bus_off_at", "encoder_jump_counts", "drive_fault_at"):
             value = getattr(self, name)
             require(isinstance(value, int) and not isinstance(value, bool), name, f"must be an integer, got {value!r}")
 
@@ -202,6 +208,9 @@ class SeaTwin(Running):
         self._last_tpdo = b""
         self._bus_off_until = 0.0
         self._last_activity = time.perf_counter()
+        self.cia402 = (Cia402TwinDrive(config, self._transmit, self._reply, self._motor_state)
+                       if config.drive == "cia402" else None)
+        """The simulated CiA 402 drive (``drive: cia402``), else None (the MIT drive)."""
         # time.perf_counter() instants of the last command frame and the last CAN timeout (None: not yet).
         self.last_command_at: float | None = None
         self.last_can_timeout_at: float | None = None
@@ -260,12 +269,19 @@ class SeaTwin(Running):
     @property
     def motor_torque(self) -> float:
         """Torque the drive applies now [N·m]: zero outside motor mode, clamped to the model's range."""
+        if self.cia402 is not None:
+            return self.cia402.torque
         if not self.motor_mode:
             return 0.0
         c = self.command
         omega = self.plant.x[1] / self.config.transmission
         tau = c.kp * (c.position - self.motor_position) + c.kd * (c.velocity - omega) + c.torque
         return min(max(tau, self._limits.t_min), self._limits.t_max)
+
+    def _motor_state(self) -> tuple[float, float]:
+        """Motor (position [rad], velocity [rad/s]) now, for the CiA 402 drive's answers."""
+        ratio = self.config.transmission
+        return self.plant.x[0] / ratio, self.plant.x[1] / ratio
 
     @property
     def bus_off(self) -> bool:
@@ -308,6 +324,8 @@ class SeaTwin(Running):
             self._bus_off_until = 0.0
             self._transmit(error_frame(CAN_ERR_RESTARTED))
         self._watchdog(now)
+        if self.cia402 is not None:
+            self.cia402.service(now)
         while self._pending and self._pending[0][0] <= now:
             self._transmit(heapq.heappop(self._pending)[2])
 
@@ -347,12 +365,16 @@ class SeaTwin(Running):
         except CanProtocolError:
             self.counts["malformed"] += 1
             return
-        if ident == self.config.motor_id:
-            self._on_drive_frame(data)
-        elif ident == SYNC_COB_ID:
+        if ident == SYNC_COB_ID:
             self._on_sync()
         elif ident == NMT_COB_ID:
             self._on_nmt(data)
+            if self.cia402 is not None:
+                self.cia402.handle(ident, data)
+        elif self.cia402 is not None:
+            self.cia402.handle(ident, data)
+        elif ident == self.config.motor_id:
+            self._on_drive_frame(data)
 
     # ================================================================ the drive
     def _on_drive_frame(self, data: bytes) -> None:
@@ -397,6 +419,9 @@ class SeaTwin(Running):
         if self._bus_off_until:
             return
         self.plant.step(self.motor_torque / self.config.transmission)
+        if self.cia402 is not None:
+            at = self.faults.drive_fault_at
+            self.cia402.on_sync(bool(at) and self._fault_syncs == at)
         if self.nmt_state is NmtState.OPERATIONAL:
             self._reply("encoder", self._tpdo())
 
@@ -492,6 +517,8 @@ class SeaTwin(Running):
         data = bytes(msg.data)
         if self.faults.corrupt_kind == "wrong_length":
             return make_message(msg.arbitration_id, data[:-1])
+        if drive and self.cia402 is not None:
+            return make_message(msg.arbitration_id + 0x40, data)  # another node's PDO
         if drive:
             return make_message(msg.arbitration_id, bytes((self.config.motor_id % 127 + 1,)) + data[1:])
         other = self._enc.node_id % 127 + 1

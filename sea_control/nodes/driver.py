@@ -83,6 +83,7 @@ from sea_control.core.types import SeaState
 from sea_control.hardware.backend import Backend, Health, Lifecycle
 from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig
+from sea_control.hardware.cia402 import Cia402Config
 from sea_control.hardware.supervisor import Command, Outcome, SafetySupervisor
 from sea_control.hardware.errors import BackendError
 from sea_control.hardware.lockstep import twin_config
@@ -277,6 +278,7 @@ class SeaDriver(LifecycleNode):
                       "serves services (0: off; refused -> warning); read at start", 0, 99)
         self._plant_fields = declare_config(self, PlantParams, "plant")
         self._can_fields = [n for n in declare_config(self, CanBackendConfig, "can") if n != "rate_hz"]
+        self._cia402_fields = declare_config(self, Cia402Config, "can.cia402")
         for name, default in _ENCODER_DEFAULTS.items():
             self._declare(f"can.encoder.{name}", default, _ENCODER_DESCRIPTIONS[name])
         self._twin_fields = declare_config(self, TwinFaults, "twin")
@@ -314,7 +316,8 @@ class SeaDriver(LifecycleNode):
         if isinstance(backend, CanBackend):
             c = backend.config
             bus = "twin" if kind == "sim" else f"{c.interface}:{c.channel}"
-            return f"{bus} MIT {c.mit_model} id {c.motor_id}, CiA 406 node {c.encoder.node_id} ({self.get_fully_qualified_name()})"
+            drive = f"CiA 402 node {c.cia402.node_id}" if c.drive == "cia402" else f"MIT {c.mit_model} id {c.motor_id}"
+            return f"{bus} {drive}, CiA 406 node {c.encoder.node_id} ({self.get_fully_qualified_name()})"
         return f"plant ({self.get_fully_qualified_name()})"
 
     def _can_config(self, kind: str, stiffness: float, rate: float) -> CanBackendConfig:
@@ -322,6 +325,7 @@ class SeaDriver(LifecycleNode):
         values = config_values(self, "can", self._can_fields)
         enc = {n: self.get_parameter(f"can.encoder.{n}").value for n in _ENCODER_DEFAULTS}
         values["encoder"] = enc
+        values["cia402"] = config_values(self, "can.cia402", self._cia402_fields)
         values["stiffness"] = stiffness
         values["rate_hz"] = rate
         if kind == "sim":
@@ -419,6 +423,12 @@ class SeaDriver(LifecycleNode):
 
     def _report_drive_timeout(self, config: CanBackendConfig, twin: SeaTwin | None) -> None:
         """Say whether the drive's own CAN timeout is set; warn loudly when not (a dead driver leaves torque on)."""
+        if config.drive == "cia402":
+            # Written to 1016h and read back at configure: the drive faults on its own without the heartbeat.
+            self._drive_timeout = config.cia402.heartbeat_consumer_ms * 1e-3
+            self.get_logger().info(f"drive heartbeat consumer {config.cia402.heartbeat_consumer_ms} ms (1016h, set and "
+                                   f"read back by SDO): the drive faults by itself if this loop stops")
+            return
         timeout = self._drive_timeout = config.drive_can_timeout_s
         if timeout > 0:
             where = "run by the twin" if twin is not None else "as stated by can.drive_can_timeout_s; the MIT protocol cannot read it back"
@@ -445,6 +455,11 @@ class SeaDriver(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         if self._backend_fault is not None:
             return self._backend_failed("activate", self._backend_fault)
+        # Fewer, shorter collector pauses in the loop. Before the torque goes on: the full collection
+        # holds the GIL for tens of ms, which stalled the loop at activation (the watchdog zeroed the
+        # first commands; a CiA 402 drive missed the driver's heartbeat and faulted).
+        gc.collect()
+        gc.freeze()
         try:
             assert self._backend is not None
             self._backend.enable()
@@ -453,8 +468,6 @@ class SeaDriver(LifecycleNode):
         self._safety.fault = None
         self._safety.watchdog_tripped = False
         self._stats = DriverStats(started_ns=time.monotonic_ns())
-        gc.collect()
-        gc.freeze()  # fewer, shorter collector pauses in the loop
         self._active = True
         self.get_logger().info("active: applying motor commands")
         return super().on_activate(state)

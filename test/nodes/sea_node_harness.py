@@ -245,12 +245,13 @@ class Suite:
     """Some of the suite's nodes, started from a config file plus per-test overrides."""
 
     def __init__(self, probe: Probe, env: dict[str, str], config: str, roles: Iterable[str] = ("driver", "controller", "impedance"),
-                 overrides: dict[str, dict[str, Any]] | None = None, activate: bool = True, log_dir: Path | None = None) -> None:
+                 overrides: dict[str, dict[str, Any]] | None = None, activate: bool = True, log_dir: Path | None = None,
+                 extra_files: Iterable[str] = ()) -> None:
         self.probe = probe
         self.env = env
         # Logs and override files: under the test's tmp_path (pytest keeps the last three runs).
         self.tmp = Path(tempfile.mkdtemp(prefix="suite_", dir=log_dir))
-        self.files = [CONFIG / config]
+        self.files = [CONFIG / config, *(CONFIG / f for f in extra_files)]  # later files override (ROS 2)
         backend = os.environ.get("SEA_TEST_BACKEND")  # run the whole node suite on another backend
         if backend:
             overrides = {**(overrides or {})}

@@ -123,3 +123,22 @@ def test_can_backend_without_hardware_fails_configure_with_a_hint(driver_with, p
     [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "plant"})
     assert result.successful, result.reason
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
+
+
+def test_the_suite_runs_a_cia402_drive_from_the_shipped_override(make_suite, probe) -> None:
+    """sea_linear_mrac_ipc.yaml + drives/cia402_cst.yaml: the driver configures the twin's CiA 402 drive by
+    SDO, activate walks its state machine, and the whole suite closes the loop through CST PDOs."""
+    # A consumer time of 100 ms rather than the shipped 25: a host stall of the shared VM longer than
+    # the consumer time faults the drive, by design, and would fail this test for the machine's sake.
+    make_suite("sea_linear_mrac_ipc.yaml", extra_files=("drives/cia402_cst.yaml",),
+               overrides={"driver": {"backend": "sim", "can.cia402.heartbeat_consumer_ms": 100}})
+    states = probe.record(contract.JOINT_STATES)
+    try:
+        states.wait_count(1000, time.monotonic(), timeout=30.0)
+        hw = fresh_diag(probe, BACKEND, lambda v: v.get("drive.state") == "operation enabled", "the drive to be enabled")
+        assert hw["drive"] == "cia402" and hw["drive.nmt_state"] == "operational"
+        assert int(hw["drive.heartbeats_sent"]) > 0 and int(hw["faults"]) == 0
+        effort = [m.effort[0] for m in states.since(0.0)[-500:]]
+        assert max(abs(e) for e in effort) > 0.1, "no torque through the CiA 402 drive"
+    finally:
+        states.close()
