@@ -72,6 +72,7 @@ from .budget import BusBudget, bus_budget, frame_bits
 from .bus_health import BusHealthState, state_from_bus_state, state_from_error_frame
 from .can_config import SYNC_COB_ID, CanBackendConfig
 from .cia402_drive import Cia402Drive
+from .cia406_sdo import check_encoder
 from .cia406 import EncoderSample, NmtCommand, decode_heartbeat, decode_tpdo, heartbeat_cob_id, nmt_message
 from .drive import Drive, Step
 from .errors import (
@@ -204,7 +205,8 @@ class CanBackend(Backend):
 
     # ================================================================ lifecycle
     def open(self) -> None:
-        """Open the bus, configure the drive (SDO, CiA 402), start both devices, check they answer.
+        """Open the bus, configure the drive (SDO, CiA 402), start both devices, check they answer, check the
+        encoder by SDO (``encoder_sdo_check``).
 
         The drive is sent its start frames (MIT: "exit motor mode"; CiA 402: NMT start and
         "disable voltage"), safe whatever state a previous run left it in, and must answer; the encoder is put through NMT
@@ -241,6 +243,8 @@ class CanBackend(Backend):
                 self.drive.configure(self._bus, self.config.open_timeout_s)
                 self._drain()
                 tpdo = self._start_devices()
+                if self.config.encoder_sdo_check:  # once both answer: a silent device is named by the start-up check
+                    check_encoder(self._bus, self._encoder, self.config.open_timeout_s)
                 self._drain(late=False)  # the devices' further answers to the start-up check itself
                 self._take_drive()
                 self._enc_pos, self._enc_vel = tpdo.position, tpdo.velocity or 0.0

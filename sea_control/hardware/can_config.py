@@ -101,6 +101,9 @@ class CanBackendConfig:
         for a ball screw. θA = transmission·θmotor and τmotor = transmission·τA.
     encoder
         The CiA 406 encoder: node id, resolution, TPDO layout.
+    encoder_sdo_check
+        Check the encoder by SDO at ``open()`` (:mod:`~sea_control.hardware.cia406_sdo`);
+        off for an encoder without an SDO server.
     encoder_measures
         ``"deflection"`` (θL = θA − reading) or ``"load_position"`` (θL = reading).
     reply_timeout_s
@@ -164,8 +167,8 @@ class CanBackendConfig:
 
     stiffness: float
     interface: str = param("virtual", "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); "
-                                      "backend 'can' only, 'sim' uses virtual")
-    channel: str = param("sea_can0", "python-can channel (backend 'can'; 'sim' uses a virtual channel "
+                                      "backend 'can' only, 'twin' uses virtual")
+    channel: str = param("sea_can0", "python-can channel (backend 'can'; 'twin' uses a virtual channel "
                                      "unique to this process)")
     bitrate: int = param(1_000_000, "CAN bitrate [bit/s], also used for the bus budget")
     bus_options: str = param("", "Further python-can bus arguments, comma-separated key=value "
@@ -182,8 +185,10 @@ class CanBackendConfig:
     mit_reply_dlc: int = param(6, "MIT reply length, 6 or 8")
     transmission: float = param(1.0, "Actuator units per motor radian (1 rotary direct; m/rad for a screw)")
     encoder: Cia406Config = field(default_factory=_default_encoder)
+    encoder_sdo_check: bool = param(True, "Check the CiA 406 encoder by SDO at configure: device type, TPDO "
+                                          "mapping, synchronous transmission, measuring units per revolution")
     encoder_measures: str = param("deflection", "What the CiA 406 encoder reads: deflection or load_position")
-    reply_timeout_s: float = param(0.0005, "How long a tick waits for the replies [s] (backend 'can'; 'sim' "
+    reply_timeout_s: float = param(0.0005, "How long a tick waits for the replies [s] (backend 'can'; 'twin' "
                                            "uses twin.reply_timeout_s)")
     open_timeout_s: float = param(0.1, "How long configure/activate/deactivate wait for a device [s]")
     max_consecutive_losses: int = param(5, "Ticks in a row a device may miss before the backend faults")

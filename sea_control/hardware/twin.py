@@ -12,7 +12,8 @@ so the backend runs the same code against it as against hardware:
   and in motor mode the drive applies τ = kp(p − θ) + kd(v − θ̇) + τff, clamped
   to the model's torque range; outside motor mode it applies zero torque.
 - encoder (CANopen node): NMT start -> Operational and one TPDO, stop,
-  pre-operational, reset (-> boot-up heartbeat); SYNC -> TPDO while Operational.
+  pre-operational, reset (-> boot-up heartbeat); SYNC -> TPDO while Operational;
+  SDO from a canopen ``LocalNode`` holding its configuration (:mod:`.cia406_sdo`).
 - the plant: each SYNC is one tick of the driver's clock. The twin steps the
   core plant one period under the torque held since the last SYNC, then the
   encoder samples; the drive's reply to the command that follows reports the
@@ -65,6 +66,7 @@ from .cia406 import NMT_COB_ID, NmtCommand, NmtState, encode_tpdo, heartbeat_cob
 from .errors import CanProtocolError
 from .frames import make_message, payload_of
 from .mit_protocol import COMMAND_DLC, MitCommand, MitReply, MitSpecial, decode_command, encode_reply, special_kind
+from .cia406_sdo import twin_encoder_node
 from .twin_cia402 import Cia402TwinDrive
 
 __all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "Running", "deliver_in_senders_thread"]
@@ -208,9 +210,13 @@ class SeaTwin(Running):
         self._last_tpdo = b""
         self._bus_off_until = 0.0
         self._last_activity = time.perf_counter()
-        self.cia402 = (Cia402TwinDrive(config, self._transmit, self._reply, self._motor_state)
+        # A silent device's transmitter is broken: its SDO answers are lost too.
+        self.cia402 = (Cia402TwinDrive(config, self._transmitter("drive"), self._reply, self._motor_state)
                        if config.drive == "cia402" else None)
         """The simulated CiA 402 drive (``drive: cia402``), else None (the MIT drive)."""
+        self.encoder_sdo = twin_encoder_node(config.encoder, self._transmitter("encoder"))
+        """The encoder's SDO server (a canopen LocalNode): its object dictionary as the encoder holds it."""
+        self._encoder_sdo_id = 0x600 + config.encoder.node_id
         # time.perf_counter() instants of the last command frame and the last CAN timeout (None: not yet).
         self.last_command_at: float | None = None
         self.last_can_timeout_at: float | None = None
@@ -371,6 +377,8 @@ class SeaTwin(Running):
             self._on_nmt(data)
             if self.cia402 is not None:
                 self.cia402.handle(ident, data)
+        elif ident == self._encoder_sdo_id:
+            self.encoder_sdo.network.notify(ident, bytearray(data), time.time())
         elif self.cia402 is not None:
             self.cia402.handle(ident, data)
         elif ident == self.config.motor_id:
@@ -523,6 +531,13 @@ class SeaTwin(Running):
             return make_message(msg.arbitration_id, bytes((self.config.motor_id % 127 + 1,)) + data[1:])
         other = self._enc.node_id % 127 + 1
         return make_message(tpdo_cob_id(other, self._enc.tpdo), data)
+
+    def _transmitter(self, device: str) -> Callable[[can.Message], None]:
+        """Send for ``device`` now, unless it is injected silent."""
+        def send(msg: can.Message) -> None:
+            if not (self.faults.silent_drive if device == "drive" else self.faults.silent_encoder):
+                self._transmit(msg)
+        return send
 
     def _transmit(self, msg: can.Message) -> None:
         """Put a frame on the bus now; a send error is counted, never raised in the thread."""
