@@ -135,7 +135,7 @@ class Cia402Drive(Drive):
             network.send_message(0x000, bytes((NmtCommand.ENTER_PRE_OPERATIONAL, cfg.node_id)))
             self._configure_node(node)
         except canopen.SdoCommunicationError as err:
-            raise BackendError(f"{self.name}: no SDO answer ({err})", self.hint("", "", 0)) from err
+            raise DeviceTimeout(self.name, f"no SDO answer ({err})", self.hint("", "", 0)) from err
         except canopen.SdoAbortedError as err:
             raise BackendError(f"{self.name}: SDO aborted: {err}",
                                "the drive refused an object: compare its EDS with the one in can.cia402.eds") from err
@@ -217,7 +217,7 @@ class Cia402Drive(Drive):
         deadline = time.perf_counter() + self._timeout
         heard = self._answers
         while True:
-            yield Step([self._rpdo(0), self._sync, *self._heartbeat_due()], self.answers_per_tick, sync=True, what=what)
+            yield Step([*self._heartbeat_due(), self._rpdo(0), self._sync], self.answers_per_tick, sync=True, what=what)
             if self.state in states and self._answers > heard:
                 return
             if time.perf_counter() > deadline:
@@ -237,9 +237,11 @@ class Cia402Drive(Drive):
 
     # ------------------------------------------------------------------ the tick
     def tick_frames(self, sync: can.Message, torque: float, enabled: bool) -> list[can.Message]:
-        """RPDO1, SYNC, and the heartbeat when ``heartbeat_period_ms`` has passed (wall clock, sent from the
-        loop only: a loop that stops ticking stops it)."""
-        return [self._rpdo(round(torque / self._lsb) if enabled and self.enabled else 0), sync, *self._heartbeat_due()]
+        """The heartbeat when ``heartbeat_period_ms`` has passed (wall clock, sent from the loop only: a loop
+        that stops ticking stops it), RPDO1, SYNC."""
+        # The heartbeat first: a drive that checks its consumer on every frame must see it before the
+        # SYNC that may take it into a supervised state after a pause of the loop.
+        return [*self._heartbeat_due(), self._rpdo(round(torque / self._lsb) if enabled and self.enabled else 0), sync]
 
     def _heartbeat_due(self) -> list[can.Message]:
         """The driver's heartbeat if ``heartbeat_period_ms`` has passed since the last one."""

@@ -1,6 +1,6 @@
 """A scenario run through the driver's own CAN path: the CAN backend against the twin, in lockstep.
 
-``sea sim`` on a params file whose driver runs ``backend: sim`` (or ``can``)
+``sea sim`` on a params file whose driver runs ``backend: twin`` (or ``can``)
 uses this, so the run carries what the live loop's samples carry and the core
 plant alone does not: the MIT wire's 12-bit torque and 16/12-bit position and
 velocity codes, the CiA 406 encoder's counts, the deflection-derived load
@@ -27,21 +27,27 @@ from .twin import SeaTwin, TwinFaults
 
 __all__ = ["simulate_scenario", "twin_backend", "twin_config"]
 
-#: Reply timeout against the twin offline: the synchronous twin answers within the send call.
+#: Reply timeout against the twin offline: the synchronous twin answers within the send call, so it
+#: only bounds a twin bug (a CiA 402 drive gets 5 ms: a tick waiting longer would delay the heartbeat
+#: its consumer watches, which the config refuses).
 _OFFLINE_REPLY_TIMEOUT_S = 0.5
+_OFFLINE_REPLY_TIMEOUT_CIA402_S = 0.005
 
 
-def twin_config(can: Mapping[str, Any], stiffness: float, rate_hz: float, reply_timeout_s: float = _OFFLINE_REPLY_TIMEOUT_S,
+def twin_config(can: Mapping[str, Any], stiffness: float, rate_hz: float, reply_timeout_s: float | None = None,
                 channel: str | None = None) -> CanBackendConfig:
-    """The driver's ``can`` block as the ``sim`` backend uses it: a virtual channel of its own.
+    """The driver's ``can`` block as the ``twin`` backend uses it: a virtual channel of its own.
 
     ``sea twin`` serves the same twin to another process (:mod:`~sea_control.hardware.twin_server`).
+    ``reply_timeout_s`` defaults to the offline one.
 
     Raises
     ------
     ConfigError
         Naming the offending ``can.*`` field.
     """
+    if reply_timeout_s is None:
+        reply_timeout_s = _OFFLINE_REPLY_TIMEOUT_CIA402_S if can.get("drive") == "cia402" else _OFFLINE_REPLY_TIMEOUT_S
     values = {**can, "stiffness": stiffness, "rate_hz": rate_hz, "interface": "virtual", "bus_options": "",
               "channel": channel or f"sea_twin_{uuid.uuid4().hex}", "reply_timeout_s": reply_timeout_s}
     return CanBackendConfig.from_mapping(values, prefix="can")

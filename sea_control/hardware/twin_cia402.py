@@ -102,6 +102,7 @@ class Cia402TwinDrive:
         self._latched: tuple[int, int] | None = None
         self.last_heartbeat_at: float | None = None
         self.heartbeat_faults = 0
+        self.last_fault_at: float | None = None  # time.perf_counter() of the last fault
         self.emcys: list[Emergency] = []
         self._next_heartbeat = 0.0
 
@@ -111,7 +112,7 @@ class Cia402TwinDrive:
         """Motor torque applied now [N·m]: the target in operation enabled, else zero."""
         if self.state is not _S.OPERATION_ENABLED:
             return 0.0
-        limit = int(self._raw(0x6072))
+        limit = int(self.raw(0x6072))
         return max(-limit, min(limit, self.target)) * self.config.torque_lsb
 
     # ------------------------------------------------------------------ frames in
@@ -153,9 +154,7 @@ class Cia402TwinDrive:
     # ------------------------------------------------------------------ the clock
     def on_sync(self, inject_fault: bool) -> None:
         """A SYNC (after the plant stepped under the torque in force): latch the RPDO, answer TPDO1/TPDO2."""
-        if self.state is _S.FAULT_REACTION_ACTIVE:
-            self.state = _S.FAULT
-        elif self.state is _S.QUICK_STOP_ACTIVE:
+        if self.state is _S.QUICK_STOP_ACTIVE:
             self.state = _S.SWITCH_ON_DISABLED  # quick stop option 2: stopped, then switch on disabled
         if inject_fault:
             self._fault(Emergency(EMCY_INJECTED_FAULT, 0x03), "injected fault")
@@ -174,15 +173,17 @@ class Cia402TwinDrive:
             self._reply("drive", make_message(tpdo2_cob_id(node), encode_tpdo2(round(velocity / cfg.velocity_unit_rad_s))))
 
     def service(self, now: float) -> None:
-        """Time-driven work: the heartbeat consumer and the drive's own heartbeat."""
-        consumer = int(self._raw(0x1016, 1))
+        """Time-driven work: the fault reaction's end, the heartbeat consumer and the drive's own heartbeat."""
+        if self.state is _S.FAULT_REACTION_ACTIVE:  # torque is off already: the reaction ends at once
+            self.state = _S.FAULT
+        consumer = int(self.raw(0x1016, 1))
         timeout_ms, master = consumer & 0xFFFF, consumer >> 16 & 0x7F
         last = self.last_heartbeat_at
         if (timeout_ms and master == self.config.master_node_id and self.nmt_state is NmtState.OPERATIONAL
                 and last is not None and self.state in _ON_STATES and now - last > timeout_ms * 1e-3):
             self.heartbeat_faults += 1
             self._fault(Emergency(EMCY_HEARTBEAT, 0x11), f"no heartbeat from node {master} for {timeout_ms} ms")
-        period = int(self._raw(0x1017)) * 1e-3
+        period = int(self.raw(0x1017)) * 1e-3
         if period and now >= self._next_heartbeat:
             self._next_heartbeat = now + period
             state = NmtState.OPERATIONAL if self.nmt_state is NmtState.OPERATIONAL else self.nmt_state
@@ -217,31 +218,32 @@ class Cia402TwinDrive:
 
     def _fault_if_on(self, why: str) -> None:
         """Abort connection (6007h = 1): leaving operational while the power stage is on faults the drive."""
-        if self.state in _ON_STATES and int(self._raw(0x6007)) == 1:
+        if self.state in _ON_STATES and int(self.raw(0x6007)) == 1:
             self._fault(Emergency(0x8100, 0x11), why)
 
     def _fault(self, emcy: Emergency, why: str) -> None:
         self.state, self.target, self._latched = _S.FAULT_REACTION_ACTIVE, 0, None
+        self.last_fault_at = time.perf_counter()
         self.emcys.append(emcy)
         self._transmit(make_message(emcy_cob_id(self.config.node_id), encode_emcy(emcy)))
         log.info("twin: CiA 402 drive fault (%s): %s", why, emcy)
 
     # ------------------------------------------------------------------ the object dictionary
-    def _raw(self, index: int, subindex: int = 0) -> int:
+    def raw(self, index: int, subindex: int = 0) -> int:
         """An integer object's value as the SDO server holds it (live values through the read callback)."""
         od = self.node._find_object(index, subindex)  # type: ignore[no-untyped-call]  # canopen's own lookup
         return int(od.decode_raw(self.node.get_data(index, subindex)))
 
     def _mapped(self, index: int, entries: tuple[Any, ...]) -> bool:
-        count = int(self._raw(index, 0))
-        return count == len(entries) and all(int(self._raw(index, i + 1)) == e.mapping for i, e in enumerate(entries))
+        count = int(self.raw(index, 0))
+        return count == len(entries) and all(int(self.raw(index, i + 1)) == e.mapping for i, e in enumerate(entries))
 
     def _on_read(self, index: int, subindex: int, od: Any) -> int | None:
         """Live values for SDO reads: statusword, mode display, actual values."""
         if index == 0x6041:
             return STATUSWORD[self.state]
         if index == 0x6061:
-            return int(self._raw(0x6060))
+            return int(self.raw(0x6060))
         if index in (0x6064, 0x606C, 0x6077):
             position, velocity = self._motor_state()
             cfg = self.config

@@ -1,6 +1,6 @@
 """The twin in a process of its own: the simulated drive and encoder served over socketcand.
 
-Inside the driver's process (``backend: sim``) the twin dies with the driver, so
+Inside the driver's process (``backend: twin``) the twin dies with the driver, so
 it cannot show what the drive does when the driver is killed. ``sea twin``
 runs the same :class:`~sea_control.hardware.twin.SeaTwin` (same plant, load and
 ``can`` block, taken from the driver's params files) behind a
@@ -65,7 +65,8 @@ class TwinServer(Running):
                 "drive_can_timeout_s": self.twin.drive_can_timeout_s}
 
     def status(self) -> dict[str, Any]:
-        """The drive's state now, with wall-clock times (``time.time()``) another process can compare."""
+        """The drive's state now, with wall-clock times (``time.time()``) another process can compare
+        (a CiA 402 drive adds its state, heartbeat faults and EMCYs)."""
         twin = self.twin
         cfg = twin.config
         offset = time.time() - time.perf_counter()
@@ -73,7 +74,16 @@ class TwinServer(Running):
         def wall(at: float | None) -> float | None:
             return None if at is None else at + offset
 
+        drive = twin.cia402
+        cia402 = {} if drive is None else {
+            "drive_state": drive.state.value,
+            "heartbeat_faults": drive.heartbeat_faults,
+            "last_heartbeat_wall": wall(drive.last_heartbeat_at),
+            "last_fault_wall": wall(drive.last_fault_at),
+            "emcys": [f"0x{e.code:04X}" for e in drive.emcys],
+        }
         return {
+            **cia402,
             "motor_mode": twin.motor_mode,
             "motor_torque": twin.motor_torque,
             "actuator_torque": twin.motor_torque / cfg.transmission,

@@ -100,9 +100,9 @@ def test_configure_writes_mode_heartbeat_and_mapping_by_sdo(rig: Rig) -> None:
     rig.backend.open()
     node = rig.drive.node
     assert node.sdo[0x6060].raw == 10  # read on the twin's own object dictionary
-    assert rig.drive._raw(0x1016, 1) == 127 << 16 | 25
-    assert rig.drive._raw(0x1017) == 100
-    assert rig.drive._raw(0x1A00, 0) == 3 and rig.drive._raw(0x1A01, 1) == 0x606C0020
+    assert rig.drive.raw(0x1016, 1) == 127 << 16 | 25
+    assert rig.drive.raw(0x1017) == 100
+    assert rig.drive.raw(0x1A00, 0) == 3 and rig.drive.raw(0x1A01, 1) == 0x606C0020
     assert rig.backend.drive.t_max == pytest.approx(2.0)  # 6072h 2000 per mille of 1 N·m
     assert rig.drive.nmt_state.name == "OPERATIONAL" and rig.drive.state is State402.SWITCH_ON_DISABLED
 

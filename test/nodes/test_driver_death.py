@@ -1,4 +1,7 @@
-"""The driver killed with SIGKILL: the drive's own CAN watchdog zeroes the torque (issue 10, item 1).
+"""The driver killed with SIGKILL: the drive's own supervision zeroes the torque.
+
+MIT drive: its CAN watchdog (issue 10, item 1). CiA 402 drive: its heartbeat consumer (1016h),
+which the driver sets by SDO at configure; without the driver's heartbeat it faults by itself.
 
 The twin runs in a process of its own (``sea twin``, a socketcand server on loopback) and the
 driver reaches it with ``backend: can`` over python-can's ``socketcand`` interface, as it would
@@ -33,11 +36,11 @@ CODE = 36 / 4095 / 0.02
 class TwinProcess(Proc):
     """``sea twin`` on the config plus ``overrides``; JSON lines on stdout (ready, then a status per SIGUSR1)."""
 
-    def __init__(self, tmp: Path, env: dict[str, str], overrides: dict) -> None:
+    def __init__(self, tmp: Path, env: dict[str, str], overrides: dict, files: tuple[str, ...] = ()) -> None:
         extra = tmp / "twin_overrides.yaml"
         extra.write_text(yaml.safe_dump({"/**/sea_driver": {"ros__parameters": nested(overrides)}}))
-        super().__init__([sys.executable, "-m", "sea_control.cli", "twin", str(CONFIG / CONFIG_FILE), str(extra), "--port", "0"],
-                         tmp / "twin.log", env)
+        params = [str(CONFIG / f) for f in (CONFIG_FILE, *files)] + [str(extra)]
+        super().__init__([sys.executable, "-m", "sea_control.cli", "twin", *params, "--port", "0"], tmp / "twin.log", env)
         self.ready = wait_for(lambda: self._lines("ready"), 30.0, "sea twin to listen")[-1]
 
     def _lines(self, key: str) -> list[dict]:
@@ -58,13 +61,16 @@ class TwinProcess(Proc):
         return wait_for(lambda: (lambda s: s[-1] if len(s) > seen else None)(self._lines("status")), 10.0, "twin status")
 
 
+CIA402 = ("drives/cia402_cst.yaml",)
+
+
 @pytest.fixture
 def twin_and_driver(make_suite, probe, ros_env, tmp_path, request):
-    drive_timeout = request.param
+    drive_timeout, files = request.param if isinstance(request.param, tuple) else (request.param, ())
     common = {"load.type": "fixed", "can.drive_can_timeout_s": drive_timeout}
-    twin = TwinProcess(tmp_path, ros_env, common)
+    twin = TwinProcess(tmp_path, ros_env, common, files)
     try:
-        suite = make_suite(CONFIG_FILE, roles=("driver",), overrides={"driver": {
+        suite = make_suite(CONFIG_FILE, roles=("driver",), extra_files=files, overrides={"driver": {
             **common, "backend": "can", "watchdog_timeout": 0.5, "command_source": "sea_test_probe",
             "can.interface": "socketcand", "can.channel": twin.ready["bus"], "can.bus_options": twin.ready["bus_options"],
             # The twin process answers over loopback TCP at normal priority: right after activation a
@@ -114,3 +120,23 @@ def test_without_the_drives_can_timeout_the_torque_stays_after_sigkill(twin_and_
     after = wait_for(lambda: (lambda s: s if s["time"] - s["last_command_wall"] > 0.3 else None)(twin.status()), 10.0,
                      "the drive to go 0.3 s without a command", period=0.1)
     assert after["actuator_torque"] == pytest.approx(HELD, abs=CODE) and after["twin"]["can_timeouts"] == 0, after
+
+
+@pytest.mark.parametrize("twin_and_driver", [(0.0, CIA402)], indirect=True)
+def test_sigkill_of_the_driver_faults_the_cia402_drive_by_its_heartbeat_consumer(twin_and_driver) -> None:
+    """The CiA 402 drive needs no CAN timeout stated: the driver's heartbeat stops with it, and the drive's
+    consumer (25 ms, written and read back at configure) faults it, torque off, EMCY 0x8130."""
+    twin, suite, states, commander = twin_and_driver
+    commander.tau = HELD
+    wait_applied(states, HELD, f"{HELD} N applied through the socketcand twin's CiA 402 drive")
+    before = twin.status()
+    assert before["drive_state"] == "operation enabled" and before["actuator_torque"] == pytest.approx(HELD, abs=0.1), before
+    killed = time.time()
+    suite.kill("driver")
+    after = wait_for(lambda: (lambda s: s if s["actuator_torque"] == 0.0 and s["drive_state"] == "fault" else None)(twin.status()),
+                     10.0, "the CiA 402 drive to take the dead driver's torque off and end in fault", period=0.1)
+    assert after["heartbeat_faults"] == before["heartbeat_faults"] + 1 and "0x8130" in after["emcys"], after
+    assert after["last_fault_wall"] > killed, after
+    # One consumer time after the last heartbeat the drive read (the twin checks every 5 ms or per frame).
+    silent = after["last_fault_wall"] - after["last_heartbeat_wall"]
+    assert silent >= 0.025, f"faulted {silent * 1e3:.1f} ms after the last heartbeat"
