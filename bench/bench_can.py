@@ -12,7 +12,7 @@ single run and writes them as JSON (default ``bench/results/can.json``).
 1. Codec cost [µs], p50/p99/max of 20,000 calls after 2,000 warm-up calls,
    each timed on its own with ``time.perf_counter_ns``: MIT command encode
    (and the ``can.Message`` around it), MIT reply decode (from a message),
-   CiA 406 TPDO encode and decode; and ``SimBackend.exchange`` for reference.
+   CiA 406 TPDO encode and decode; and ``PlantBackend.exchange`` for reference.
 2. ``CanBackend.exchange()`` against the twin on a python-can ``virtual`` bus,
    enabled, torque-only commands (a 2 Hz sine): per tick, the wall time
    (send SYNC and command, the twin answers, decode) and the CPU time of the
@@ -68,7 +68,7 @@ from sea_control.hardware.mit_protocol import (
     encode_reply,
     reply_from_message,
 )
-from sea_control.hardware.sim_backend import SimBackend
+from sea_control.hardware.plant_backend import PlantBackend
 from sea_control.hardware.twin import SeaTwin
 from sea_control.hardware.twin_server import TwinServer
 
@@ -114,11 +114,11 @@ def bench_codecs(calls: int, warmup: int) -> list[dict[str, Any]]:
         arbitration_id=0, data=encode_reply(MitReply(1, 0.7, -2.0, 3.2), lim).data, is_extended_id=False
     )
     tpdo = encode_tpdo(0.0123, ENCODER, 0.5)
-    sim = SimBackend(SeaPlant(PlantParams(inertia=0.05, damping=0.5, stiffness=400.0), FixedLoad(), cfg.period))
+    sim = PlantBackend(SeaPlant(PlantParams(inertia=0.05, damping=0.5, stiffness=400.0), FixedLoad(), cfg.period))
     sim.open()
     sim.enable()
     rows = [
-        ("SimBackend.exchange (reference, no bus)", lambda: sim.exchange(1.0)),
+        ("PlantBackend.exchange (reference, no bus)", lambda: sim.exchange(1.0)),
         ("MIT command encode + can.Message", lambda: command_message(1, encode_command(cmd, lim))),
         ("MIT reply decode from can.Message", lambda: reply_from_message(reply_msg, lim, expected_id=1)),
         ("CiA 406 TPDO encode (position + speed)", lambda: encode_tpdo(0.0123, ENCODER, 0.5)),

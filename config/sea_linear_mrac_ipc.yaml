@@ -6,7 +6,7 @@
   ros__parameters:
     # sim: the CAN path against the twin (a simulated AK80-9 drive and CiA 406 encoder on a
     # python-can virtual bus). plant: the core plant stepped in the driver, no bus.
-    backend: sim
+    backend: twin
     rate_hz: 1000.0
     substeps: 4
     watchdog_timeout: 0.02

@@ -2,7 +2,7 @@
 # tracking a 10 N, 0.5 Hz force sine. Units: m, N.
 /**/sea_driver:
   ros__parameters:
-    backend: sim
+    backend: twin
     rate_hz: 1000.0
     substeps: 4
     watchdog_timeout: 0.02

@@ -6,7 +6,7 @@
 # Units: rad, rad/s, N m.
 /**/sea_driver:
   ros__parameters:
-    backend: sim
+    backend: twin
     rate_hz: 1000.0
     substeps: 4
     watchdog_timeout: 0.02

@@ -2,7 +2,7 @@
 # Z_d s = 2K, Z_d* s = 0.1K, load moved by an offset cosine 4.25 mm about -4.25 mm at 0.5 Hz.
 /**/sea_driver:
   ros__parameters:
-    backend: sim
+    backend: twin
     rate_hz: 1000.0
     substeps: 4
     watchdog_timeout: 0.02

@@ -50,7 +50,7 @@ ARGUMENTS = {
     "fastdds_profile": ("", "'' keeps $FASTRTPS_DEFAULT_PROFILES_FILE (shipped localhost one if unset), 'localhost', "
                             "'multihost' (needs $SEA_DDS_INTERFACE), or a path"),
     "roles": ("driver,controller,impedance", "nodes to start on this host: driver, controller, impedance, recorder"),
-    "backend": ("", "override the driver's backend: sim, plant or can ('' keeps the params file's)"),
+    "backend": ("", "override the driver's backend: twin, plant or can ('' keeps the params file's)"),
     "record": ("false", "also record the suite with sea_recorder"),
     "record_path": ("", "recording file (default sea_<date>_<time>.mcap)"),
     "log_level": ("info", "log level of the nodes"),

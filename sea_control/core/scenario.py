@@ -147,7 +147,7 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
 #: ``can``, whose drive the twin models) through the twin. The driver applies an answer at the
 #: exchange after its sample (1 tick) on every backend; on the twin a command then acts over the
 #: period after that exchange, as on an AK drive (checked with an impulse, test/hardware).
-SIM_BACKEND_OF = {"plant": "plant", "sim": "twin", "can": "twin"}
+SIM_BACKEND_OF = {"plant": "plant", "twin": "twin", "sim": "twin", "can": "twin"}
 
 _NODES = ("sea_driver", "sea_torque_controller", "sea_impedance")
 
@@ -196,7 +196,7 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
     if missing:
         raise ConfigError(f"/**/{missing[0]}", "a params file needs the driver, torque controller and impedance sections")
     drv, ctl, imp = nodes["sea_driver"], nodes["sea_torque_controller"], dict(nodes["sea_impedance"])
-    backend = drv.get("backend", "sim")
+    backend = drv.get("backend", "twin")
     if backend not in SIM_BACKEND_OF:
         raise ConfigError("sea_driver.backend", f"unknown backend {backend!r} (choose from {', '.join(SIM_BACKEND_OF)})")
     plant = dict(drv.get("plant") or {})

@@ -8,7 +8,7 @@ CubeMars AK), :mod:`~sea_control.hardware.cia406` reads CANopen CiA 406 encoders
 :mod:`~sea_control.hardware.bus_health` reads error frames and controller states.
 
 Backends (what the driver's 1 kHz loop calls, see :mod:`~sea_control.hardware.backend`):
-:class:`SimBackend` steps the core plant directly; :class:`CanBackend` talks to an
+:class:`PlantBackend` steps the core plant directly; :class:`CanBackend` talks to an
 MIT drive and a CiA 406 encoder over python-can, configured by :class:`CanBackendConfig`.
 :class:`SeaTwin` puts the simulated drive and encoder on a (virtual) bus, with
 fault injection by :class:`TwinFaults`. :mod:`~sea_control.hardware.errors` holds
@@ -18,14 +18,14 @@ the exceptions of both the codecs and the backends.
 from .backend import Backend, Health, Lifecycle
 from .can_backend import CanBackend
 from .can_config import CanBackendConfig
-from .sim_backend import SimBackend
+from .plant_backend import PlantBackend
 from .twin import SeaTwin, TwinFaults
 
 __all__ = [
     "Backend",
     "Health",
     "Lifecycle",
-    "SimBackend",
+    "PlantBackend",
     "CanBackend",
     "CanBackendConfig",
     "SeaTwin",

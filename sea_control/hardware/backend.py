@@ -17,7 +17,7 @@ already commanded zero torque and left motor mode; it stays latched (every
 later ``exchange()`` raises it again) until ``close()``, and ``open()`` then
 starts afresh. ``health()`` is a flat dict of counters for diagnostics.
 
-Implementations: :class:`~sea_control.hardware.sim_backend.SimBackend` (the
+Implementations: :class:`~sea_control.hardware.plant_backend.PlantBackend` (the
 core plant called directly) and :class:`~sea_control.hardware.can_backend.CanBackend`
 (real frames over python-can, against hardware or the twin).
 """
@@ -63,6 +63,11 @@ class Backend(ABC):
     def lifecycle(self) -> Lifecycle:
         """Current lifecycle state."""
         return self._lifecycle
+
+    @property
+    def velocity_pinned(self) -> bool:
+        """The last sample's velocity sat at the edge of what the device can report (the true speed is unknown)."""
+        return False
 
     def _require(self, *allowed: Lifecycle, action: str) -> None:
         """Raise :class:`BackendError` with a hint unless the lifecycle is one of ``allowed``."""

@@ -6,12 +6,12 @@ States (rclpy.lifecycle):
 - configure: reads the parameters, builds the backend and opens it
   (:meth:`Backend.open`), then starts the loop thread, which publishes
   ``joint_states`` and applies **zero torque**. ``backend`` chooses it:
-  ``sim`` (default) is the CAN path against the simulated twin: a
+  ``twin`` (default; ``sim`` is its deprecated name) is the CAN path against the simulated twin: a
   :class:`~sea_control.hardware.twin.SeaTwin` (core plant + load from the
   params) on a python-can ``virtual`` channel of this process, driven by
   :class:`~sea_control.hardware.can_backend.CanBackend` with the ``can.*``
   parameters and the ``twin.*`` faults; ``plant`` is
-  :class:`~sea_control.hardware.sim_backend.SimBackend` (the core plant
+  :class:`~sea_control.hardware.plant_backend.PlantBackend` (the core plant
   stepped directly, one tick less delay); ``can`` is real hardware through
   ``CanBackend`` on ``can.interface``/``can.channel``.
 - *inactive*: the loop runs, zero torque, commands are ignored.
@@ -87,7 +87,7 @@ from sea_control.hardware.cia402 import Cia402Config
 from sea_control.hardware.supervisor import Command, Outcome, SafetySupervisor
 from sea_control.hardware.errors import BackendError
 from sea_control.hardware.lockstep import twin_config
-from sea_control.hardware.sim_backend import SimBackend
+from sea_control.hardware.plant_backend import PlantBackend
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 
 from .driver_params import WATCHDOG_MAX_S, refusal
@@ -97,10 +97,13 @@ from .params import config_values, declare, declare_config, declare_free_form, d
 from .stats import Histogram
 from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
 
-__all__ = ["SeaDriver", "DriverStats", "BACKENDS", "main"]
+__all__ = ["SeaDriver", "DriverStats", "BACKENDS", "DEPRECATED_BACKENDS", "main"]
 
-BACKENDS = ("sim", "plant", "can")
-"""``sim``: CAN path against the twin on a virtual bus; ``plant``: the core plant directly; ``can``: hardware."""
+BACKENDS = ("twin", "plant", "can")
+"""``twin``: CAN path against the twin on a virtual bus; ``plant``: the core plant directly; ``can``: hardware."""
+
+DEPRECATED_BACKENDS = {"sim": "twin"}
+"""Old backend names still accepted, with a warning at configure."""
 
 # CanBackendConfig fields that are not plain ROS parameters: the stiffness is plant.stiffness,
 # the encoder is declared field by field under can.encoder.*.
@@ -256,10 +259,10 @@ class SeaDriver(LifecycleNode):
         declare(self, name, default, descriptor(text, lo, hi, kind))
 
     def _declare_parameters(self) -> None:
-        self._declare("backend", "sim", "Hardware backend, read at configure: 'sim' (CAN path against the twin on a "
-                      "virtual bus), 'plant' (core plant directly), 'can' (hardware via can.*)")
+        self._declare("backend", "twin", "Hardware backend, read at configure: 'twin' (CAN path against the twin on a "
+                      "virtual bus; 'sim' is its deprecated name), 'plant' (core plant directly), 'can' (hardware via can.*)")
         self._declare("rate_hz", 1000.0, "Loop rate [Hz]; read at configure", 1.0, 10000.0)
-        self._declare("substeps", 4, "Plant integration substeps per tick (sim backend)", 1, 1000)
+        self._declare("substeps", 4, "Plant integration substeps per tick (twin and plant backends)", 1, 1000)
         self._declare("limits.torque", 50.0, "Motor torque clamp |tau_A| <= limit (counted); tightening applies at once", 0.0, 1e6)
         self._declare("limits.deflection", 0.05, "Spring deflection |theta_A - theta_L| beyond which the drive faults; "
                       "tightening applies at once", 0.0, 1e6)
@@ -289,7 +292,7 @@ class SeaDriver(LifecycleNode):
         configured = self._thread is not None
         for p in params:
             old = self.get_parameter(p.name).value if self.has_parameter(p.name) else None
-            reason = refusal(p.name, old, p.value, configured, BACKENDS)
+            reason = refusal(p.name, old, p.value, configured, (*BACKENDS, *DEPRECATED_BACKENDS))
             if reason is not None:
                 self.get_logger().warning(f"parameter change refused: {reason}")
                 return SetParametersResult(successful=False, reason=reason)
@@ -315,31 +318,31 @@ class SeaDriver(LifecycleNode):
         """``hardware_id`` of the diagnostics: this device, distinct for every SEA on the graph."""
         if isinstance(backend, CanBackend):
             c = backend.config
-            bus = "twin" if kind == "sim" else f"{c.interface}:{c.channel}"
+            bus = "twin" if kind == "twin" else f"{c.interface}:{c.channel}"
             drive = f"CiA 402 node {c.cia402.node_id}" if c.drive == "cia402" else f"MIT {c.mit_model} id {c.motor_id}"
             return f"{bus} {drive}, CiA 406 node {c.encoder.node_id} ({self.get_fully_qualified_name()})"
         return f"plant ({self.get_fully_qualified_name()})"
 
     def _can_config(self, kind: str, stiffness: float, rate: float) -> CanBackendConfig:
-        """The CanBackendConfig from can.* (``sim``: virtual channel of this process, twin reply timeout)."""
+        """The CanBackendConfig from can.* (``twin``: virtual channel of this process, twin reply timeout)."""
         values = config_values(self, "can", self._can_fields)
         enc = {n: self.get_parameter(f"can.encoder.{n}").value for n in _ENCODER_DEFAULTS}
         values["encoder"] = enc
         values["cia402"] = config_values(self, "can.cia402", self._cia402_fields)
         values["stiffness"] = stiffness
         values["rate_hz"] = rate
-        if kind == "sim":
+        if kind == "twin":
             return twin_config(values, stiffness, rate, float(self.get_parameter("twin.reply_timeout_s").value),
                                f"sea_twin_{os.getpid()}_{id(self):x}")
         return CanBackendConfig.from_mapping(values, prefix="can")
 
     def _build_backend(self, kind: str, plant: SeaPlant, rate: float) -> tuple[Backend, SeaTwin | None]:
-        """The backend of ``kind`` (the twin started for ``sim``); raises ConfigError on bad can.*/twin.*."""
+        """The backend of ``kind`` (the twin started for ``twin``); raises ConfigError on bad can.*/twin.*."""
         if kind == "plant":
-            return SimBackend(plant), None
+            return PlantBackend(plant), None
         config = self._can_config(kind, plant.params.stiffness, rate)
         twin = None
-        if kind == "sim":
+        if kind == "twin":
             faults = TwinFaults(**config_values(self, "twin", self._twin_fields))
             twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True).start()
         return CanBackend(config), twin
@@ -347,6 +350,10 @@ class SeaDriver(LifecycleNode):
     # ------------------------------------------------------------------ lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         kind = self.get_parameter("backend").value
+        if kind in DEPRECATED_BACKENDS:
+            self.get_logger().warning(f"backend: '{kind}' is the old name of '{DEPRECATED_BACKENDS[kind]}'; "
+                                      "use the new name, the old one will be removed")
+            kind = DEPRECATED_BACKENDS[kind]
         if kind not in BACKENDS:
             self.get_logger().error(f"backend: unknown backend {kind!r} (available: {', '.join(BACKENDS)})")
             return TransitionCallbackReturn.FAILURE
@@ -669,7 +676,7 @@ class SeaDriver(LifecycleNode):
 
     def _limit_violation(self) -> str | None:
         """Why the last sampled state is outside the hard limits (None if within)."""
-        return self._safety.violation(self._last_state, bool(getattr(self._backend, "velocity_pinned", False)))
+        return self._safety.violation(self._last_state, self._backend is not None and self._backend.velocity_pinned)
 
     # ------------------------------------------------------------------ the loop
     def _run(self) -> None:
@@ -765,7 +772,7 @@ class SeaDriver(LifecycleNode):
         self._previous_stamp = stamp
         st.ticks += 1
         st.last_tick_ns = time.monotonic_ns()
-        reason = self._safety.check(state, bool(getattr(backend, "velocity_pinned", False)))
+        reason = self._safety.check(state, backend.velocity_pinned)
         if reason:
             self.get_logger().error(f"FAULT: {reason}: zero torque until ~/clear_estop")
 

@@ -21,7 +21,7 @@ from sea_control.hardware.can_config import CanBackendConfig
 from sea_control.hardware.cia406 import Cia406Config
 from sea_control.hardware.errors import BackendError, BusOpenError, DeviceTimeout
 from sea_control.hardware.mit_protocol import FIELD_BITS, MitCommand, decode_command, encode_command
-from sea_control.hardware.sim_backend import SimBackend
+from sea_control.hardware.plant_backend import PlantBackend
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 
 from twin_rig import PARAMS, RigFactory, run, wait_until
@@ -68,15 +68,15 @@ CASES = {
 
 
 def both_backends(rig, spec: dict, n: int, hz: float) -> tuple[list[float], list, list, dict]:
-    """A sine of MIT-grid torques at ``hz`` through the CAN path and, one tick later, through SimBackend.
+    """A sine of MIT-grid torques at ``hz`` through the CAN path and, one tick later, through PlantBackend.
 
     Returns the torques, both sample lists and the CAN backend's health. The CAN sample of
-    tick k is taken at the SYNC, before tick k's torque acts, so it pairs with SimBackend's
+    tick k is taken at the SYNC, before tick k's torque acts, so it pairs with PlantBackend's
     sample k after the torque of tick k-1; enable() latched the fixed-point zero first.
     """
     cfg = rig.config
     taus = [on_mit_grid(spec["amplitude"] * math.sin(2 * math.pi * hz * k * cfg.period), cfg) for k in range(n)]
-    sim = SimBackend(SeaPlant(spec["params"], spec["load"], cfg.period))
+    sim = PlantBackend(SeaPlant(spec["params"], spec["load"], cfg.period))
     with rig.backend as can_path, sim:
         can_path.enable()
         sim.enable()
@@ -88,11 +88,11 @@ def both_backends(rig, spec: dict, n: int, hz: float) -> tuple[list[float], list
 
 @pytest.mark.parametrize("synchronous", [True, False], ids=["sync-twin", "threaded-twin"])
 @pytest.mark.parametrize("case", list(CASES))
-def test_round_trip_tracks_the_plant_like_the_sim_backend(make_rig: RigFactory, case: str, synchronous: bool) -> None:
-    """Same torques, same plant: CAN samples equal SimBackend's within the wire quantisation.
+def test_round_trip_tracks_the_plant_like_the_plant_backend(make_rig: RigFactory, case: str, synchronous: bool) -> None:
+    """Same torques, same plant: CAN samples equal PlantBackend's within the wire quantisation.
 
     The CAN sample of tick k is taken at the SYNC, before tick k's torque acts,
-    so it equals SimBackend's sample k after the torque of tick k-1. The torques
+    so it equals PlantBackend's sample k after the torque of tick k-1. The torques
     are on the MIT grid, so both plants get the same input; the first period
     runs under the grid's "zero" that enable() latched.
     """
@@ -297,8 +297,8 @@ def test_config_is_validated_with_the_field_name() -> None:
     assert cfg.tpdo_id == 0x185 and cfg.stiffness == 400.0
 
 
-def test_sim_backend_has_the_same_lifecycle() -> None:
-    sim = SimBackend(SeaPlant(PARAMS))
+def test_plant_backend_has_the_same_lifecycle() -> None:
+    sim = PlantBackend(SeaPlant(PARAMS))
     with pytest.raises(BackendError):
         sim.exchange(1.0)
     with sim:

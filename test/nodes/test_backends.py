@@ -16,7 +16,7 @@ from test_driver import wait_applied
 
 BACKEND = "sea_driver: backend"
 SAFETY = "sea_driver: safety"
-FIXED = {"backend": "sim", "watchdog_timeout": 0.5, "load.type": "fixed", "command_source": "sea_test_probe"}
+FIXED = {"backend": "twin", "watchdog_timeout": 0.5, "load.type": "fixed", "command_source": "sea_test_probe"}
 
 
 @pytest.fixture
@@ -54,7 +54,7 @@ def test_sim_diagnostics_show_can_health_and_bus_budget(driver_with, probe) -> N
     _, states, commander = driver_with({})
     commander.tau = 1.5
     wait_applied(states, 1.5, "CAN twin to apply the command")
-    diag = fresh_diag(probe, BACKEND, lambda d: d["kind"] == "sim" and int(d["ticks"]) > 100, "CAN backend diagnostics")
+    diag = fresh_diag(probe, BACKEND, lambda d: d["kind"] == "twin" and int(d["ticks"]) > 100, "CAN backend diagnostics")
     assert diag["level"] == 0, diag["message"]
     assert diag["backend"] == "can" and diag["interface"] == "virtual" and diag["lifecycle"] == "enabled"
     assert diag["status"] == "ok" and diag["bus_state"] == "active"
@@ -131,7 +131,7 @@ def test_the_suite_runs_a_cia402_drive_from_the_shipped_override(make_suite, pro
     # A consumer time of 100 ms rather than the shipped 25: a host stall of the shared VM longer than
     # the consumer time faults the drive, by design, and would fail this test for the machine's sake.
     make_suite("sea_linear_mrac_ipc.yaml", extra_files=("drives/cia402_cst.yaml",),
-               overrides={"driver": {"backend": "sim", "can.cia402.heartbeat_consumer_ms": 100}})
+               overrides={"driver": {"backend": "twin", "can.cia402.heartbeat_consumer_ms": 100}})
     states = probe.record(contract.JOINT_STATES)
     try:
         states.wait_count(1000, time.monotonic(), timeout=30.0)

@@ -28,7 +28,7 @@ def test_all_setups_are_shipped() -> None:
 def test_params_file_builds_core_objects(name: str) -> None:
     doc = yaml.safe_load((CONFIG / name).read_text())
     driver = section(doc, "sea_driver")
-    assert driver["backend"] in ("sim", "plant")  # both are the simulated twin (with or without the bus)
+    assert driver["backend"] in ("twin", "plant")  # both are the simulated twin (with or without the bus)
     SeaPlant(PlantParams(**driver["plant"]), make_load(driver.get("load")), 1.0 / driver["rate_hz"], driver["substeps"])
     controller = section(doc, "sea_torque_controller")
     assert controller["controller"] in CONTROLLER_CONFIGS

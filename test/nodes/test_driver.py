@@ -95,13 +95,15 @@ def test_invalid_backend_config_is_refused_and_recoverable(driver, probe) -> Non
     assert not result.successful and "range" in result.reason, result.reason
     assert probe.lifecycle("deactivate") and probe.lifecycle("cleanup")
     [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "canbus"})
-    assert not result.successful and "not one of sim, plant, can" in result.reason, result.reason
+    assert not result.successful and "not one of twin, plant, can, sim" in result.reason, result.reason
     [result] = probe.set_params(contract.DRIVER_NODE, {"load.motion.amplitude": float("nan")})
     assert not result.successful and "finite" in result.reason, result.reason
-    [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "sim"})
+    [result] = probe.set_params(contract.DRIVER_NODE, {"backend": "sim"})  # the deprecated name of twin
     assert result.successful, result.reason
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
     assert probe.lifecycle_state() == "active"
+    suite = driver[0]
+    wait_for(lambda: "'sim' is the old name of 'twin'" in suite.processes["driver"].output(), 10.0, "the deprecation warning")
 
 
 def test_estop_latches_zero_torque_until_cleared(driver, probe) -> None:

@@ -8,7 +8,7 @@ import pytest
 
 from sea_control.nodes.driver_params import READ_AT_START, SAFETY_BOUNDS, refusal
 
-BACKENDS = ("sim", "plant", "can")
+BACKENDS = ("twin", "plant", "can")
 
 
 @pytest.mark.parametrize("name", SAFETY_BOUNDS)
@@ -36,5 +36,5 @@ def test_non_finite_values_are_refused_everywhere(value) -> None:
 
 
 def test_backend_must_name_one() -> None:
-    assert "not one of sim, plant, can" in refusal("backend", "sim", "canbus", False, BACKENDS)
-    assert refusal("backend", "sim", "plant", False, BACKENDS) is None
+    assert "not one of twin, plant, can" in refusal("backend", "twin", "canbus", False, BACKENDS)
+    assert refusal("backend", "twin", "plant", False, BACKENDS) is None

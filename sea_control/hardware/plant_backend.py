@@ -15,10 +15,10 @@ from sea_control.core.types import SeaState
 from .backend import Backend, Health, Lifecycle
 from .errors import BackendError
 
-__all__ = ["SimBackend"]
+__all__ = ["PlantBackend"]
 
 
-class SimBackend(Backend):
+class PlantBackend(Backend):
     """Backend over a :class:`~sea_control.core.plant.SeaPlant`, with the CAN backend's lifecycle.
 
     Not enabled, the plant gets zero torque, like a drive outside motor mode.
