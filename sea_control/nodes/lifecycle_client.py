@@ -106,33 +106,24 @@ class LifecycleClient:
         ``sea_driver: loop``, with its ``node`` name). A target that reports nothing of
         the kind gets :data:`MATCH_SETTLE` seconds after this graph shows a subscriber.
         """
-        deadline = time.monotonic() + timeout
         topic = f"{self.target}/transition_event"
         seen: dict[str, int] = {}
+        first_seen: list[float] = []
 
-        def on_diagnostics(msg: DiagnosticArray) -> None:
-            for status in msg.status:
-                values = {kv.key: kv.value for kv in status.values}
+        def on_reports(reports: list[dict[str, str]]) -> None:
+            for values in reports:
                 if values.get("node") == self.target and "transition_event_subscribers" in values:
                     seen["count"] = int(values["transition_event_subscribers"])
 
-        sub = self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
-        try:
-            first_seen = None
-            while time.monotonic() < deadline:
-                if self._spins:
-                    rclpy.spin_once(self.node, timeout_sec=0.05)
-                else:
-                    time.sleep(0.05)
-                if seen.get("count", 0) > 0:
-                    return True
-                if self.node.count_subscribers(topic) > 0:
-                    first_seen = first_seen or time.monotonic()
-                    if "count" not in seen and time.monotonic() - first_seen > MATCH_SETTLE:
-                        return True  # a target without the report: the settle time is all there is
+        def done() -> bool:
+            if seen.get("count", 0) > 0:
+                return True
+            if self.node.count_subscribers(topic) > 0:
+                first_seen[:] = first_seen or [time.monotonic()]
+                return "count" not in seen and time.monotonic() - first_seen[0] > MATCH_SETTLE  # no report: settle
             return False
-        finally:
-            self.node.destroy_subscription(sub)
+
+        return self._watch_diagnostics(on_reports, done, timeout)
 
     def await_commander(self, timeout: float) -> bool:
         """Wait until the target driver vets its ``command_source`` as a publisher of its commands; False after ``timeout``.
@@ -141,16 +132,24 @@ class LifecycleClient:
         loop report naming the node). Activating before then runs the motor in zero-torque mode with
         no controller while an autostarted suite's load and passivity observer already move on.
         """
-        deadline = time.monotonic() + timeout
         seen: dict[str, bool] = {}
 
-        def on_diagnostics(msg: DiagnosticArray) -> None:
-            reports = [{kv.key: kv.value for kv in status.values} for status in msg.status]
+        def on_reports(reports: list[dict[str, str]]) -> None:
             if not any(r.get("node") == self.target for r in reports):
                 return  # another driver's report
             for r in reports:
                 if "commanders" in r and "command_source" in r:
                     seen["matched"] = r["command_source"] in r["commanders"].split(", ")
+
+        return self._watch_diagnostics(on_reports, lambda: seen.get("matched", False), timeout)
+
+    def _watch_diagnostics(self, on_reports: Callable[[list[dict[str, str]]], None], done: Callable[[], bool],
+                           timeout: float) -> bool:
+        """Feed each /diagnostics array (its statuses' key-values) to ``on_reports`` until ``done()``; False after ``timeout``."""
+        deadline = time.monotonic() + timeout
+
+        def on_diagnostics(msg: DiagnosticArray) -> None:
+            on_reports([{kv.key: kv.value for kv in status.values} for status in msg.status])
 
         sub = self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
         try:
@@ -159,7 +158,7 @@ class LifecycleClient:
                     rclpy.spin_once(self.node, timeout_sec=0.05)
                 else:
                     time.sleep(0.05)
-                if seen.get("matched"):
+                if done():
                     return True
             return False
         finally:

@@ -280,9 +280,8 @@ class Suite:
         """Until the driver's own graph check has vetted the controller, before configure (as
         ``run_suite.sh``'s autostart waits): then activate follows configure at once, with commands
         from the first tick and the load where configure left it (docs/controller_safety.md)."""
-        source = f"{contract.NAMESPACE}/{contract.TORQUE_CONTROLLER_NODE}"
-        wait_for(lambda: source in self.probe.diag("sea_driver: commands", after=time.monotonic())["commanders"].split(", "),
-                 READY_TIMEOUT, "the driver to vet the controller's publisher", period=0.1)
+        assert self.probe.lifecycle_client().await_commander(READY_TIMEOUT), (
+            f"the driver did not vet the controller's publisher in {READY_TIMEOUT:g} s")
 
     def start(self, role: str) -> NodeProcess:
         proc = NodeProcess(role, self.files, self.env, self.tmp)
