@@ -182,7 +182,7 @@ def bench_live(duration: float, workdir: Path) -> dict:
 
 # --------------------------------------------------------------------------- 2. analysis time
 def bench_analysis(minutes: float, workdir: Path) -> dict:
-    from sea_control.analysis.recording import analyze_runs, load_run
+    from sea_control.analysis.runs import analyze_runs, load_run
     from sea_control.core.scenario import load_scenarios
     from sea_control.core.simulator import simulate
     from sea_control.recording.simulated import write_sim_recording

@@ -114,7 +114,7 @@ def _write_recording(name: str, result, out: Path, n_variants: int, args: argpar
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    from .analysis.recording import analyze_runs, format_analysis, load_runs
+    from .analysis.runs import analyze_runs, format_analysis, load_runs
 
     overrides = {k: v for k, v in (("desired_stiffness", args.desired_stiffness), ("spring_stiffness", args.spring_stiffness)) if v is not None}
     try:
@@ -123,7 +123,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         raise SeaError(str(err)) from None
     report = analyze_runs(runs)
     if args.plots:
-        from .analysis.recording import plot_recorded_runs
+        from .analysis.runs import plot_recorded_runs
 
         report["figures"] = [str(p) for p in plot_recorded_runs(runs, Path(args.plots), bode=args.bode)]
     if args.json:

@@ -68,7 +68,7 @@ def _fig7_from_recording(fig7: dict[str, Any], path: Path) -> Any:
     """Write the Fig. 7 run as a recording, analyse it like ``sea analyze``; note the agreement in ``fig7``."""
     from sea_control.recording.simulated import write_sim_recording
 
-    from .recording import analyze_runs, load_run
+    from .runs import analyze_runs, load_run
 
     write_sim_recording(fig7["_results"]["fig7"], path)
     run = load_run(path)

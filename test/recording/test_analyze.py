@@ -10,7 +10,7 @@ import pytest
 
 from sea_control.analysis.experiments import model_error_windows
 from sea_control.analysis.metrics import table2_row
-from sea_control.analysis.recording import load_run
+from sea_control.analysis.runs import load_run
 from sea_control.cli import main as sea
 from sea_control.core.scenario import load_scenarios
 from sea_control.core.simulator import simulate
@@ -65,7 +65,7 @@ def test_decimated_internals_approximate_the_full_rate_metric(fig7, tmp_path):
     write_sim_recording(r, path, internals_decimation=10)
     run = load_run(path)
     assert np.sum(np.isfinite(run["ctrl.theta_am"])) == 800
-    from sea_control.analysis.recording import analyze_runs
+    from sea_control.analysis.runs import analyze_runs
 
     windows = analyze_runs([run])["runs"]["fig7"]["model_following"]["windowed_error"]
     assert windows == pytest.approx(model_error_windows(r).tolist(), rel=0.05)
