@@ -13,12 +13,26 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ["param", "check_ranges"]
+__all__ = ["param", "check_ranges", "unset_value"]
+
+_NO_UNSET = object()
 
 
-def param(default: Any, description: str, lo: float = -math.inf, hi: float = math.inf) -> Any:
-    """A dataclass field with a description and an inclusive range [lo, hi]."""
-    return dataclasses.field(default=default, metadata={"description": description, "min": lo, "max": hi})
+def param(default: Any, description: str, lo: float = -math.inf, hi: float = math.inf, unset: Any = _NO_UNSET) -> Any:
+    """A dataclass field with a description and an inclusive range [lo, hi].
+
+    ``default`` may be ``dataclasses.MISSING`` (a required field). ``unset`` is the plain value
+    that stands for ``None`` where one cannot be written (a ROS parameter has no None): e.g. 0.
+    """
+    metadata: dict[str, Any] = {"description": description, "min": lo, "max": hi}
+    if unset is not _NO_UNSET:
+        metadata["unset"] = unset
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def unset_value(field: dataclasses.Field[Any]) -> Any:
+    """The plain value that means None for ``field`` (its ``param(unset=...)``), or None."""
+    return field.metadata.get("unset")
 
 
 def check_ranges(obj: Any) -> None:

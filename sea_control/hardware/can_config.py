@@ -14,14 +14,14 @@ from typing import Any, Mapping
 
 from sea_control.core.config import from_mapping, require, require_finite
 from sea_control.core.errors import ConfigError
-from sea_control.core.params import param
+from sea_control.core.params import param, unset_value
 
 from .cia402 import Cia402Config, emcy_cob_id, rpdo1_cob_id, tpdo1_cob_id, tpdo2_cob_id
 from .cia406 import Cia406Config, heartbeat_cob_id, tpdo_cob_id
 from .frames import MAX_STANDARD_ID
 from .mit_protocol import MitLimits
 
-__all__ = ["SYNC_COB_ID", "DRIVES", "ENCODER_MEASURES", "BUS_OFF_POLICIES", "ENCODER_ZERO_IS_UNSET", "CanBackendConfig"]
+__all__ = ["SYNC_COB_ID", "DRIVES", "ENCODER_MEASURES", "BUS_OFF_POLICIES", "CanBackendConfig", "default_encoder"]
 
 SYNC_COB_ID = 0x080
 """CANopen SYNC (CiA 301 default COB-ID): the tick's sampling instant."""
@@ -31,9 +31,6 @@ DRIVES = ("mit", "cia402")
 
 ENCODER_MEASURES = ("deflection", "load_position")
 """What the CiA 406 encoder reads: the spring deflection θA − θL, or θL itself."""
-
-#: Encoder fields whose 0 (in a params file or ROS parameter) means "not set" (None).
-ENCODER_ZERO_IS_UNSET = ("counts_per_revolution", "counts_per_metre", "velocity_lsb", "measuring_range")
 
 BUS_OFF_POLICIES = ("fault", "restart")
 """What a bus-off does: fault at once, or restart the controller up to ``max_restarts`` times."""
@@ -54,7 +51,7 @@ def _option_value(text: str) -> bool | int | float | str:
     return text
 
 
-def _default_encoder() -> Cia406Config:
+def default_encoder() -> Cia406Config:
     """A 17-bit single-turn deflection encoder with its zero at half a turn, so ±π reads without a wrap."""
     return Cia406Config(node_id=2, counts_per_revolution=131072.0, offset_counts=65536, measuring_range=131072)
 
@@ -184,7 +181,7 @@ class CanBackendConfig:
     mit_reply_id: int = param(0, "Arbitration id the MIT drive replies on (CAN_MASTER)")
     mit_reply_dlc: int = param(6, "MIT reply length, 6 or 8")
     transmission: float = param(1.0, "Actuator units per motor radian (1 rotary direct; m/rad for a screw)")
-    encoder: Cia406Config = field(default_factory=_default_encoder)
+    encoder: Cia406Config = field(default_factory=default_encoder)
     encoder_sdo_check: bool = param(True, "Check the CiA 406 encoder by SDO at configure: device type, TPDO "
                                           "mapping, synchronous transmission, measuring units per revolution")
     encoder_measures: str = param("deflection", "What the CiA 406 encoder reads: deflection or load_position")
@@ -343,8 +340,9 @@ class CanBackendConfig:
             values["cia402"] = cia402
         encoder = values.pop("encoder", None)
         if isinstance(encoder, Mapping):
-            # A ROS parameter cannot be None: 0 stands for "not set" in these fields.
-            encoder = {k: (None if k in ENCODER_ZERO_IS_UNSET and not v else v) for k, v in encoder.items()}
+            # A ROS parameter cannot be None: a field's param(unset=...) value stands for "not set".
+            unset = {f.name: unset_value(f) for f in dataclasses.fields(Cia406Config) if unset_value(f) is not None}
+            encoder = {k: (None if k in unset and v == unset[k] else v) for k, v in encoder.items()}
             values["encoder"] = from_mapping(Cia406Config, encoder, prefix=f"{prefix}.encoder")
         elif encoder is not None:
             values["encoder"] = encoder

@@ -29,6 +29,7 @@ Sources checked:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from enum import IntEnum
@@ -36,6 +37,7 @@ from enum import IntEnum
 import can
 
 from sea_control.core.config import require, require_finite
+from sea_control.core.params import param
 
 from .errors import (
     MalformedFrameError,
@@ -134,15 +136,19 @@ class Cia406Config:
         Which TPDO (1..4) carries the data; its COB-ID is ``0x180 + 0x100·(tpdo-1) + node_id``.
     """
 
-    node_id: int
-    counts_per_revolution: float | None = None
-    counts_per_metre: float | None = None
-    offset_counts: int = 0
-    direction: int = 1
-    signed: bool = False
-    velocity_lsb: float | None = None
-    measuring_range: int | None = None
-    tpdo: int = 1
+    node_id: int = param(dataclasses.MISSING, "CiA 406 encoder CANopen node id (1..127)", 1, 127)
+    counts_per_revolution: float | None = param(None, "Rotary encoder resolution [counts/rev] (0: unset; set "
+                                                      "exactly one of the two)", 0.0, unset=0.0)
+    counts_per_metre: float | None = param(None, "Linear encoder resolution [counts/m] (0: unset; set exactly "
+                                                 "one of the two)", 0.0, unset=0.0)
+    offset_counts: int = param(0, "Raw count read at the zero position")
+    direction: int = param(1, "+1, or -1 when the encoder counts against the SEA's positive direction", -1, 1)
+    signed: bool = param(False, "Position is INTEGER32 (6010h, linear encoders) rather than UNSIGNED32 (6004h)")
+    velocity_lsb: float | None = param(None, "Speed per raw unit of 6030h sub 1 in the TPDO (0: the TPDO "
+                                             "carries position only)", 0.0, unset=0.0)
+    measuring_range: int | None = param(None, "Measuring range of an unsigned position in counts (0: no check)",
+                                        0, 2**32, unset=0)
+    tpdo: int = param(1, "Which TPDO (1..4) carries the encoder data", 1, 4)
 
     def __post_init__(self) -> None:
         require(

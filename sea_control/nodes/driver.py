@@ -82,7 +82,8 @@ from sea_control.core.plant import PlantParams, SeaPlant
 from sea_control.core.types import SeaState
 from sea_control.hardware.backend import Backend, Health, Lifecycle
 from sea_control.hardware.can_backend import CanBackend
-from sea_control.hardware.can_config import CanBackendConfig
+from sea_control.hardware.can_config import CanBackendConfig, default_encoder
+from sea_control.hardware.cia406 import Cia406Config
 from sea_control.hardware.cia402 import Cia402Config
 from sea_control.hardware.supervisor import Command, Outcome, SafetySupervisor
 from sea_control.hardware.errors import BackendError
@@ -105,30 +106,6 @@ BACKENDS = ("twin", "plant", "can")
 DEPRECATED_BACKENDS = {"sim": "twin"}
 """Old backend names still accepted, with a warning at configure."""
 
-# CanBackendConfig fields that are not plain ROS parameters: the stiffness is plant.stiffness,
-# the encoder is declared field by field under can.encoder.*.
-_ENCODER_DEFAULTS: dict[str, Any] = {
-    "node_id": 2,
-    "counts_per_revolution": 131072.0,
-    "counts_per_metre": 0.0,
-    "offset_counts": 65536,
-    "direction": 1,
-    "signed": False,
-    "velocity_lsb": 0.0,
-    "measuring_range": 131072,
-    "tpdo": 1,
-}
-_ENCODER_DESCRIPTIONS = {
-    "node_id": "CiA 406 encoder CANopen node id (1..127)",
-    "counts_per_revolution": "Rotary encoder resolution [counts/rev] (0: unset; set exactly one of the two)",
-    "counts_per_metre": "Linear encoder resolution [counts/m] (0: unset; set exactly one of the two)",
-    "offset_counts": "Raw count read at the zero position",
-    "direction": "+1, or -1 when the encoder counts against the SEA's positive direction",
-    "signed": "Position is INTEGER32 (6010h, linear encoders) rather than UNSIGNED32 (6004h)",
-    "velocity_lsb": "Speed per raw unit of 6030h sub 1 in the TPDO (0: the TPDO carries position only)",
-    "measuring_range": "Measuring range of an unsigned position in counts (0: no check)",
-    "tpdo": "Which TPDO (1..4) carries the encoder data",
-}
 _TWIN_REPLY_TIMEOUT_S = 0.005
 _COMMANDER_CHECK_S = 0.1
 """Period of the graph check of ``motor_command``'s publishers [s]."""
@@ -282,8 +259,7 @@ class SeaDriver(LifecycleNode):
         self._plant_fields = declare_config(self, PlantParams, "plant")
         self._can_fields = [n for n in declare_config(self, CanBackendConfig, "can") if n != "rate_hz"]
         self._cia402_fields = declare_config(self, Cia402Config, "can.cia402")
-        for name, default in _ENCODER_DEFAULTS.items():
-            self._declare(f"can.encoder.{name}", default, _ENCODER_DESCRIPTIONS[name])
+        self._encoder_fields = declare_config(self, Cia406Config, "can.encoder", defaults=default_encoder())
         self._twin_fields = declare_config(self, TwinFaults, "twin")
         self._declare("twin.reply_timeout_s", _TWIN_REPLY_TIMEOUT_S, "Reply timeout of the CAN backend against the twin [s]", 1e-5, 1.0)
 
@@ -326,8 +302,7 @@ class SeaDriver(LifecycleNode):
     def _can_config(self, kind: str, stiffness: float, rate: float) -> CanBackendConfig:
         """The CanBackendConfig from can.* (``twin``: virtual channel of this process, twin reply timeout)."""
         values = config_values(self, "can", self._can_fields)
-        enc = {n: self.get_parameter(f"can.encoder.{n}").value for n in _ENCODER_DEFAULTS}
-        values["encoder"] = enc
+        values["encoder"] = config_values(self, "can.encoder", self._encoder_fields)
         values["cia402"] = config_values(self, "can.cia402", self._cia402_fields)
         values["stiffness"] = stiffness
         values["rate_hz"] = rate

@@ -19,6 +19,7 @@ from rclpy.parameter import Parameter
 
 import sea_msgs_py as contract
 from sea_control.core.errors import ConfigError
+from sea_control.core.params import unset_value
 
 __all__ = ["declare", "declare_config", "declare_free_form", "check_overrides", "joint_names", "config_values", "nested_by_prefix",
            "descriptor"]
@@ -50,17 +51,21 @@ def declare(node: Node, name: str, default: Any, desc: ParameterDescriptor) -> N
     node.declare_parameter(name, default, desc)
 
 
-def declare_config(node: Node, cls: type, prefix: str) -> list[str]:
+def declare_config(node: Node, cls: type, prefix: str, defaults: Any = None) -> list[str]:
     """Declare ``<prefix>.<field>`` for every scalar field of config dataclass ``cls``.
 
     Defaults, descriptions and ranges come from the fields' :func:`~sea_control.core.params.param`
     metadata, the one place configuration is declared; a scalar field without it is a programming
-    error. A value from the params file overrides the default (and is range-checked by rclpy on
+    error. ``defaults`` (an instance of ``cls``) supplies the defaults instead, e.g. a nested
+    config's own default; a None is declared as the field's ``unset`` value (a ROS parameter has
+    no None). A value from the params file overrides the default (and is range-checked by rclpy on
     declaration). Returns the field names declared.
     """
     names = []
     for f in dataclasses.fields(cls):
-        default = f.default
+        default = getattr(defaults, f.name) if defaults is not None else f.default
+        if default is None:
+            default = unset_value(f)
         if default is dataclasses.MISSING or not isinstance(default, (bool, int, float, str)):
             continue
         meta = f.metadata
