@@ -4,6 +4,8 @@ Arguments (``ros2 launch sea_control sea_suite.launch.py --show-args``):
 
 - ``config``: a params file path, or the name of a shipped one (``sea_linear_dob.yaml``); default
   ``sea_linear_mrac_ipc.yaml``. A name that matches nothing stops the launch naming the shipped files.
+- ``overrides``: further params files, comma-separated paths or shipped names, applied after
+  ``config`` in order (a later file overrides), e.g. ``drives/cia402_cst.yaml`` for a CiA 402 drive.
 - ``namespace``: default ``/sea``.
 - ``autostart``: ``false`` (default) configures the driver — the loop runs, states are published,
   the motor gets zero torque — but leaves it *inactive*; torque is enabled only by a deliberate
@@ -18,7 +20,7 @@ Arguments (``ros2 launch sea_control sea_suite.launch.py --show-args``):
   (default ``driver,controller,impedance``; ``record:=true`` adds the recorder). Two hosts:
   ``roles:=driver,controller`` on the real-time PC, ``roles:=impedance,recorder`` on the other
   (``docs/deployment.md``). The driver is configured (and autostarted) where it runs.
-- ``backend``: override the driver's ``backend`` (``sim``, ``plant``, ``can``); ``''`` keeps the file's.
+- ``backend``: override the driver's ``backend`` (``twin``, ``plant``, ``can``); ``''`` keeps the file's.
 - ``record``: ``true`` also starts ``sea_recorder`` (``record_path``, default ``sea_<time>.mcap`` in
   the working directory).
 - ``log_level``: the nodes' log level (default ``info``).
@@ -45,6 +47,7 @@ from sea_control.nodes.suite_files import PROFILE_ENV, RANGE_ENV, discovery_rang
 
 ARGUMENTS = {
     "config": ("sea_linear_mrac_ipc.yaml", "params file: a path or the name of a shipped one"),
+    "overrides": ("", "further params files after config, comma-separated (e.g. drives/cia402_cst.yaml)"),
     "namespace": ("/sea", "namespace of the suite"),
     "autostart": ("false", "activate the driver (motor torque on) once configured"),
     "fastdds_profile": ("", "'' keeps $FASTRTPS_DEFAULT_PROFILES_FILE (shipped localhost one if unset), 'localhost', "
@@ -60,7 +63,7 @@ ARGUMENTS = {
 def _suite(context, *_):
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     config_dir = Path(get_package_share_directory("sea_control")) / "config"
-    config = str(params_file(arg["config"], config_dir))
+    files = [str(params_file(name.strip(), config_dir)) for name in (arg["config"], *arg["overrides"].split(",")) if name.strip()]
     profile = fastdds_profile(arg["fastdds_profile"], os.environ, config_dir)
     dds_range = discovery_range(arg["fastdds_profile"])
     here = set(roles(arg["roles"]))
@@ -68,7 +71,7 @@ def _suite(context, *_):
         here.add("recorder")
     ros_args = ["--log-level", arg["log_level"]]
     namespace = arg["namespace"]
-    driver_params = [config] + ([{"backend": arg["backend"]}] if arg["backend"] else [])
+    driver_params = [*files] + ([{"backend": arg["backend"]}] if arg["backend"] else [])
     driver = LifecycleNode(package="sea_control", executable="sea_driver", name="sea_driver", namespace=namespace,
                            parameters=driver_params, ros_arguments=ros_args, output="screen")
 
@@ -99,7 +102,7 @@ def _suite(context, *_):
     for role, executable in (("controller", "sea_torque_controller"), ("impedance", "sea_impedance")):
         if role in here:
             actions.append(Node(package="sea_control", executable=executable, name=executable, namespace=namespace,
-                                parameters=[config], ros_arguments=ros_args, output="screen"))
+                                parameters=files, ros_arguments=ros_args, output="screen"))
     return actions
 
 

@@ -80,3 +80,9 @@ def test_roles_are_read_in_a_fixed_order_and_a_typo_is_named() -> None:
         roles("driver,controler")
     with pytest.raises(ValueError, match="none named"):
         roles(" , ")
+
+
+def test_override_files_resolve_by_their_shipped_names() -> None:
+    """``overrides:=drives/cia402_cst.yaml`` (launch) and ``run_suite.sh CONFIG drives/cia402_cst.yaml``."""
+    assert "overrides" in _arguments()
+    assert params_file("drives/cia402_cst.yaml", CONFIG) == (CONFIG / "drives" / "cia402_cst.yaml").resolve()

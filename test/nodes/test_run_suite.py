@@ -34,8 +34,8 @@ def _active(probe) -> bool:
         return False
 
 
-def _start(tmp_path: Path, ros_env: dict[str, str], **env: str) -> Proc:
-    return Proc(["bash", str(SCRIPT), "sea_linear_mrac_ipc.yaml"], tmp_path / "run_suite.log",
+def _start(tmp_path: Path, ros_env: dict[str, str], *files: str, **env: str) -> Proc:
+    return Proc(["bash", str(SCRIPT), *(files or ("sea_linear_mrac_ipc.yaml",))], tmp_path / "run_suite.log",
                 {**ros_env, "SEA_AUTOSTART": "1", **env})
 
 
@@ -129,6 +129,18 @@ def test_a_failing_recorder_does_not_stop_control(probe, ros_env, tmp_path) -> N
         assert script.alive(), script.output()
         assert probe.lifecycle_state() == "active", script.output()
         _stop_and_check(script, [p for p in nodes if p.is_running()])
+    finally:
+        script.stop(signal.SIGTERM, 40.0)
+
+
+def test_an_override_file_after_the_config_changes_the_drive(probe, ros_env, tmp_path) -> None:
+    """``run_suite.sh sea_linear_mrac_ipc.yaml drives/cia402_cst.yaml``: the same suite on a CiA 402 drive."""
+    script = _start(tmp_path, ros_env, "sea_linear_mrac_ipc.yaml", "drives/cia402_cst.yaml", SEA_RECORD="0")
+    try:
+        nodes = _wait_active(probe, script)
+        backend = probe.diag("sea_driver: backend", after=time.monotonic(), timeout=20.0)
+        assert backend["drive"] == "cia402" and backend["drive.state"] == "operation enabled", backend
+        _stop_and_check(script, nodes)
     finally:
         script.stop(signal.SIGTERM, 40.0)
 
