@@ -23,7 +23,7 @@
       deflection: 0.05
       velocity: 0.9  # below the +-1 m/s an AK80-9 reply reports at 0.02 m/rad (configure refuses more)
     can:
-      # backend sim: the twin on a virtual bus of this process; backend can: this bus.
+      # backend twin: the twin on a virtual bus of this process; backend can: this bus.
       # The drive's own CAN timeout (5 ticks above watchdog_timeout): if the driver dies or
       # freezes, the drive zeroes its torque by itself. Set it in the drive (docs/safety.md);
       # the MIT protocol cannot read it back, so this line states it (the sim twin runs it).

@@ -4,7 +4,7 @@
 # (4.25 mm about -4.25 mm, 0.5 Hz; Sec. IV-C). The default of scripts/run_suite.sh. Units: m, m/s, N.
 /**/sea_driver:
   ros__parameters:
-    # sim: the CAN path against the twin (a simulated AK80-9 drive and CiA 406 encoder on a
+    # twin: the CAN path against the twin (a simulated AK80-9 drive and CiA 406 encoder on a
     # python-can virtual bus). plant: the core plant stepped in the driver, no bus.
     backend: twin
     rate_hz: 1000.0
@@ -27,7 +27,7 @@
       deflection: 0.05
       velocity: 0.9  # below the +-1 m/s an AK80-9 reply reports at 0.02 m/rad (configure refuses more)
     can:
-      # backend sim: the twin on a virtual bus of this process; backend can: this bus.
+      # backend twin: the twin on a virtual bus of this process; backend can: this bus.
       # The drive's own CAN timeout (5 ticks above watchdog_timeout): if the driver dies or
       # freezes, the drive zeroes its torque by itself. Set it in the drive (docs/safety.md);
       # the MIT protocol cannot read it back, so this line states it (the sim twin runs it).

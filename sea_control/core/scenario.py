@@ -185,7 +185,7 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
 
     Plant and load from ``sea_driver`` (torque limit: the smaller of the plant's and the
     driver's ``limits.torque``, which the driver clamps to), its backend as
-    :data:`SIM_BACKEND_OF` says (``sim``/``can``: the CAN path against the twin, with
+    :data:`SIM_BACKEND_OF` says (``twin``, its old name ``sim``, and ``can``: the CAN path against the twin, with
     the ``can`` block), the controller node's ``setpoint_rate_limit``, the running
     ``controller`` with its block from
     ``sea_torque_controller``, and ``sea_impedance`` as the impedance (node-level

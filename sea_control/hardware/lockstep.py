@@ -4,7 +4,7 @@
 uses this, so the run carries what the live loop's samples carry and the core
 plant alone does not: the MIT wire's 12-bit torque and 16/12-bit position and
 velocity codes, the CiA 406 encoder's counts, the deflection-derived load
-velocity. The driver node's ``sim`` backend takes its config from :func:`twin_config`
+velocity. The driver node's ``twin`` backend takes its config from :func:`twin_config`
 as well (it opens and enables the backend through its lifecycle, not through
 :func:`twin_backend`). The MRAC's live B̂ drift reproduced here and not on the
 plant (docs/mrac_robustness.md).
