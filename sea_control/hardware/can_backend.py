@@ -72,9 +72,9 @@ from .budget import BusBudget, bus_budget, frame_bits
 from .bus_health import BusHealthState, state_from_bus_state, state_from_error_frame
 from .can_config import SYNC_COB_ID, CanBackendConfig
 from .cia402_drive import Cia402Drive
-from .cia406_sdo import check_encoder
-from .cia406 import EncoderSample, NmtCommand, decode_heartbeat, decode_tpdo, heartbeat_cob_id, nmt_message
+from .cia406_encoder import Cia406Encoder
 from .drive import Drive, Step
+from .encoder import Encoder
 from .errors import (
     BackendFault,
     BusOffError,
@@ -128,15 +128,12 @@ class CanBackend(Backend):
         super().__init__()
         self.config = config
         self.drive = make_drive(config)
-        self._encoder = config.encoder
-        self._tpdo_id = config.tpdo_id
-        self._heartbeat_id = heartbeat_cob_id(config.encoder.node_id)
-        enc = config.encoder
-        self._enc_span = 0.0 if enc.signed else (enc.measuring_range or 1 << 32) * enc.position_lsb
-        self._names = {DRIVE: self.drive.name, ENCODER: f"encoder (CANopen node {config.encoder.node_id})"}
+        self.encoder: Encoder = Cia406Encoder(config.encoder, config.encoder_max_step, config.encoder_stuck_ticks,
+                                              config.encoder_stuck_motion, config.encoder_sdo_check)
+        self._names = {DRIVE: self.drive.name, ENCODER: self.encoder.name}
         self.budget: BusBudget = bus_budget(
             (*self.drive.tx_dlcs, 0),
-            (*self.drive.rx_dlcs, config.encoder.dlc),
+            (*self.drive.rx_dlcs, *self.encoder.rx_dlcs),
             config.bitrate,
             config.rate_hz,
             config.budget_warn_percent,
@@ -159,7 +156,6 @@ class CanBackend(Backend):
                 *(f"malformed.{k}" for k in _MALFORMED_KINDS),
                 "clamped.torque",
                 "rejected.non_finite",
-                "encoder.jumps",
                 "error_frames",
                 "bus_off_events",
                 "recovery_attempts",
@@ -174,7 +170,7 @@ class CanBackend(Backend):
         self._miss_reason = dict.fromkeys(_DEVICES, "lost")
         self._latency_max = dict.fromkeys(_DEVICES, 0.0)
         self.drive.reset()
-        self._tpdo: EncoderSample | None = None
+        self.encoder.reset()
         self._pending_torque = 0.0
         self._last_sync = 0.0
         self._fault: BackendFault | None = None
@@ -184,19 +180,11 @@ class CanBackend(Backend):
         self._recovering = False
         self._restart_deadline = 0.0
         self._restarts = 0
-        self._nmt_state = "unknown"
         self._tick_frames = self._tick_bits = 0
         self._last_tick_frames = self._last_tick_bits = 0
         self._applied = 0.0
         self._theta_a = 0.0
         self._omega_a = 0.0
-        self._enc_pos = 0.0
-        self._enc_vel = 0.0
-        self._enc_tick = 0
-        self._enc_turns = 0
-        self._stuck_raw: int | None = None
-        self._stuck_ticks = 0
-        self._stuck_from = 0.0
 
     @property
     def velocity_pinned(self) -> bool:
@@ -242,36 +230,33 @@ class CanBackend(Backend):
             try:
                 self.drive.configure(self._bus, self.config.open_timeout_s)
                 self._drain()
-                tpdo = self._start_devices()
-                if self.config.encoder_sdo_check:  # once both answer: a silent device is named by the start-up check
-                    check_encoder(self._bus, self._encoder, self.config.open_timeout_s)
+                self._start_devices()
+                # Once both answer (a silent device is named by the start-up check): the encoder's SDO check.
+                self.encoder.configure(self._bus, self.config.open_timeout_s)
                 self._drain(late=False)  # the devices' further answers to the start-up check itself
                 self._take_drive()
-                self._enc_pos, self._enc_vel = tpdo.position, tpdo.velocity or 0.0
             except BaseException:
                 self._shutdown_bus()
                 raise
             self._lifecycle = Lifecycle.OPEN
 
-    def _start_devices(self, attempts: int = 3) -> EncoderSample:
-        """Ask each device until it answers (a glitch at start-up must not fail configure); the encoder's sample."""
-        drive_ok = False
-        tpdo: EncoderSample | None = None
-        node = self._encoder.node_id
+    def _start_devices(self, attempts: int = 3) -> None:
+        """Ask each device until it answers (a glitch at start-up must not fail configure); take their first readings."""
+        drive_ok = encoder_ok = False
         for _ in range(attempts):
-            if tpdo is None:
-                self._send(nmt_message(NmtCommand.ENTER_PRE_OPERATIONAL, node))
-                self._send(nmt_message(NmtCommand.START_REMOTE_NODE, node))
+            if not encoder_ok:
+                for frame in self.encoder.start_frames():
+                    self._send(frame)
             if not drive_ok:
                 for frame in self.drive.start_frames():
                     self._send(frame)
-            need = {device: n for device, n, got in ((DRIVE, self.drive.answers_per_tick, drive_ok), (ENCODER, 1, tpdo))
+            need = {device: n for device, n, got in ((DRIVE, self.drive.answers_per_tick, drive_ok), (ENCODER, 1, encoder_ok))
                     if not got}
             missing = self._collect(need, self.config.open_timeout_s, time.perf_counter())
             drive_ok = drive_ok or (DRIVE not in missing and self.drive.accept())
-            tpdo = tpdo or self._tpdo
-            if drive_ok and tpdo is not None:
-                return tpdo
+            encoder_ok = encoder_ok or (ENCODER not in missing and self.encoder.take_first())
+            if drive_ok and encoder_ok:
+                return
         device = DRIVE if not drive_ok else ENCODER
         raise self._not_answering(device, f"the start-up check (NMT start, the drive's start frames; {attempts} tries)")
 
@@ -419,19 +404,19 @@ class CanBackend(Backend):
                 self._send(frame)
             missing = self._collect({DRIVE: self.drive.answers_per_tick, ENCODER: 1}, self.config.reply_timeout_s, sent_at)
             self.drive.end_tick()
-            sample = self._tpdo
             answered = DRIVE not in missing and self.drive.accept()
             if answered:
                 self._take_drive()
                 self._consecutive[DRIVE] = 0
             else:
                 self._miss(DRIVE, "lost")
-            if sample is not None:
-                self._accept_encoder(sample, tick)
+            reading = self.encoder.accept(tick, self.config.period, self._theta_a) if ENCODER not in missing else "lost"
+            if reading == "ok":
+                self._consecutive[ENCODER] = 0
             else:
-                self._miss(ENCODER, "lost")
+                self._miss(ENCODER, reading)
             self._poll_bus_state(tick)
-            self._check_faults(answered and sample is not None)
+            self._check_faults(answered and ENCODER not in missing)
             state = self._sample(tick)
             self._applied = self._pending_torque if self._lifecycle is Lifecycle.ENABLED else 0.0
             self._last_tick_frames, self._last_tick_bits = self._tick_frames, self._tick_bits
@@ -441,10 +426,11 @@ class CanBackend(Backend):
         """Build the SeaState from the held values."""
         cfg = self.config
         theta_a, omega_a = self._theta_a, self._omega_a
+        reading, rate = self.encoder.position, self.encoder.velocity
         if cfg.encoder_measures == "deflection":
-            theta_l, omega_l = theta_a - self._enc_pos, omega_a - self._enc_vel
+            theta_l, omega_l = theta_a - reading, omega_a - rate
         else:
-            theta_l, omega_l = self._enc_pos, self._enc_vel
+            theta_l, omega_l = reading, rate
         return SeaState(
             tick * cfg.period, theta_a, omega_a, theta_l, omega_l, self._applied, cfg.stiffness * (theta_a - theta_l)
         )
@@ -490,16 +476,18 @@ class CanBackend(Backend):
             device = self._dispatch(msg, 0.0)
             if device is not None and late:
                 self._counts[f"late.{device}"] += 1
-        self._tpdo = None
+        self.drive.discard()
+        self.encoder.discard()
 
     def _collect(self, need: dict[str, int], timeout: float, sent_at: float) -> list[str]:
         """Receive until each device in ``need`` answered that many times or ``timeout`` passed.
 
         Stops early when the controller goes bus-off meanwhile. Returns the
-        devices still missing; the newest answers are in the drive adapter and ``self._tpdo``.
+        devices still missing; the newest answers are in the adapters.
         """
         assert self._bus is not None
-        self._tpdo = None
+        self.drive.discard()
+        self.encoder.discard()
         want = dict(need)
         clock = time.perf_counter
         deadline = clock() + timeout
@@ -556,7 +544,7 @@ class CanBackend(Backend):
         return device
 
     def _decode(self, msg: can.Message) -> str | None:
-        """Decode a data frame (into the drive adapter or ``self._tpdo``); return whose answer it is.
+        """Decode a data frame (into the drive or encoder adapter); return whose answer it is.
 
         Raises
         ------
@@ -568,17 +556,10 @@ class CanBackend(Backend):
         answer = self.drive.decode(ident, data)
         if answer is not None:
             return DRIVE if answer else None
-        if ident == self._tpdo_id:
-            if len(data) != self._encoder.dlc:
-                raise WrongLengthError("TPDO", data)
-            self._tpdo = decode_tpdo(data, self._encoder)
-            return ENCODER
-        if ident == self._heartbeat_id:
-            if len(data) != 1:
-                raise WrongLengthError("heartbeat", data)
-            self._nmt_state = decode_heartbeat(data).name.lower()
-            return None
-        raise UnexpectedIdError("arbitration id", ident, (*self.drive.reply_ids, self._tpdo_id, self._heartbeat_id))
+        reading = self.encoder.decode(ident, data)
+        if reading is not None:
+            return ENCODER if reading else None
+        raise UnexpectedIdError("arbitration id", ident, (*self.drive.reply_ids, *self.encoder.reply_ids))
 
     # ================================================================ samples
     def _take_drive(self) -> None:
@@ -586,36 +567,6 @@ class CanBackend(Backend):
         ratio = self.config.transmission
         self._theta_a = ratio * self.drive.position
         self._omega_a = ratio * self.drive.velocity
-
-    def _accept_encoder(self, sample: EncoderSample, tick: int) -> None:
-        """Take an encoder sample unless it jumped; differentiate it when the TPDO has no speed.
-
-        An unsigned count that rolls over its measuring range (a single-turn
-        encoder passing its zero) is unwrapped, like the MIT position.
-        """
-        cfg = self.config
-        turns, span = self._enc_turns, self._enc_span
-        position = sample.position + turns * span
-        if span and abs(position - self._enc_pos) > 0.5 * span:  # the count rolled over its range
-            turns += 1 if position < self._enc_pos else -1
-            position = sample.position + turns * span
-        if abs(position - self._enc_pos) > cfg.encoder_max_step:
-            self._counts["encoder.jumps"] += 1
-            self._miss(ENCODER, "jump")
-            return
-        self._consecutive[ENCODER] = 0
-        self._enc_turns = turns
-        if sample.velocity is not None:
-            self._enc_vel = sample.velocity
-        elif self._enc_tick:
-            self._enc_vel = (position - self._enc_pos) / ((tick - self._enc_tick) * cfg.period)
-        self._enc_pos = position
-        self._enc_tick = tick
-        if cfg.encoder_stuck_ticks:
-            if sample.raw_position != self._stuck_raw:
-                self._stuck_raw, self._stuck_ticks, self._stuck_from = sample.raw_position, 0, self._theta_a
-            else:
-                self._stuck_ticks += 1
 
     def _miss(self, device: str, reason: str) -> None:
         """A device gave nothing usable this tick: count it toward the consecutive-loss fault."""
@@ -692,16 +643,10 @@ class CanBackend(Backend):
                     "check power, wiring and ids; rising late.* counts mean the reply timeout is too short",
                 )
             )
-        if cfg.encoder_stuck_ticks and self._stuck_ticks >= cfg.encoder_stuck_ticks:
-            moved = abs(self._theta_a - self._stuck_from)
-            if moved > cfg.encoder_stuck_motion:
-                self._trip(
-                    SensorFault(
-                        self._names[ENCODER],
-                        f"stuck: the same count for {self._stuck_ticks} ticks while the actuator moved {moved:.3g}",
-                        "the encoder answers but does not measure: check its mounting and its firmware state",
-                    )
-                )
+        stuck = self.encoder.fault(self._theta_a)
+        if stuck:
+            self._trip(SensorFault(self._names[ENCODER], stuck,
+                                   "the encoder answers but does not measure: check its mounting and its firmware state"))
 
     def _restart_or_fault(self, why: str) -> None:
         """Start a bus restart (policy ``restart``) or fault when none is left."""
@@ -754,10 +699,7 @@ class CanBackend(Backend):
         if device == DRIVE:
             hint = self.drive.hint(cfg.interface, cfg.channel, cfg.bitrate)
         else:
-            hint = (
-                f"check that the encoder is powered, node id {self._encoder.node_id}, the bitrate, and that "
-                f"TPDO{self._encoder.tpdo} maps 6004h ({self._encoder.dlc} bytes) with synchronous transmission"
-            )
+            hint = self.encoder.hint()
         return DeviceTimeout(
             self._names[device],
             f"no answer to {what} within {cfg.open_timeout_s * 1e3:g} ms on {cfg.interface}:{cfg.channel}",
@@ -826,8 +768,7 @@ class CanBackend(Backend):
                 **self.drive.health(),
                 **{f"consecutive_lost.{d}": self._consecutive[d] for d in _DEVICES},
                 **{f"latency_max_us.{d}": round(self._latency_max[d] * 1e6, 1) for d in _DEVICES},
-                "encoder.stuck_ticks": self._stuck_ticks,
-                "encoder.nmt_state": self._nmt_state,
+                **self.encoder.health(),
                 "bus_state": self.bus_state.value,
                 "last_fault": self._last_fault,
                 **self.budget.as_health(),

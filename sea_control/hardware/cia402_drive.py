@@ -282,6 +282,9 @@ class Cia402Drive(Drive):
             self.counts["drive.sdo_acks"] += 1
         return False
 
+    def discard(self) -> None:
+        self._got = {}
+
     def accept(self) -> bool:
         """Take the tick's TPDO1 and TPDO2 (both needed), unwrapping the INTEGER32 position."""
         got, self._got = self._got, {}

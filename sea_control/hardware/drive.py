@@ -4,7 +4,8 @@
 the fault policy and the bus health; a :class:`Drive` owns its protocol: the frames of a
 tick, of enabling and of stopping, which received frames are its answers and what they
 mean. Adding a drive protocol is one adapter module, one simulated device for the twin
-(:mod:`~sea_control.hardware.twin_drives`) and a config. Adapters:
+(as :mod:`~sea_control.hardware.twin_cia402`) and a config. The encoder's counterpart is
+:mod:`~sea_control.hardware.encoder`. Adapters:
 :class:`~sea_control.hardware.mit_drive.MitDrive` (MIT mode: mini-cheetah, CubeMars AK)
 and :class:`~sea_control.hardware.cia402_drive.Cia402Drive` (CANopen CiA 402, cyclic
 synchronous torque).
@@ -117,6 +118,10 @@ class Drive(ABC):
     @abstractmethod
     def accept(self) -> bool:
         """After a tick's answers: take the newest into :attr:`position`/:attr:`velocity`; False if none arrived."""
+
+    @abstractmethod
+    def discard(self) -> None:
+        """Forget answers not accepted yet (before a collection, and after draining late frames)."""
 
     def end_tick(self) -> None:  # noqa: B027 -- a drive without per-tick bookkeeping
         """After each tick's collection (e.g. forget acknowledgements still expected)."""

@@ -143,6 +143,9 @@ class MitDrive(Drive):
             self.counts["saturated.torque"] += 1
         return True
 
+    def discard(self) -> None:
+        self._reply = None
+
     def end_tick(self) -> None:
         self._acks = 0
 
