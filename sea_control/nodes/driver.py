@@ -229,6 +229,7 @@ class SeaDriver(LifecycleNode):
         self.create_timer(period, self._publish_diagnostics)
         self.create_timer(0.02, self._check_backend_fault)
         self.create_timer(_COMMANDER_CHECK_S, self._check_commanders)
+        self.get_logger().info(f"driver ready: unconfigured, backend {self.get_parameter('backend').value!r} at configure")
 
     # ------------------------------------------------------------------ parameters
     def _declare(self, name: str, default: Any, text: str, lo: float | None = None, hi: float | None = None) -> None:

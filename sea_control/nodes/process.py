@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import faulthandler
 import signal
 import sys
 import threading
@@ -150,8 +151,10 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
     driver applies zero torque there), also when an exception ends the
     spinning (which then propagates: the process exits non-zero). An invalid
     ``$SEA_EXECUTOR`` or invalid parameters at start-up print one line naming
-    them and exit with status 2.
+    them and exit with status 2. SIGUSR1 dumps every thread's Python stack to stderr
+    (``faulthandler``): a node that hangs, e.g. in DDS start-up, says where.
     """
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     # Handlers first: a SIGTERM while the node is being built (it is already in the graph) stops it
     # cleanly once built, instead of killing the process with the default action.
     with stop_on_signals() as stopping:

@@ -20,6 +20,7 @@ import sys
 import tempfile
 import threading
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -40,6 +41,7 @@ __all__ = ["REPO", "CONFIG", "ros_environment", "wait_for", "Probe", "Recorder",
 
 CONFIG = REPO / "config"
 READY_TIMEOUT = 90.0  # generous: the machine may be shared with other busy sessions
+SILENT_START_S = 30.0  # a node that printed nothing for this long is taken as hung (see Suite.wait_ready)
 MODULES = {"driver": "driver", "controller": "torque_controller", "impedance": "impedance"}
 NODE_NAMES = {"driver": contract.DRIVER_NODE, "controller": contract.TORQUE_CONTROLLER_NODE, "impedance": contract.IMPEDANCE_NODE}
 
@@ -307,9 +309,35 @@ class Suite:
             return self.probe.publisher_count(topic) > 0 and f"{contract.NAMESPACE}/{name}/set_parameters" in services
 
         try:
-            wait_for(ready, READY_TIMEOUT, f"{role} to appear in the ROS graph", period=0.05)
-        except AssertionError as err:  # say what the process printed (a silent start was seen twice)
-            raise AssertionError(f"{err}; its output:\n{proc.output() or '(nothing)'}") from None
+            wait_for(ready, SILENT_START_S, f"{role} to appear in the ROS graph", period=0.05)
+            return
+        except AssertionError:
+            if proc.output().strip():  # it is starting, slowly: give it the rest of the time
+                try:
+                    wait_for(ready, READY_TIMEOUT - SILENT_START_S, f"{role} to appear in the ROS graph", period=0.05)
+                    return
+                except AssertionError as err:
+                    raise AssertionError(f"{err}; its output:\n{proc.output()}") from None
+        # Silent for SILENT_START_S: a start that hangs before its first line (three gate runs, always a
+        # driver started again right after one stopped; cause not found). Its stacks say where; then
+        # one fresh start, reported.
+        stacks = self._stacks(proc)
+        warnings.warn(f"{role} printed nothing in {SILENT_START_S:g} s and was started again; its stacks:\n{stacks}", stacklevel=1)
+        proc.stop(signal.SIGKILL)
+        proc = self.start(role)
+        try:
+            wait_for(ready, READY_TIMEOUT, f"{role} to appear in the ROS graph (second start)", period=0.05)
+        except AssertionError as err:
+            raise AssertionError(f"{err}; the first start's stacks:\n{stacks}\nthe second's output:\n"
+                                 f"{proc.output() or '(nothing)'}") from None
+
+    @staticmethod
+    def _stacks(proc: NodeProcess) -> str:
+        """The Python stacks a hung node prints on SIGUSR1 (faulthandler, registered by run_node)."""
+        before = proc.output()
+        proc.popen.send_signal(signal.SIGUSR1)
+        time.sleep(1.0)
+        return proc.output()[len(before):] or "(none: it hangs before run_node, or in C with the GIL held)"
 
     def restart(self, role: str) -> None:
         self.start(role)

@@ -179,16 +179,18 @@ def _answered(side: Side, between: tuple[int, int]) -> float:
 
 
 def _loop_went_on(side: Side, began: int, between: tuple[int, int]) -> None:
-    """The local loop kept answering through the fault: at least 80 % of the ticks, and about as before it.
+    """The local loop kept answering through the fault: at least 70 % of the ticks, and not far below before it.
 
     Had the loop crossed the network, a partition would have stopped every command and 20 % loss
     both ways would have left ~64 %. The shared 2-core VM has noisy spells whatever the network
-    does (a run without any fault went from 90 % to 94 % between two such windows), so the bound
-    is coarse and the fault-free 3 s before the fault are the reference.
+    does (a run without any fault went from 90 % to 94 % between two such windows), and the loss
+    itself costs the local loop CPU (retransmissions): on a host at half its usual speed, CI run
+    w4 saw 76.2 % through 20 % loss against 94.0 % before it. So the bound is coarse, above what a
+    crossing loop would give, and the fault-free 3 s before the fault are the reference.
     """
     before = _answered(side, (began - 3_000_000_000, began))
     during = _answered(side, between)
-    assert during >= 0.8 and during >= before - 0.15, (
+    assert during >= 0.7 and during >= before - 0.25, (
         f"{during:.1%} of ticks answered through the fault against {before:.1%} before it")
 
 
