@@ -30,6 +30,7 @@ __all__ = [
     "BackendError",
     "BusOpenError",
     "BackendFault",
+    "DeviceFault",
     "DeviceTimeout",
     "BusOffError",
     "DriveFault",
@@ -138,8 +139,8 @@ class BackendFault(BackendError):
     """
 
 
-class DeviceTimeout(BackendFault):
-    """A device did not answer: at ``open()``, ``enable()``/``disable()``, or for N consecutive ticks.
+class DeviceFault(BackendFault):
+    """A fault of one device: its name leads the message.
 
     Parameters
     ----------
@@ -154,40 +155,20 @@ class DeviceTimeout(BackendFault):
         super().__init__(f"{device}: {message}", hint)
 
 
+class DeviceTimeout(DeviceFault):
+    """A device did not answer: at ``open()``, ``enable()``/``disable()``, or for N consecutive ticks."""
+
+
 class BusOffError(BackendFault):
     """The CAN controller went bus-off and the recovery policy gave up (or is ``fault``)."""
 
 
-class SensorFault(BackendFault):
-    """A device answers but its data is implausible: a stuck or jumping encoder.
-
-    Parameters
-    ----------
-    device
-        Which device, e.g. ``"encoder (CANopen node 2)"``.
-    message, hint
-        As :class:`BackendError`.
-    """
-
-    def __init__(self, device: str, message: str, hint: str = "") -> None:
-        self.device = device
-        super().__init__(f"{device}: {message}", hint)
+class SensorFault(DeviceFault):
+    """A device answers but its data is implausible: a stuck or jumping encoder."""
 
 
-class DriveFault(BackendFault):
-    """The drive reports a fault of its own (CiA 402 statusword fault bit, an EMCY, or it left operation enabled).
-
-    Parameters
-    ----------
-    device
-        Which device, e.g. ``"drive (CiA 402 node 3)"``.
-    message, hint
-        As :class:`BackendError`.
-    """
-
-    def __init__(self, device: str, message: str, hint: str = "") -> None:
-        self.device = device
-        super().__init__(f"{device}: {message}", hint)
+class DriveFault(DeviceFault):
+    """The drive reports a fault of its own (CiA 402 statusword fault bit, an EMCY, or it left operation enabled)."""
 
 
 class WrongLengthError(MalformedFrameError):
