@@ -27,9 +27,10 @@ demo: setup
 reproduce: setup
 	$(VENV)/bin/sea reproduce --out out/reproduce
 
-# ruff (ruff.toml) over everything; mypy strict on the ROS-free core and hardware layers, and
+# ruff (ruff.toml) formats and checks everything; mypy strict on the ROS-free core and hardware layers, and
 # with the defaults on the whole package (setup.cfg [mypy]).
 lint: setup
+	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy --strict sea_control/core sea_control/hardware
 	$(VENV)/bin/mypy sea_control sea_msgs_py

@@ -77,7 +77,9 @@ DEFAULT_JSON = ROOT / "bench" / "results" / "can.json"
 PERIOD_US = 1000.0
 SPIN_NS = 100_000  # the driver's default spin_wait_us
 REPLY_TIMEOUT_S = 0.005  # the twin's thread is late now and then (see CanBackendConfig.reply_timeout_s)
-ENCODER = Cia406Config(node_id=2, counts_per_revolution=131072.0, offset_counts=65536, measuring_range=131072, velocity_lsb=1e-3)
+ENCODER = Cia406Config(
+    node_id=2, counts_per_revolution=131072.0, offset_counts=65536, measuring_range=131072, velocity_lsb=1e-3
+)
 
 
 def summarise(ns: Sequence[int] | np.ndarray) -> dict[str, float]:
@@ -114,7 +116,9 @@ def bench_codecs(calls: int, warmup: int) -> list[dict[str, Any]]:
         arbitration_id=0, data=encode_reply(MitReply(1, 0.7, -2.0, 3.2), lim).data, is_extended_id=False
     )
     tpdo = encode_tpdo(0.0123, ENCODER, 0.5)
-    sim = PlantBackend(SeaPlant(PlantParams(inertia=0.05, damping=0.5, stiffness=400.0), FixedLoad(), cfg.period))
+    sim = PlantBackend(
+        SeaPlant(PlantParams(inertia=0.05, damping=0.5, stiffness=400.0), FixedLoad(), cfg.period)
+    )
     sim.open()
     sim.enable()
     rows = [
@@ -142,7 +146,9 @@ def _serve_twin(params: PlantParams, cfg: CanBackendConfig, port: Any, stop: Any
 def twin_for(kind: str, params: PlantParams, cfg: CanBackendConfig) -> Iterator[CanBackendConfig]:
     """The twin of ``kind`` answering; yields the config the backend opens (socketcand for ``process``)."""
     if kind != "process":
-        twin = SeaTwin(SeaPlant(params, FixedLoad(), cfg.period), cfg, synchronous=kind == "synchronous").start()
+        twin = SeaTwin(
+            SeaPlant(params, FixedLoad(), cfg.period), cfg, synchronous=kind == "synchronous"
+        ).start()
         try:
             yield cfg
         finally:
@@ -174,7 +180,9 @@ def bench_exchange(ticks: int, warmup: int, paced: bool, twin: str) -> tuple[dic
         return _run_ticks(CanBackend(client), ticks, warmup, paced, twin)
 
 
-def _run_ticks(backend: CanBackend, ticks: int, warmup: int, paced: bool, twin: str) -> tuple[dict[str, Any], dict[str, Any]]:
+def _run_ticks(
+    backend: CanBackend, ticks: int, warmup: int, paced: bool, twin: str
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """Open and enable ``backend``, time ``ticks`` exchanges after ``warmup``, close it; results and health."""
     cfg = backend.config
     wall = [0] * ticks
@@ -200,7 +208,9 @@ def _run_ticks(backend: CanBackend, ticks: int, warmup: int, paced: bool, twin: 
             t1, c1 = clock(), cpu_clock()
             if k >= warmup:
                 wall[k - warmup], cpu[k - warmup] = t1 - t0, c1 - c0
-            if paced and t1 > deadline + period_ns:  # missed the next deadline: skip to the one after, as the driver
+            if (
+                paced and t1 > deadline + period_ns
+            ):  # missed the next deadline: skip to the one after, as the driver
                 overruns += k >= warmup
                 deadline += (t1 - deadline) // period_ns * period_ns
         backend.disable()
@@ -224,8 +234,15 @@ def _run_ticks(backend: CanBackend, ticks: int, warmup: int, paced: bool, twin: 
 
 def bus_load(health: dict[str, Any]) -> dict[str, Any]:
     """The budget and the measured last tick from a backend's health."""
-    keys = ("budget.frames_per_tick", "budget.bits_per_tick", "budget.bits_per_tick_nominal",
-            "budget.bus_time_us", "budget.load_percent", "load.frames_last_tick", "load.bits_last_tick")
+    keys = (
+        "budget.frames_per_tick",
+        "budget.bits_per_tick",
+        "budget.bits_per_tick_nominal",
+        "budget.bus_time_us",
+        "budget.load_percent",
+        "load.frames_last_tick",
+        "load.bits_last_tick",
+    )
     return {k: health[k] for k in keys} | {"bitrate": health["bitrate"]}
 
 
@@ -260,7 +277,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="smoke run: fewer calls and ticks")
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help="where to write the results")
     args = parser.parse_args(argv)
-    calls, warmup, ticks, paced_ticks = (2_000, 200, 500, 300) if args.quick else (20_000, 2_000, 5_000, 2_000)
+    calls, warmup, ticks, paced_ticks = (
+        (2_000, 200, 500, 300) if args.quick else (20_000, 2_000, 5_000, 2_000)
+    )
     codecs = bench_codecs(calls, warmup)
     back_to_back, health = bench_exchange(ticks, 200, paced=False, twin="synchronous")
     runs = [back_to_back] + [bench_exchange(paced_ticks, 200, paced=True, twin=kind)[0] for kind in TWINS]

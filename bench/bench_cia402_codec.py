@@ -57,7 +57,11 @@ def _exchange(drive: str, ticks: int) -> np.ndarray:
     from sea_control.core.plant import PlantParams, SeaPlant
     from sea_control.hardware.lockstep import twin_backend, twin_config
 
-    can = {"drive": drive, "transmission": 0.02, "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True}}
+    can = {
+        "drive": drive,
+        "transmission": 0.02,
+        "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True},
+    }
     plant = SeaPlant(PlantParams(inertia=0.5, damping=10.0, stiffness=1075.0, torque_limit=100.0), None, 1e-3)
     out = np.empty(ticks)
     with twin_backend(plant, twin_config(can, 1075.0, 1000.0)) as backend:
@@ -84,10 +88,14 @@ def main() -> None:
         return tuple(var.raw for var in pdo.map)
 
     assert with_canopen() == decode_tpdo1(data)
-    results = {"hand codec (struct)": _time(lambda: decode_tpdo1(data), args.calls),
-               "canopen PdoMap": _time(with_canopen, args.calls)}
-    print(f"TPDO1 decode, {args.calls} calls each, host {platform.node()} (python {platform.python_version()}, "
-          f"canopen {canopen.__version__})")
+    results = {
+        "hand codec (struct)": _time(lambda: decode_tpdo1(data), args.calls),
+        "canopen PdoMap": _time(with_canopen, args.calls),
+    }
+    print(
+        f"TPDO1 decode, {args.calls} calls each, host {platform.node()} (python {platform.python_version()}, "
+        f"canopen {canopen.__version__})"
+    )
     print("| decoder | p50 µs | p99 µs | max µs |\n|---|---|---|---|")
     for name, us in results.items():
         print(f"| {name} | {np.percentile(us, 50):.2f} | {np.percentile(us, 99):.2f} | {us.max():.1f} |")

@@ -121,7 +121,11 @@ def ipc_branches(rec: Recording) -> dict[str, float]:
     for i, s in enumerate(rec.states):
         imp.step(s)
         fs[i] = imp.f
-    return {"f=0": float(np.mean(fs == 0.0)), "0<f<1": float(np.mean((fs > 0) & (fs < 1))), "f=1": float(np.mean(fs == 1.0))}
+    return {
+        "f=0": float(np.mean(fs == 0.0)),
+        "0<f<1": float(np.mean((fs > 0) & (fs < 1))),
+        "f=1": float(np.mean(fs == 1.0)),
+    }
 
 
 # --------------------------------------------------------------------------- timing
@@ -194,7 +198,10 @@ def bench_steps(cfg: Settings) -> dict[str, Any]:
     """Per-call cost distributions of every hot path (part 1) and the pair's share of a period (part 3)."""
     ticks = cfg.warmup + cfg.steps
     rig = load_scenarios(RIG_FILE)
-    recs = {name: record(rig[f"table2/{variant}"], ticks) for name, variant in (("mrac", "mrac"), ("dob", "dob"), ("pi", "baseline"))}
+    recs = {
+        name: record(rig[f"table2/{variant}"], ticks)
+        for name, variant in (("mrac", "mrac"), ("dob", "dob"), ("pi", "baseline"))
+    }
     fig8 = record(load_scenarios(FIG8_FILE)["fig8/mrac_k1.0"], ticks)
     mrac = recs["mrac"]
     with_tau = {name: list(zip(r.states, r.tau_ld)) for name, r in recs.items()}
@@ -203,12 +210,31 @@ def bench_steps(cfg: Settings) -> dict[str, Any]:
     fixed_step, _ = time_plant(fig8, cfg.warmup)
     rows = [
         ("harness floor (no-op call)", "-", time_calls(_noop, with_tau["mrac"], cfg.warmup)),
-        ("MRAC step", mrac.scenario.name, time_calls(controller_for(mrac).step, with_tau["mrac"], cfg.warmup)),
-        ("DOB step", recs["dob"].scenario.name, time_calls(controller_for(recs["dob"]).step, with_tau["dob"], cfg.warmup)),
-        ("PI step", recs["pi"].scenario.name, time_calls(controller_for(recs["pi"]).step, with_tau["pi"], cfg.warmup)),
-        ("Impedance step (iPC on)", mrac.scenario.name, time_calls(impedance_for(mrac).step, only_state, cfg.warmup)),
-        ("MRAC + iPC (1 kHz cycle)", mrac.scenario.name,
-         time_calls(mrac_ipc_cycle(controller_for(mrac), impedance_for(mrac)), only_state, cfg.warmup)),
+        (
+            "MRAC step",
+            mrac.scenario.name,
+            time_calls(controller_for(mrac).step, with_tau["mrac"], cfg.warmup),
+        ),
+        (
+            "DOB step",
+            recs["dob"].scenario.name,
+            time_calls(controller_for(recs["dob"]).step, with_tau["dob"], cfg.warmup),
+        ),
+        (
+            "PI step",
+            recs["pi"].scenario.name,
+            time_calls(controller_for(recs["pi"]).step, with_tau["pi"], cfg.warmup),
+        ),
+        (
+            "Impedance step (iPC on)",
+            mrac.scenario.name,
+            time_calls(impedance_for(mrac).step, only_state, cfg.warmup),
+        ),
+        (
+            "MRAC + iPC (1 kHz cycle)",
+            mrac.scenario.name,
+            time_calls(mrac_ipc_cycle(controller_for(mrac), impedance_for(mrac)), only_state, cfg.warmup),
+        ),
         ("plant step (servo, 4 substeps)", mrac.scenario.name, plant_step),
         ("plant step (fixed, 1 step)", fig8.scenario.name, fixed_step),
         ("plant measure", mrac.scenario.name, plant_measure),
@@ -242,15 +268,17 @@ def bench_rtf(cfg: Settings) -> dict[str, Any]:
             sc = dataclasses.replace(sc, duration=cfg.sim_duration)
         walls = [simulate(sc).wall_time for _ in range(cfg.repeats)]
         rtfs = [sc.duration / w for w in walls]
-        variants.append({
-            "variant": name,
-            "duration_s": sc.duration,
-            "wall_s": walls,
-            "wall_best_s": min(walls),
-            "wall_median_s": statistics.median(walls),
-            "rtf_best": max(rtfs),
-            "rtf_median": statistics.median(rtfs),
-        })
+        variants.append(
+            {
+                "variant": name,
+                "duration_s": sc.duration,
+                "wall_s": walls,
+                "wall_best_s": min(walls),
+                "wall_median_s": statistics.median(walls),
+                "rtf_best": max(rtfs),
+                "rtf_median": statistics.median(rtfs),
+            }
+        )
     median_rtf = statistics.median(v["rtf_median"] for v in variants)
     return {
         "repeats": cfg.repeats,
@@ -271,10 +299,15 @@ def _verdict(ok: bool) -> str:
 
 def format_steps(res: dict[str, Any]) -> str:
     head = f"{'component':<33}{'states from':<17}{'p50':>8}{'p99':>8}{'max':>9}"
-    lines = [f"Per-step cost [µs]: {res['steps']} calls each after {res['warmup']} warm-up, perf_counter_ns per call",
-             head, "-" * len(head)]
+    lines = [
+        f"Per-step cost [µs]: {res['steps']} calls each after {res['warmup']} warm-up, perf_counter_ns per call",
+        head,
+        "-" * len(head),
+    ]
     for r in res["components"]:
-        lines.append(f"{r['component']:<33}{r['states_from']:<17}{r['p50_us']:>8.2f}{r['p99_us']:>8.2f}{r['max_us']:>9.1f}")
+        lines.append(
+            f"{r['component']:<33}{r['states_from']:<17}{r['p50_us']:>8.2f}{r['p99_us']:>8.2f}{r['max_us']:>9.1f}"
+        )
     share = res["mrac_ipc_period_share_percent"]
     b = res["ipc_branch_share"]
     lines += [
@@ -290,10 +323,16 @@ def format_rtf(res: dict[str, Any]) -> str:
     head = f"{'variant':<16}{'sim [s]':>8}{'wall best [ms]':>16}{'wall med [ms]':>15}{'RTF best':>10}{'RTF med':>9}"
     lines = [f"Offline simulator, Fig. 8: {res['repeats']} run(s) per variant", head, "-" * len(head)]
     for v in res["variants"]:
-        lines.append(f"{v['variant']:<16}{v['duration_s']:>8g}{1e3 * v['wall_best_s']:>16.1f}{1e3 * v['wall_median_s']:>15.1f}"
-                     f"{v['rtf_best']:>9.0f}x{v['rtf_median']:>8.0f}x")
-    lines.append(f"{'median':<16}{'':>8}{'':>16}{'':>15}{res['median_of_rtf_best']:>9.0f}x{res['median_of_rtf_median']:>8.0f}x")
-    lines.append(f"RTF target >= {res['rtf_target']:g}x (median of medians): {_verdict(res['median_within_target'])}")
+        lines.append(
+            f"{v['variant']:<16}{v['duration_s']:>8g}{1e3 * v['wall_best_s']:>16.1f}{1e3 * v['wall_median_s']:>15.1f}"
+            f"{v['rtf_best']:>9.0f}x{v['rtf_median']:>8.0f}x"
+        )
+    lines.append(
+        f"{'median':<16}{'':>8}{'':>16}{'':>15}{res['median_of_rtf_best']:>9.0f}x{res['median_of_rtf_median']:>8.0f}x"
+    )
+    lines.append(
+        f"RTF target >= {res['rtf_target']:g}x (median of medians): {_verdict(res['median_within_target'])}"
+    )
     return "\n".join(lines)
 
 
@@ -314,7 +353,12 @@ def environment(quick: bool) -> dict[str, Any]:
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"where to write the results (default: {DEFAULT_JSON.relative_to(ROOT)})")
+    ap.add_argument(
+        "--json",
+        type=Path,
+        default=DEFAULT_JSON,
+        help=f"where to write the results (default: {DEFAULT_JSON.relative_to(ROOT)})",
+    )
     ap.add_argument("--quick", action="store_true", help="smoke run: fewer steps, one short run per variant")
     return ap.parse_args(argv)
 
@@ -322,7 +366,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
 def main(argv: Sequence[str] | None = None) -> None:
     args = parse_args(argv)
     cfg = QUICK if args.quick else FULL
-    results = {"environment": environment(args.quick), "per_step": bench_steps(cfg), "simulator_fig8": bench_rtf(cfg)}
+    results = {
+        "environment": environment(args.quick),
+        "per_step": bench_steps(cfg),
+        "simulator_fig8": bench_rtf(cfg),
+    }
     print(format_steps(results["per_step"]))
     print()
     print(format_rtf(results["simulator_fig8"]))

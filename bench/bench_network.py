@@ -42,14 +42,24 @@ PROBE = [sys.executable, str(REPO / "bench" / "net_probe.py")]
 
 
 def _env(address: str) -> dict[str, str]:
-    return {**os.environ, "ROS_DOMAIN_ID": "77", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
-            "FASTRTPS_DEFAULT_PROFILES_FILE": str(REPO / "config" / "fastdds_multihost.xml"),
-            "SEA_DDS_INTERFACE": address, "PYTHONPATH": str(REPO)}
+    return {
+        **os.environ,
+        "ROS_DOMAIN_ID": "77",
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+        "FASTRTPS_DEFAULT_PROFILES_FILE": str(REPO / "config" / "fastdds_multihost.xml"),
+        "SEA_DDS_INTERFACE": address,
+        "PYTHONPATH": str(REPO),
+    }
 
 
 def _start(host: Any, mode: str, seconds: float) -> subprocess.Popen[str]:
-    return subprocess.Popen(host.command([*PROBE, mode, f"{seconds:g}"]), env=_env(host.address),
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    return subprocess.Popen(
+        host.command([*PROBE, mode, f"{seconds:g}"]),
+        env=_env(host.address),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
 
 
 def _result(proc: subprocess.Popen[str]) -> dict[str, Any]:
@@ -59,13 +69,21 @@ def _result(proc: subprocess.Popen[str]) -> dict[str, Any]:
 
 def _stats(latency_us: list[float], expected: int) -> dict[str, float]:
     a = np.asarray(latency_us)
-    return {"p50_us": float(np.percentile(a, 50)), "p99_us": float(np.percentile(a, 99)),
-            "max_us": float(a.max()), "received": int(a.size), "expected": expected}
+    return {
+        "p50_us": float(np.percentile(a, 50)),
+        "p99_us": float(np.percentile(a, 99)),
+        "max_us": float(a.max()),
+        "received": int(a.size),
+        "expected": expected,
+    }
 
 
 def latency(net: Network, seconds: float) -> dict[str, Any]:
     """One publisher on rt, a receiver on ws and one on rt, for ``seconds`` after a 3 s warm-up."""
-    receivers = {"cross_host": _start(net["ws"], "sub", seconds + 6), "same_host": _start(net["rt"], "sub", seconds + 6)}
+    receivers = {
+        "cross_host": _start(net["ws"], "sub", seconds + 6),
+        "same_host": _start(net["rt"], "sub", seconds + 6),
+    }
     time.sleep(2.0)
     publisher = _start(net["rt"], "pub", seconds + 3)
     publisher.wait(timeout=seconds + 60)
@@ -73,8 +91,15 @@ def latency(net: Network, seconds: float) -> dict[str, Any]:
     for path, proc in receivers.items():
         got = _result(proc)
         for topic, data in got.items():
-            keep = [lat for lat, t in zip(data["latency_us"], data["received_ns"]) if t > data["received_ns"][0] + 3e9] \
-                if data["received_ns"] else []
+            keep = (
+                [
+                    lat
+                    for lat, t in zip(data["latency_us"], data["received_ns"])
+                    if t > data["received_ns"][0] + 3e9
+                ]
+                if data["received_ns"]
+                else []
+            )
             report[f"{topic}.{path}"] = _stats(keep, int(seconds * 1000))
     return report
 
@@ -111,17 +136,26 @@ def main() -> None:
     why = unavailable()
     if why:
         raise SystemExit(f"bench_network: {why}")
-    report: dict[str, Any] = {"host": platform.node(), "cpus": os.cpu_count(), "kernel": platform.release(),
-                              "loadavg_start": Path("/proc/loadavg").read_text().split()[:3],
-                              "seconds": args.seconds, "repeats": args.repeats}
+    report: dict[str, Any] = {
+        "host": platform.node(),
+        "cpus": os.cpu_count(),
+        "kernel": platform.release(),
+        "loadavg_start": Path("/proc/loadavg").read_text().split()[:3],
+        "seconds": args.seconds,
+        "repeats": args.repeats,
+    }
     with Network("rt", "ws") as net:
         report["latency"] = latency(net, args.seconds)
         report["resume_s"] = {f"{p:g}": resume(net, p, args.repeats) for p in (0.5, 5.0)}
-    print(f"host {report['host']}, {report['cpus']} CPUs, kernel {report['kernel']}, load {' '.join(report['loadavg_start'])}; "
-          f"{args.seconds:g} s at 1 kHz per stream")
+    print(
+        f"host {report['host']}, {report['cpus']} CPUs, kernel {report['kernel']}, load {' '.join(report['loadavg_start'])}; "
+        f"{args.seconds:g} s at 1 kHz per stream"
+    )
     print(f"{'stream':<22}{'p50 µs':>9}{'p99 µs':>9}{'max µs':>10}{'received':>10}")
     for name, s in report["latency"].items():
-        print(f"{name:<22}{s['p50_us']:>9.0f}{s['p99_us']:>9.0f}{s['max_us']:>10.0f}{s['received']:>7}/{s['expected']}")
+        print(
+            f"{name:<22}{s['p50_us']:>9.0f}{s['p99_us']:>9.0f}{s['max_us']:>10.0f}{s['received']:>7}/{s['expected']}"
+        )
     for p, times in report["resume_s"].items():
         print(f"resume after a {p} s partition: " + ", ".join(f"{t * 1e3:.0f} ms" for t in times))
     if args.json:

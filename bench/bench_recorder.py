@@ -81,8 +81,23 @@ def publish_suite(duration: float) -> None:
             print("recorder did not subscribe to every topic within 60 s", flush=True)
             raise SystemExit(3)
         time.sleep(0.01)
-    ctrl = {k: 0.0 for k in ("setpoint", "theta_ad", "theta_am", "omega_am", "error_position", "error_velocity",
-                             "j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat", "command")}
+    ctrl = {
+        k: 0.0
+        for k in (
+            "setpoint",
+            "theta_ad",
+            "theta_am",
+            "omega_am",
+            "error_position",
+            "error_velocity",
+            "j_hat",
+            "b_hat",
+            "k_hat",
+            "mu1_hat",
+            "mu2_hat",
+            "command",
+        )
+    }
     imp = {k: 0.0 for k in ("energy", "f", "stiffness_rendered", "damping_rendered", "tau_ld", "tau_l_prime")}
     counts = {k: 0 for k in pubs}
     js = cmd = cs = ps = None
@@ -116,8 +131,12 @@ def publish_suite(duration: float) -> None:
             counts["ps"] += 1
         if k % 500 == 0:
             for name in ("sea_driver: loop", "sea_torque_controller", "sea_impedance"):
-                st = DiagnosticStatus(name=name, level=DiagnosticStatus.OK, message="ok",
-                                      values=key_values(ticks=k, overruns=0, mean_rate_hz=1000.0))
+                st = DiagnosticStatus(
+                    name=name,
+                    level=DiagnosticStatus.OK,
+                    message="ok",
+                    values=key_values(ticks=k, overruns=0, mean_rate_hz=1000.0),
+                )
                 arr = DiagnosticArray(status=[st])
                 arr.header.stamp = js.header.stamp
                 pubs["diag"].publish(arr)
@@ -129,8 +148,14 @@ def publish_suite(duration: float) -> None:
 
 
 # --------------------------------------------------------------------------- 1. live recording
-TOPICS = {"js": "/sea/joint_states", "cmd": "/sea/motor_command", "sp": "/sea/torque_setpoint",
-          "cs": "/sea/controller_state", "ps": "/sea/passivity_state", "diag": "/diagnostics"}
+TOPICS = {
+    "js": "/sea/joint_states",
+    "cmd": "/sea/motor_command",
+    "sp": "/sea/torque_setpoint",
+    "cs": "/sea/controller_state",
+    "ps": "/sea/passivity_state",
+    "diag": "/diagnostics",
+}
 
 
 def bench_live(duration: float, workdir: Path) -> dict:
@@ -138,10 +163,22 @@ def bench_live(duration: float, workdir: Path) -> dict:
 
     out = workdir / "bench.mcap"
     env = {**os.environ, **ENV}
-    rec = subprocess.Popen([sys.executable, "-m", "sea_control.nodes.recorder", "--ros-args", "-p", f"output:={out}"],
-                           env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    pub = subprocess.Popen([sys.executable, __file__, "--publisher", str(duration)], env=env, stdout=subprocess.PIPE,
-                           stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    rec = subprocess.Popen(
+        [sys.executable, "-m", "sea_control.nodes.recorder", "--ros-args", "-p", f"output:={out}"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    pub = subprocess.Popen(
+        [sys.executable, __file__, "--publisher", str(duration)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     proc = psutil.Process(rec.pid)
     lines = []
     cpu0 = t0 = None
@@ -152,19 +189,26 @@ def bench_live(duration: float, workdir: Path) -> dict:
         elif line.startswith("done"):
             cpu1, t1 = proc.cpu_times(), time.monotonic()
     pub.wait()
-    published = json.loads(next(x for x in lines if x.startswith("published {"))[len("published "):])
+    published = json.loads(next(x for x in lines if x.startswith("published {"))[len("published ") :])
     rec.send_signal(signal.SIGINT)
     report, _ = rec.communicate(timeout=60)
-    received = {m.group(1): int(m.group(2)) for m in re.finditer(r"sea_recorder: (\S+): received (\d+)", report)}
-    gaps = re.search(r"/sea/joint_states: received \d+ of (\d+) expected \((\d+) lost; (\d+) stamp steps", report)
+    received = {
+        m.group(1): int(m.group(2)) for m in re.finditer(r"sea_recorder: (\S+): received (\d+)", report)
+    }
+    gaps = re.search(
+        r"/sea/joint_states: received \d+ of (\d+) expected \((\d+) lost; (\d+) stamp steps", report
+    )
     cpu_s = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)  # type: ignore[union-attr]
     wall = t1 - t0  # type: ignore[operator]
     size = out.stat().st_size
     from sea_control.recording import Recording
 
     # /diagnostics in the file also holds the recorder's own status: count only the stand-in's.
-    received["/diagnostics"] = sum(1 for m in Recording.open(out).messages(topics=["/diagnostics"])
-                                   if m.message.status[0].name != "sea_recorder")
+    received["/diagnostics"] = sum(
+        1
+        for m in Recording.open(out).messages(topics=["/diagnostics"])
+        if m.message.status[0].name != "sea_recorder"
+    )
     lost = {TOPICS[k]: published[k] - received.get(TOPICS[k], 0) for k in published}
     return {
         "duration_s": duration,
@@ -172,7 +216,13 @@ def bench_live(duration: float, workdir: Path) -> dict:
         "recorded": received,
         "lost": lost,
         "lost_total": sum(lost.values()),
-        "joint_states_stamps": {"expected": int(gaps.group(1)), "lost": int(gaps.group(2)), "steps_over_1.8_periods": int(gaps.group(3))} if gaps else None,
+        "joint_states_stamps": {
+            "expected": int(gaps.group(1)),
+            "lost": int(gaps.group(2)),
+            "steps_over_1.8_periods": int(gaps.group(3)),
+        }
+        if gaps
+        else None,
         "recorder_cpu_percent_of_core": 100.0 * cpu_s / wall,
         "file_bytes": size,
         "file_mib_per_minute": size / 2**20 / (duration / 60.0),
@@ -199,8 +249,16 @@ def bench_analysis(minutes: float, workdir: Path) -> dict:
     t3 = time.perf_counter()
     analyze_runs([run])
     t4 = time.perf_counter()
-    return {"recorded_minutes": minutes, "messages": sum(run.counts.values()), "file_mib": path.stat().st_size / 2**20,
-            "simulate_s": t1 - t0, "write_s": t2 - t1, "read_s": t3 - t2, "metrics_s": t4 - t3, "analysis_s": t4 - t2}
+    return {
+        "recorded_minutes": minutes,
+        "messages": sum(run.counts.values()),
+        "file_mib": path.stat().st_size / 2**20,
+        "simulate_s": t1 - t0,
+        "write_s": t2 - t1,
+        "read_s": t3 - t2,
+        "metrics_s": t4 - t3,
+        "analysis_s": t4 - t2,
+    }
 
 
 def main() -> None:
@@ -209,7 +267,9 @@ def main() -> None:
         return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="seconds of live publishing (default 60)")
-    ap.add_argument("--analysis-minutes", type=float, default=10.0, help="length of the analysed recording (default 10)")
+    ap.add_argument(
+        "--analysis-minutes", type=float, default=10.0, help="length of the analysed recording (default 10)"
+    )
     ap.add_argument("--json", default=str(REPO / "bench" / "results" / "recorder.json"))
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
@@ -217,9 +277,13 @@ def main() -> None:
         print(json.dumps({"live": live}, indent=2), flush=True)
         analysis = bench_analysis(args.analysis_minutes, Path(tmp))
         print(json.dumps({"analysis": analysis}, indent=2), flush=True)
-    env = {"timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-           "python": platform.python_version(), "platform": platform.platform(), "cpu_count": os.cpu_count(),
-           "load_average_at_end": os.getloadavg()}
+    env = {
+        "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "load_average_at_end": os.getloadavg(),
+    }
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"environment": env, "live": live, "analysis": analysis}, indent=2))
     print(f"wrote {args.json}")

@@ -89,8 +89,10 @@ def run_variant(sc: Scenario) -> dict[str, Any]:
 
 def format_table(rows: list[dict[str, Any]]) -> str:
     """A markdown table for docs/mrac_robustness.md."""
-    head = ("| variant | ratio last/first (raw, norm.) | max error window [m s^0.5] | max cmd [N] | "
-            "on bound | B_hat min..max | K_hat min..max | J_hat min..max | E_P min [J] | targets |")
+    head = (
+        "| variant | ratio last/first (raw, norm.) | max error window [m s^0.5] | max cmd [N] | "
+        "on bound | B_hat min..max | K_hat min..max | J_hat min..max | E_P min [J] | targets |"
+    )
     lines = [head, "|" + "---|" * 10]
     for r in rows:
         e = r["estimates"]
@@ -100,16 +102,25 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {r['variant']} | {r['ratio']:.2f}, {r['ratio_normalised']:.2f} | {r['error_max']:.2e} | {r['max_command']:.1f} | "
             f"{100 * r['bound_fraction']:.1f} % | {e['b_hat']['min']:.1f}..{e['b_hat']['max']:.1f} | "
-            f"{e['k_hat']['min']:.0f}..{e['k_hat']['max']:.0f} | {e['j_hat']['min']:.3f}..{e['j_hat']['max']:.3f} | {ep} | {verdict} |")
+            f"{e['k_hat']['min']:.0f}..{e['k_hat']['max']:.0f} | {e['j_hat']['min']:.3f}..{e['j_hat']['max']:.3f} | {ep} | {verdict} |"
+        )
     return "\n".join(lines)
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=None, help="seconds per variant (default: the file's 600 s)")
-    ap.add_argument("--robust", choices=("none", "sigma", "e_mod"), help="override the controller's adaptation law")
+    ap.add_argument(
+        "--duration", type=float, default=None, help="seconds per variant (default: the file's 600 s)"
+    )
+    ap.add_argument(
+        "--robust", choices=("none", "sigma", "e_mod"), help="override the controller's adaptation law"
+    )
     ap.add_argument("--only", help="run only variants whose name contains this")
-    ap.add_argument("--matched-delay", action="store_true", help="set the controller's command_delay to each variant's delay")
+    ap.add_argument(
+        "--matched-delay",
+        action="store_true",
+        help="set the controller's command_delay to each variant's delay",
+    )
     ap.add_argument("--workers", type=int, default=1, help="processes (default 1: the machine is shared)")
     ap.add_argument("--json", type=Path, default=DEFAULT_JSON, help="where to write the results")
     return ap.parse_args(argv)
@@ -123,9 +134,17 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.duration is not None:
         scenarios = [dataclasses.replace(s, duration=args.duration) for s in scenarios]
     if args.robust is not None:
-        scenarios = [dataclasses.replace(s, controller_params={**s.controller_params, "robust": args.robust}) for s in scenarios]
+        scenarios = [
+            dataclasses.replace(s, controller_params={**s.controller_params, "robust": args.robust})
+            for s in scenarios
+        ]
     if args.matched_delay:
-        scenarios = [dataclasses.replace(s, controller_params={**s.controller_params, "command_delay": s.command_delay}) for s in scenarios]
+        scenarios = [
+            dataclasses.replace(
+                s, controller_params={**s.controller_params, "command_delay": s.command_delay}
+            )
+            for s in scenarios
+        ]
     t0 = time.perf_counter()
     rows: list[dict[str, Any]] = []
     if args.workers > 1:
@@ -135,18 +154,26 @@ def main(argv: Sequence[str] | None = None) -> None:
         for sc in scenarios:
             rows.append(run_variant(sc))
             r = rows[-1]
-            print(f"{r['variant']:<20} ratio {r['ratio']:7.2f} norm {r['ratio_normalised']:6.2f} cmd {r['max_command']:7.1f} "
-                  f"bound {r['bound_fraction']:.3f} {'ok' if all(r['ok'].values()) else r['ok']}", flush=True)
+            print(
+                f"{r['variant']:<20} ratio {r['ratio']:7.2f} norm {r['ratio_normalised']:6.2f} cmd {r['max_command']:7.1f} "
+                f"bound {r['bound_fraction']:.3f} {'ok' if all(r['ok'].values()) else r['ok']}",
+                flush=True,
+            )
     env = {
         "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "host": platform.node(), "platform": platform.platform(), "cpu_count": os.cpu_count(),
-        "python": sys.version.split()[0], "wall_s": round(time.perf_counter() - t0, 1),
+        "host": platform.node(),
+        "platform": platform.platform(),
+        "cpu_count": os.cpu_count(),
+        "python": sys.version.split()[0],
+        "wall_s": round(time.perf_counter() - t0, 1),
         "robust": args.robust or "as in the file",
         "controller_command_delay": "matched to each variant" if args.matched_delay else "as in the file",
     }
     print()
     print(format_table(rows))
-    print(f"\n{sum(all(r['ok'].values()) for r in rows)}/{len(rows)} variants meet every target; wall {env['wall_s']} s on {env['host']}")
+    print(
+        f"\n{sum(all(r['ok'].values()) for r in rows)}/{len(rows)} variants meet every target; wall {env['wall_s']} s on {env['host']}"
+    )
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"environment": env, "rows": rows}, indent=2) + "\n")
     print(f"wrote {args.json}")

@@ -55,11 +55,13 @@ import psutil
 
 REPO = Path(__file__).resolve().parents[1]
 DOMAIN_ID = os.getpid() % 100 + 1
-os.environ.update({
-    "ROS_DOMAIN_ID": str(DOMAIN_ID),
-    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-    "FASTRTPS_DEFAULT_PROFILES_FILE": str(REPO / "config" / "fastdds_localhost.xml"),
-})
+os.environ.update(
+    {
+        "ROS_DOMAIN_ID": str(DOMAIN_ID),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "FASTRTPS_DEFAULT_PROFILES_FILE": str(REPO / "config" / "fastdds_localhost.xml"),
+    }
+)
 
 import rclpy  # noqa: E402  (after the environment is set)
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -86,9 +88,15 @@ class Monitor:
         self.energy: list[float] = []
         self.e_lower = math.nan
         self.measuring = False
-        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, contract.DIAGNOSTICS_QOS)
-        self.node.create_subscription(JointState, contract.CONTROLLER_STATE, self._on_controller, contract.INTERNALS_QOS)
-        self.node.create_subscription(JointState, contract.PASSIVITY_STATE, self._on_passivity, contract.INTERNALS_QOS)
+        self.node.create_subscription(
+            DiagnosticArray, contract.DIAGNOSTICS, self._on_diag, contract.DIAGNOSTICS_QOS
+        )
+        self.node.create_subscription(
+            JointState, contract.CONTROLLER_STATE, self._on_controller, contract.INTERNALS_QOS
+        )
+        self.node.create_subscription(
+            JointState, contract.PASSIVITY_STATE, self._on_passivity, contract.INTERNALS_QOS
+        )
         self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self._stop = threading.Event()
@@ -101,7 +109,10 @@ class Monitor:
 
     def _on_diag(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
-            self.diag[st.name] = {kv.key: kv.value for kv in st.values} | {"message": st.message, "_t": time.monotonic()}
+            self.diag[st.name] = {kv.key: kv.value for kv in st.values} | {
+                "message": st.message,
+                "_t": time.monotonic(),
+            }
 
     def _on_controller(self, msg: JointState) -> None:
         if self.measuring:
@@ -146,25 +157,58 @@ class Monitor:
 
 
 #: ``--no-realtime``: every node's SCHED_FIFO request off (the Fast DDS threads' too, see run()).
-NO_REALTIME = {"sea_driver": ["realtime.priority:=0", "realtime.executor_priority:=0"],
-               "sea_torque_controller": ["realtime.priority:=0"], "sea_impedance": ["realtime.priority:=0"]}
+NO_REALTIME = {
+    "sea_driver": ["realtime.priority:=0", "realtime.executor_priority:=0"],
+    "sea_torque_controller": ["realtime.priority:=0"],
+    "sea_impedance": ["realtime.priority:=0"],
+}
 
 
-def start_nodes(config: Path, log_dir: Path, record: Path | None = None,
-                params: dict[str, list[str]] | None = None, env: dict[str, str] | None = None) -> dict[str, subprocess.Popen]:
+def start_nodes(
+    config: Path,
+    log_dir: Path,
+    record: Path | None = None,
+    params: dict[str, list[str]] | None = None,
+    env: dict[str, str] | None = None,
+) -> dict[str, subprocess.Popen]:
     """Start the nodes (``params``: extra ``name:=value`` per node, after the params file)."""
     procs = {}
     for name, module in NODES.items():
         log = open(log_dir / f"{name}.log", "wb")
-        cmd = [sys.executable, "-m", f"sea_control.nodes.{module}", "--ros-args", "-r", f"__ns:={contract.NAMESPACE}", "--params-file", str(config)]
+        cmd = [
+            sys.executable,
+            "-m",
+            f"sea_control.nodes.{module}",
+            "--ros-args",
+            "-r",
+            f"__ns:={contract.NAMESPACE}",
+            "--params-file",
+            str(config),
+        ]
         for assignment in (params or {}).get(name, []):
             cmd += ["-p", assignment]
-        procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
-                                       env={**os.environ, **(env or {})})
+        procs[name] = subprocess.Popen(
+            cmd,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            env={**os.environ, **(env or {})},
+        )
     if record is not None:
         log = open(log_dir / "sea_recorder.log", "wb")
-        cmd = [sys.executable, "-m", "sea_control.nodes.recorder", "--ros-args", "-p", f"output:={record}", "-p", f"namespace:={contract.NAMESPACE}"]
-        procs["sea_recorder"] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        cmd = [
+            sys.executable,
+            "-m",
+            "sea_control.nodes.recorder",
+            "--ros-args",
+            "-p",
+            f"output:={record}",
+            "-p",
+            f"namespace:={contract.NAMESPACE}",
+        ]
+        procs["sea_recorder"] = subprocess.Popen(
+            cmd, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+        )
     return procs
 
 
@@ -175,7 +219,14 @@ def mrac_bounds(config: Path) -> dict[str, tuple[float, float]]:
     from sea_control.core.controllers import MracConfig
 
     raw = yaml.safe_load(config.read_text()) or {}
-    block = next((v["ros__parameters"].get("mrac", {}) for k, v in raw.items() if str(k).endswith("sea_torque_controller")), {})
+    block = next(
+        (
+            v["ros__parameters"].get("mrac", {})
+            for k, v in raw.items()
+            if str(k).endswith("sea_torque_controller")
+        ),
+        {},
+    )
     c = MracConfig(**block)
     return {"j_hat": (c.j_min, c.j_max), "b_hat": (c.b_min, c.b_max), "k_hat": (c.k_min, c.k_max)}
 
@@ -232,28 +283,52 @@ def start_machine_limit(duration: float, priority: int, out: Path) -> tuple[str,
     loop's SCHED_FIFO priority; else :data:`_SLEEP_LOOP`. Read with :func:`machine_limit`.
     """
     if shutil.which("cyclictest"):
-        cmd = ["cyclictest", "-m", "-p", str(priority), "-i", "1000", "-D", f"{int(math.ceil(duration))}",
-               "-q", "-h", "20000", f"--json={out}"]
+        cmd = [
+            "cyclictest",
+            "-m",
+            "-p",
+            str(priority),
+            "-i",
+            "1000",
+            "-D",
+            f"{int(math.ceil(duration))}",
+            "-q",
+            "-h",
+            "20000",
+            f"--json={out}",
+        ]
         return "cyclictest", subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return "python sleep loop", subprocess.Popen([sys.executable, "-c", _SLEEP_LOOP, str(duration), str(priority)],
-                                                 stdout=out.open("w"), stderr=subprocess.DEVNULL)
+    return "python sleep loop", subprocess.Popen(
+        [sys.executable, "-c", _SLEEP_LOOP, str(duration), str(priority)],
+        stdout=out.open("w"),
+        stderr=subprocess.DEVNULL,
+    )
 
 
 def start_hog(workers: int, duration: float) -> tuple[str, list[subprocess.Popen]]:
     """CPU-bound load at normal priority on ``workers`` CPUs for ``duration`` s (``stress-ng --cpu``, else Python loops)."""
     seconds = str(int(math.ceil(duration)))
     if shutil.which("stress-ng"):
-        return f"stress-ng --cpu {workers}", [subprocess.Popen(["stress-ng", "--cpu", str(workers), "--timeout", seconds],
-                                                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+        return f"stress-ng --cpu {workers}", [
+            subprocess.Popen(
+                ["stress-ng", "--cpu", str(workers), "--timeout", seconds],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        ]
     loop = "import sys, time\nend = time.monotonic() + float(sys.argv[1])\nwhile time.monotonic() < end:\n    sum(range(1000))"
-    return f"{workers} Python busy loops", [subprocess.Popen([sys.executable, "-c", loop, seconds]) for _ in range(workers)]
+    return f"{workers} Python busy loops", [
+        subprocess.Popen([sys.executable, "-c", loop, seconds]) for _ in range(workers)
+    ]
 
 
 def stripped_profile(log_dir: Path) -> Path:
     """The shipped Fast DDS profile without its SCHED_FIFO reception threads (``--no-realtime``)."""
     text = (REPO / "config" / "fastdds_localhost.xml").read_text()
     out = log_dir / "fastdds_no_realtime.xml"
-    out.write_text(re.sub(r"<default_reception_threads>.*?</default_reception_threads>", "", text, flags=re.S))
+    out.write_text(
+        re.sub(r"<default_reception_threads>.*?</default_reception_threads>", "", text, flags=re.S)
+    )
     return out
 
 
@@ -264,14 +339,24 @@ def machine_limit(tool: str, proc: subprocess.Popen, out: Path) -> dict[str, Any
         thread = json.loads(out.read_text())["thread"]["0"]
         hist = {int(k): v for k, v in thread["histogram"].items()}
         within = sum(v for k, v in hist.items() if k < 1000)
-        return {"tool": tool, "cycles": thread["cycles"], "within_1ms_fraction": within / thread["cycles"],
-                "max_us": float(thread["max"])}
+        return {
+            "tool": tool,
+            "cycles": thread["cycles"],
+            "within_1ms_fraction": within / thread["cycles"],
+            "max_us": float(thread["max"]),
+        }
     late = json.loads(out.read_text())["late_us"]
-    return {"tool": tool, "cycles": len(late), "within_1ms_fraction": sum(v < 1000.0 for v in late) / len(late),
-            "max_us": max(late)}
+    return {
+        "tool": tool,
+        "cycles": len(late),
+        "within_1ms_fraction": sum(v < 1000.0 for v in late) / len(late),
+        "max_us": max(late),
+    }
 
 
-def hop_breakdown(loop: dict[str, str], ctl: dict[str, str], cmd: dict[str, str]) -> dict[str, dict[str, float]]:
+def hop_breakdown(
+    loop: dict[str, str], ctl: dict[str, str], cmd: dict[str, str]
+) -> dict[str, dict[str, float]]:
     """Each hop of an answered state, in order: p50/p99/mean where traced; the DDS hops are what the traces leave, by means.
 
     The state's stamp is taken before the exchange, so the controller's ``state_delivery``
@@ -279,6 +364,7 @@ def hop_breakdown(loop: dict[str, str], ctl: dict[str, str], cmd: dict[str, str]
     command latency (stamp -> reception of the answer) holds everything. The
     controller's traces cover its whole run (warm-up included), the driver's the window.
     """
+
     def traced(d: dict[str, str], key: str) -> dict[str, float]:
         return {k: _f(d, f"{key}_{k}") for k in ("p50", "p99", "mean")}
 
@@ -288,10 +374,14 @@ def hop_breakdown(loop: dict[str, str], ctl: dict[str, str], cmd: dict[str, str]
     return {
         "driver: CAN exchange (twin inside)": exchange,
         "driver: state conversion + publish": publish,
-        "DDS + executor + deserialisation to the controller": {"mean": delivery - exchange["mean"] - publish["mean"]},
+        "DDS + executor + deserialisation to the controller": {
+            "mean": delivery - exchange["mean"] - publish["mean"]
+        },
         "controller: validation + law": step,
         "controller: command conversion + publish": command,
-        "DDS to the driver's reader (reception stamp)": {"mean": total["mean"] - delivery - step["mean"] - command["mean"]},
+        "DDS to the driver's reader (reception stamp)": {
+            "mean": total["mean"] - delivery - step["mean"] - command["mean"]
+        },
         "total: state stamp -> command received": total,
     }
 
@@ -323,8 +413,15 @@ def _f(d: dict[str, str], key: str) -> float:
         return math.nan
 
 
-def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None = None,
-        params: dict[str, list[str]] | None = None, realtime: bool = True, hog: int = 0) -> dict[str, Any]:
+def run(
+    duration: float,
+    config: Path,
+    warmup: float = 3.0,
+    record: Path | None = None,
+    params: dict[str, list[str]] | None = None,
+    realtime: bool = True,
+    hog: int = 0,
+) -> dict[str, Any]:
     """Run the suite (and the recorder, given ``record``) and return the measured numbers.
 
     ``params`` adds ``name:=value`` per node; ``realtime=False`` turns every SCHED_FIFO request
@@ -332,7 +429,9 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
     """
     reference_ms = reference_loop_ms()
     log_dir = Path(tempfile.mkdtemp(prefix="sea_bench_"))
-    params = {name: [*(params or {}).get(name, []), *([] if realtime else NO_REALTIME[name])] for name in NODES}
+    params = {
+        name: [*(params or {}).get(name, []), *([] if realtime else NO_REALTIME[name])] for name in NODES
+    }
     env = {} if realtime else {"FASTRTPS_DEFAULT_PROFILES_FILE": str(stripped_profile(log_dir))}
     procs = start_nodes(config, log_dir, record, params, env)
     hog_tool, hogs = "", []
@@ -363,7 +462,11 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         loop = monitor.fresh_diag("sea_driver: loop", time.monotonic())
         cmd = monitor.fresh_diag("sea_driver: commands", time.monotonic())
         ctl = monitor.fresh_diag("sea_torque_controller", time.monotonic())
-        twin_cpu = (_f(monitor.fresh_diag("sea_driver: backend", time.monotonic()), "twin_cpu_s") - twin0) / wall * 100.0
+        twin_cpu = (
+            (_f(monitor.fresh_diag("sea_driver: backend", time.monotonic()), "twin_cpu_s") - twin0)
+            / wall
+            * 100.0
+        )
         limit = machine_limit(limit_tool, limit_proc, limit_out)
     finally:
         for h in hogs:
@@ -378,12 +481,15 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
     def relative(window: list[tuple[float, float]]) -> float:
         """RMS error over RMS desired torque: the iPC raises τL,d over the first ~20 s, so the raw RMS grows with it."""
         return _rms([e for e, _ in window]) / _rms([d for _, d in window]) if window else math.nan
+
     bounds = mrac_bounds(config)
     estimates = {name: {"min": min(v), "max": max(v)} for name, v in monitor.estimates.items() if v}
     on_bound = 0
     if monitor.estimates["b_hat"]:
         rows = list(zip(*(monitor.estimates[n] for n in bounds)))
-        on_bound = sum(any(not lo + 1e-9 < x < hi - 1e-9 for x, (lo, hi) in zip(row, bounds.values())) for row in rows) / len(rows)
+        on_bound = sum(
+            any(not lo + 1e-9 < x < hi - 1e-9 for x, (lo, hi) in zip(row, bounds.values())) for row in rows
+        ) / len(rows)
     ticks = _f(loop, "ticks")
     result = {
         "config": config.name,
@@ -401,11 +507,17 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
         "machine_limit": limit,
         "hops": hop_breakdown(loop, ctl, cmd),
-        "answered_minus_machine_limit_pp": (_f(cmd, "answered_previous_tick_fraction") - limit["within_1ms_fraction"]) * 100.0,
+        "answered_minus_machine_limit_pp": (
+            _f(cmd, "answered_previous_tick_fraction") - limit["within_1ms_fraction"]
+        )
+        * 100.0,
         "reference_loop_ms": reference_ms,
         "state_to_command_latency_us": {k: _f(cmd, f"command_latency_us_{k}") for k in ("p50", "p99", "max")},
         "sample_to_apply_latency_us": {k: _f(cmd, f"apply_latency_us_{k}") for k in ("p50", "p99", "max")},
-        "commands": {k: _f(cmd, k) for k in ("on_time", "late", "missing", "invalid", "stale_ticks", "watchdog_trips", "clamped")},
+        "commands": {
+            k: _f(cmd, k)
+            for k in ("on_time", "late", "missing", "invalid", "stale_ticks", "watchdog_trips", "clamped")
+        },
         "cpu_percent_of_one_core": cpu,
         "twin_cpu_percent_of_one_core": twin_cpu,  # part of sea_driver's; NaN without the CAN twin
         "steal_percent_of_one_core": steal,
@@ -426,6 +538,7 @@ def run(duration: float, config: Path, warmup: float = 3.0, record: Path | None 
 def table(r: dict[str, Any]) -> str:
     def trio(d: dict[str, float]) -> str:
         return " / ".join(f"{d[k]:.0f}" for k in ("p50", "p99", "max"))
+
     rows = [
         ("config", r["config"]),
         ("parameters added", "; ".join(f"{n}: {' '.join(p)}" for n, p in r["params"].items()) or "none"),
@@ -436,22 +549,42 @@ def table(r: dict[str, Any]) -> str:
         ("wake-up lateness p50/p99/max [us]", trio(r["lateness_us"])),
         ("ticks started within 100 us", f"{r['ticks_started_within_100us'] * 100:.2f} %"),
         ("overruns / skipped ticks", f"{r['overruns']:.0f} / {r['skipped_ticks']:.0f}"),
-        ("ticks applying an answer to the previous tick", f"{r['answered_previous_tick_fraction'] * 100:.2f} %"),
-        (f"machine limit: {r['machine_limit']['tool']} wake-ups within 1 ms (same window)",
-         f"{r['machine_limit']['within_1ms_fraction'] * 100:.2f} % of {r['machine_limit']['cycles']}, max {r['machine_limit']['max_us']:.0f} us"),
+        (
+            "ticks applying an answer to the previous tick",
+            f"{r['answered_previous_tick_fraction'] * 100:.2f} %",
+        ),
+        (
+            f"machine limit: {r['machine_limit']['tool']} wake-ups within 1 ms (same window)",
+            f"{r['machine_limit']['within_1ms_fraction'] * 100:.2f} % of {r['machine_limit']['cycles']}, max {r['machine_limit']['max_us']:.0f} us",
+        ),
         ("  suite minus machine limit", f"{r['answered_minus_machine_limit_pp']:+.2f} percentage points"),
         ("reference CPU loop (host speed; smaller is faster)", f"{r['reference_loop_ms']:.1f} ms"),
         ("state->command latency p50/p99/max [us]", trio(r["state_to_command_latency_us"])),
         ("sample->apply latency p50/p99/max [us]", trio(r["sample_to_apply_latency_us"])),
-        ("commands late / missing / invalid / stale ticks", " / ".join(f"{r['commands'][k]:.0f}" for k in ("late", "missing", "invalid", "stale_ticks"))),
-        *((f"CPU {n} [% of a core] / RSS [MiB]", f"{r['cpu_percent_of_one_core'][n]:.1f} / {r['rss_max_mib'][n]:.0f}") for n in NODES),
+        (
+            "commands late / missing / invalid / stale ticks",
+            " / ".join(f"{r['commands'][k]:.0f}" for k in ("late", "missing", "invalid", "stale_ticks")),
+        ),
+        *(
+            (
+                f"CPU {n} [% of a core] / RSS [MiB]",
+                f"{r['cpu_percent_of_one_core'][n]:.1f} / {r['rss_max_mib'][n]:.0f}",
+            )
+            for n in NODES
+        ),
         ("  of which the simulated CAN devices (twin)", f"{r['twin_cpu_percent_of_one_core']:.1f}"),
         ("CPU stolen by the hypervisor [% of a core]", f"{r['steal_percent_of_one_core']:.1f}"),
         ("torque tracking RMS error [N or N m]", f"{r['tracking_rms_error']:.4f}"),
         ("  first / last 10 s", " / ".join(f"{v:.4f}" for v in r["tracking_rms_first_last_10s"])),
-        ("  relative to RMS tau_L,d, first / last 10 s", " / ".join(f"{v:.4f}" for v in r["tracking_relative_rms_first_last_10s"])),
+        (
+            "  relative to RMS tau_L,d, first / last 10 s",
+            " / ".join(f"{v:.4f}" for v in r["tracking_relative_rms_first_last_10s"]),
+        ),
         ("minimum E_P [J] (bound -E_L)", f"{r['min_energy_j']:.5f} ({-r['e_lower_j']:.4f})"),
-        ("watchdog trips / clamped commands", f"{r['commands']['watchdog_trips']:.0f} / {r['commands']['clamped']:.0f}"),
+        (
+            "watchdog trips / clamped commands",
+            f"{r['commands']['watchdog_trips']:.0f} / {r['commands']['clamped']:.0f}",
+        ),
         *((f"{n} min .. max", f"{v['min']:.4g} .. {v['max']:.4g}") for n, v in r["estimates"].items()),
         ("samples with an estimate on a bound", f"{r['estimate_on_bound_fraction'] * 100:.2f} %"),
     ]
@@ -467,13 +600,30 @@ def table(r: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, help="measured seconds (default 60)")
-    parser.add_argument("--config", default="sea_linear_mrac_ipc.yaml", help="params file (path or name in config/)")
-    parser.add_argument("--json", default=str(REPO / "out" / "bench_suite.json"), help="where to write the JSON result")
+    parser.add_argument(
+        "--config", default="sea_linear_mrac_ipc.yaml", help="params file (path or name in config/)"
+    )
+    parser.add_argument(
+        "--json", default=str(REPO / "out" / "bench_suite.json"), help="where to write the JSON result"
+    )
     parser.add_argument("--record", help="also run sea_recorder, writing this MCAP file")
-    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
-                        help="a parameter for one node after the params file, e.g. sea_driver:realtime.cpu:=1 (repeatable)")
-    parser.add_argument("--no-realtime", action="store_true", help="no SCHED_FIFO anywhere (nodes and Fast DDS threads)")
-    parser.add_argument("--hog", type=int, default=0, metavar="N", help="load N CPUs at normal priority over the measured window")
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NODE:NAME:=VALUE",
+        help="a parameter for one node after the params file, e.g. sea_driver:realtime.cpu:=1 (repeatable)",
+    )
+    parser.add_argument(
+        "--no-realtime", action="store_true", help="no SCHED_FIFO anywhere (nodes and Fast DDS threads)"
+    )
+    parser.add_argument(
+        "--hog",
+        type=int,
+        default=0,
+        metavar="N",
+        help="load N CPUs at normal priority over the measured window",
+    )
     opts = parser.parse_args(argv)
     config = Path(opts.config)
     if not config.is_file():
@@ -484,8 +634,14 @@ def main(argv: list[str] | None = None) -> int:
         if node not in NODES or ":=" not in assignment:
             parser.error(f"--param {item!r}: expected NODE:NAME:=VALUE with NODE one of {', '.join(NODES)}")
         params.setdefault(node, []).append(assignment)
-    result = run(opts.duration, config, record=Path(opts.record).resolve() if opts.record else None,
-                 params=params, realtime=not opts.no_realtime, hog=opts.hog)
+    result = run(
+        opts.duration,
+        config,
+        record=Path(opts.record).resolve() if opts.record else None,
+        params=params,
+        realtime=not opts.no_realtime,
+        hog=opts.hog,
+    )
     print(table(result))
     out = Path(opts.json)
     out.parent.mkdir(parents=True, exist_ok=True)

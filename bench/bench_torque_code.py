@@ -70,7 +70,9 @@ def run(name: str, duration: float) -> dict:
         ctrl["dead_zone_sigmas"] = float(name[2:])
     if name in ("exact_torque", "nearest", "truncated"):
         can["torque_error_feedback"] = False
-    can_backend.CanBackend._command_frame = {"exact_torque": _exact_frame, "nearest": _nearest_frame}.get(name, _frame)
+    can_backend.CanBackend._command_frame = {"exact_torque": _exact_frame, "nearest": _nearest_frame}.get(
+        name, _frame
+    )
     twin.SeaTwin._on_drive_frame = _exact_drive if name == "exact_torque" else _drive
     try:
         t0 = time.perf_counter()
@@ -82,17 +84,26 @@ def run(name: str, duration: float) -> dict:
     b = r["ctrl.b_hat"]
     err = r["tau_l"] - r["tau_ld"]
     w = int(round(10.0 / sc.dt))
-    return {"variant": name, "duration_s": duration, "wall_s": round(wall, 1),
-            "b_min": round(float(b.min()), 2), "b_end": round(float(b[-1]), 2),
-            "b_at": [round(float(b[int(i)]), 2) for i in np.linspace(0, len(b) - 1, 7)],
-            "rms_first10_N": round(float(np.sqrt(np.mean(err[:w] ** 2))), 4),
-            "rms_last10_N": round(float(np.sqrt(np.mean(err[-w:] ** 2))), 4)}
+    return {
+        "variant": name,
+        "duration_s": duration,
+        "wall_s": round(wall, 1),
+        "b_min": round(float(b.min()), 2),
+        "b_end": round(float(b[-1]), 2),
+        "b_at": [round(float(b[int(i)]), 2) for i in np.linspace(0, len(b) - 1, 7)],
+        "rms_first10_N": round(float(np.sqrt(np.mean(err[:w] ** 2))), 4),
+        "rms_last10_N": round(float(np.sqrt(np.mean(err[-w:] ** 2))), 4),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=120.0, help="simulated seconds per variant (default 120)")
-    ap.add_argument("variants", nargs="*", default=list(VARIANTS), help=f"variants (default: {' '.join(VARIANTS)})")
+    ap.add_argument(
+        "--duration", type=float, default=120.0, help="simulated seconds per variant (default 120)"
+    )
+    ap.add_argument(
+        "variants", nargs="*", default=list(VARIANTS), help=f"variants (default: {' '.join(VARIANTS)})"
+    )
     args = ap.parse_args(argv)
     for name in args.variants:
         print(json.dumps(run(name, args.duration)), flush=True)

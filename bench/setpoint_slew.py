@@ -22,16 +22,30 @@ from sea_control.core.setpoint import SlewLimiter
 CONFIG = Path(__file__).resolve().parent.parent / "config"
 
 
-def loop_parts(cfg: dict, name: str, rate: float, start: float) -> tuple[SeaPlant, float, TorqueController, SlewLimiter]:
+def loop_parts(
+    cfg: dict, name: str, rate: float, start: float
+) -> tuple[SeaPlant, float, TorqueController, SlewLimiter]:
     """The config's plant (fixed load, at rest), the driver's torque clamp, controller ``name`` and a ramp from ``start``."""
     drv, ctl = cfg["/**/sea_driver"]["ros__parameters"], cfg["/**/sea_torque_controller"]["ros__parameters"]
     p = drv["plant"]
-    plant = SeaPlant(PlantParams(inertia=p["inertia"], damping=p["damping"], stiffness=p["stiffness"], torque_limit=1e9), FixedLoad(), 1e-3, 4)
+    plant = SeaPlant(
+        PlantParams(inertia=p["inertia"], damping=p["damping"], stiffness=p["stiffness"], torque_limit=1e9),
+        FixedLoad(),
+        1e-3,
+        4,
+    )
     plant.reset()
-    return plant, float(drv["limits"]["torque"]), make_controller(name, ctl.get(name, {}), 1e-3), SlewLimiter(rate or 1e12, start)
+    return (
+        plant,
+        float(drv["limits"]["torque"]),
+        make_controller(name, ctl.get(name, {}), 1e-3),
+        SlewLimiter(rate or 1e12, start),
+    )
 
 
-def run(cfg: dict, name: str, rate: float, start: float, end: float, delay: int) -> tuple[float, float, float, int]:
+def run(
+    cfg: dict, name: str, rate: float, start: float, end: float, delay: int
+) -> tuple[float, float, float, int]:
     """Peak |command|, |spring torque|, |actuator speed| and clamped ticks in the 1.5 s after the step."""
     plant, clamp, controller, slew = loop_parts(cfg, name, rate, start)
     queue = [0.0] * delay
@@ -49,7 +63,12 @@ def run(cfg: dict, name: str, rate: float, start: float, end: float, delay: int)
 
 
 def main(rates: list[float]) -> None:
-    cases = [("sea_linear_mrac_ipc.yaml", "mrac"), ("sea_linear_dob.yaml", "dob"), ("sea_linear_pi.yaml", "pi"), ("sea_rotary_knee.yaml", "pi")]
+    cases = [
+        ("sea_linear_mrac_ipc.yaml", "mrac"),
+        ("sea_linear_dob.yaml", "dob"),
+        ("sea_linear_pi.yaml", "pi"),
+        ("sea_rotary_knee.yaml", "pi"),
+    ]
     print("config controller delay rate step: peak command / spring torque / actuator speed, clamped ticks")
     for file, name in cases:
         cfg = yaml.safe_load((CONFIG / file).read_text())
@@ -58,7 +77,9 @@ def main(rates: list[float]) -> None:
             for rate in rates:
                 for start in (0.0, -limit):
                     u, t, v, n = run(cfg, name, rate, start, limit, delay)
-                    print(f"{file} {name} {delay} {rate or 'off':>5} {start:+g}->{limit:+g}: {u:9.1f} / {t:7.1f} / {v:6.2f}, {n}")
+                    print(
+                        f"{file} {name} {delay} {rate or 'off':>5} {start:+g}->{limit:+g}: {u:9.1f} / {t:7.1f} / {v:6.2f}, {n}"
+                    )
 
 
 if __name__ == "__main__":

@@ -27,7 +27,9 @@ RATE = 500.0  # N/s, the shipped setpoint_rate_limit
 DELAY = 2  # ticks
 
 
-def run(cfg: dict, name: str, stall: int, at: int, rate: float = RATE, delay: int = DELAY) -> tuple[float, int]:
+def run(
+    cfg: dict, name: str, stall: int, at: int, rate: float = RATE, delay: int = DELAY
+) -> tuple[float, int]:
     """Peak |command| and clamped ticks over the 1.5 s after the step, with a stall ``at`` ticks into it."""
     plant, clamp, controller, slew = loop_parts(cfg, name, rate, -40.0)
     queue, held, peak, clamped, k = [0.0] * delay, 0.0, 0.0, 0, 0
@@ -52,11 +54,17 @@ def run(cfg: dict, name: str, stall: int, at: int, rate: float = RATE, delay: in
 
 
 def main() -> None:
-    print("config controller stall: peak command [N] / clamped ticks, by the stall's start into the 160 ms ramp")
+    print(
+        "config controller stall: peak command [N] / clamped ticks, by the stall's start into the 160 ms ramp"
+    )
     for file, name in (("sea_linear_pi.yaml", "pi"), ("sea_linear_dob.yaml", "dob")):
         cfg = yaml.safe_load((CONFIG / file).read_text())
         for stall in (0, 5, 10, 15, 20):
-            cells = "  ".join(f"{at:3d} ms: {pk:5.1f}/{n}" for at in (20, 60, 100, 140) for pk, n in [run(cfg, name, stall, at)])
+            cells = "  ".join(
+                f"{at:3d} ms: {pk:5.1f}/{n}"
+                for at in (20, 60, 100, 140)
+                for pk, n in [run(cfg, name, stall, at)]
+            )
             print(f"{file} {name} {stall:2d} ticks  {cells}")
 
 
@@ -64,10 +72,16 @@ def scan() -> None:
     stalls = (1, 2, 3, 4, 5, 6, 8, 10, 15, 20)
     print("worst peak |command| [N] over stall starts 0-398 ms (every 2 ms), by stall length [ticks]")
     print("config controller delay  " + "  ".join(f"{n:>5d}" for n in stalls))
-    for file, name in (("sea_linear_pi.yaml", "pi"), ("sea_linear_dob.yaml", "dob"), ("sea_linear_mrac_ipc.yaml", "mrac")):
+    for file, name in (
+        ("sea_linear_pi.yaml", "pi"),
+        ("sea_linear_dob.yaml", "dob"),
+        ("sea_linear_mrac_ipc.yaml", "mrac"),
+    ):
         cfg = yaml.safe_load((CONFIG / file).read_text())
         for delay in (1, 2, 3):
-            worst = [max(run(cfg, name, stall, at, RATE, delay)[0] for at in range(0, 400, 2)) for stall in stalls]
+            worst = [
+                max(run(cfg, name, stall, at, RATE, delay)[0] for at in range(0, 400, 2)) for stall in stalls
+            ]
             print(f"{file} {name} {delay}  " + "  ".join(f"{w:5.1f}" for w in worst), flush=True)
 
 

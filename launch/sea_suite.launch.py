@@ -35,7 +35,13 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable
+from launch.actions import (
+    DeclareLaunchArgument,
+    EmitEvent,
+    OpaqueFunction,
+    RegisterEventHandler,
+    SetEnvironmentVariable,
+)
 from launch.events import matches_action
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import LifecycleNode, Node
@@ -43,16 +49,30 @@ from launch_ros.event_handlers import OnStateTransition
 from launch_ros.events.lifecycle import ChangeState
 from lifecycle_msgs.msg import Transition
 
-from sea_control.nodes.suite_files import PROFILE_ENV, RANGE_ENV, discovery_range, fastdds_profile, flag, params_file, roles
+from sea_control.nodes.suite_files import (
+    PROFILE_ENV,
+    RANGE_ENV,
+    discovery_range,
+    fastdds_profile,
+    flag,
+    params_file,
+    roles,
+)
 
 ARGUMENTS = {
     "config": ("sea_linear_mrac_ipc.yaml", "params file: a path or the name of a shipped one"),
     "overrides": ("", "further params files after config, comma-separated (e.g. drives/cia402_cst.yaml)"),
     "namespace": ("/sea", "namespace of the suite"),
     "autostart": ("false", "activate the driver (motor torque on) once configured"),
-    "fastdds_profile": ("", "'' keeps $FASTRTPS_DEFAULT_PROFILES_FILE (shipped localhost one if unset), 'localhost', "
-                            "'multihost' (needs $SEA_DDS_INTERFACE), or a path"),
-    "roles": ("driver,controller,impedance", "nodes to start on this host: driver, controller, impedance, recorder"),
+    "fastdds_profile": (
+        "",
+        "'' keeps $FASTRTPS_DEFAULT_PROFILES_FILE (shipped localhost one if unset), 'localhost', "
+        "'multihost' (needs $SEA_DDS_INTERFACE), or a path",
+    ),
+    "roles": (
+        "driver,controller,impedance",
+        "nodes to start on this host: driver, controller, impedance, recorder",
+    ),
     "backend": ("", "override the driver's backend: twin, plant or can ('' keeps the params file's)"),
     "record": ("false", "also record the suite with sea_recorder"),
     "record_path": ("", "recording file (default sea_<date>_<time>.mcap)"),
@@ -63,7 +83,11 @@ ARGUMENTS = {
 def _suite(context, *_):
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     config_dir = Path(get_package_share_directory("sea_control")) / "config"
-    files = [str(params_file(name.strip(), config_dir)) for name in (arg["config"], *arg["overrides"].split(",")) if name.strip()]
+    files = [
+        str(params_file(name.strip(), config_dir))
+        for name in (arg["config"], *arg["overrides"].split(","))
+        if name.strip()
+    ]
     profile = fastdds_profile(arg["fastdds_profile"], os.environ, config_dir)
     dds_range = discovery_range(arg["fastdds_profile"])
     here = set(roles(arg["roles"]))
@@ -72,42 +96,93 @@ def _suite(context, *_):
     ros_args = ["--log-level", arg["log_level"]]
     namespace = arg["namespace"]
     driver_params = [*files] + ([{"backend": arg["backend"]}] if arg["backend"] else [])
-    driver = LifecycleNode(package="sea_control", executable="sea_driver", name="sea_driver", namespace=namespace,
-                           parameters=driver_params, ros_arguments=ros_args, output="screen")
+    driver = LifecycleNode(
+        package="sea_control",
+        executable="sea_driver",
+        name="sea_driver",
+        namespace=namespace,
+        parameters=driver_params,
+        ros_arguments=ros_args,
+        output="screen",
+    )
 
     def transition(transition_id):
-        return EmitEvent(event=ChangeState(lifecycle_node_matcher=matches_action(driver), transition_id=transition_id))
+        return EmitEvent(
+            event=ChangeState(lifecycle_node_matcher=matches_action(driver), transition_id=transition_id)
+        )
 
     actions = [SetEnvironmentVariable(PROFILE_ENV, profile)] if profile else []
     if dds_range:
         actions.append(SetEnvironmentVariable(RANGE_ENV, dds_range))
     if "recorder" in here:
         path = arg["record_path"] or time.strftime("sea_%Y%m%d_%H%M%S.mcap")
-        actions.append(Node(package="sea_control", executable="sea_recorder", name="sea_recorder",
-                            parameters=[{"output": path, "namespace": namespace}], ros_arguments=ros_args, output="screen"))
+        actions.append(
+            Node(
+                package="sea_control",
+                executable="sea_recorder",
+                name="sea_recorder",
+                parameters=[{"output": path, "namespace": namespace}],
+                ros_arguments=ros_args,
+                output="screen",
+            )
+        )
     if "driver" in here:
         autostart = flag(arg["autostart"], "autostart")
         if autostart and "controller" in here:
             # As run_suite.sh: configure once the driver has vetted the controller's publisher, then
             # activate at once, so the loop is closed from the first tick.
-            actions += [driver, Node(package="sea_control", executable="sea_lifecycle", output="screen",
-                                     arguments=["--node", f"{namespace.rstrip('/')}/sea_driver", "--await-commander", "20",
-                                                "configure", "activate"])]
+            actions += [
+                driver,
+                Node(
+                    package="sea_control",
+                    executable="sea_lifecycle",
+                    output="screen",
+                    arguments=[
+                        "--node",
+                        f"{namespace.rstrip('/')}/sea_driver",
+                        "--await-commander",
+                        "20",
+                        "configure",
+                        "activate",
+                    ],
+                ),
+            ]
         else:
             if autostart:
-                actions.append(RegisterEventHandler(OnStateTransition(
-                    target_lifecycle_node=driver, start_state="configuring", goal_state="inactive",
-                    entities=[transition(Transition.TRANSITION_ACTIVATE)])))
+                actions.append(
+                    RegisterEventHandler(
+                        OnStateTransition(
+                            target_lifecycle_node=driver,
+                            start_state="configuring",
+                            goal_state="inactive",
+                            entities=[transition(Transition.TRANSITION_ACTIVATE)],
+                        )
+                    )
+                )
             actions += [driver, transition(Transition.TRANSITION_CONFIGURE)]
     for role, executable in (("controller", "sea_torque_controller"), ("impedance", "sea_impedance")):
         if role in here:
-            actions.append(Node(package="sea_control", executable=executable, name=executable, namespace=namespace,
-                                parameters=files, ros_arguments=ros_args, output="screen"))
+            actions.append(
+                Node(
+                    package="sea_control",
+                    executable=executable,
+                    name=executable,
+                    namespace=namespace,
+                    parameters=files,
+                    ros_arguments=ros_args,
+                    output="screen",
+                )
+            )
     return actions
 
 
 def generate_launch_description() -> LaunchDescription:
-    return LaunchDescription([
-        *(DeclareLaunchArgument(name, default_value=default, description=text) for name, (default, text) in ARGUMENTS.items()),
-        OpaqueFunction(function=_suite),
-    ])
+    return LaunchDescription(
+        [
+            *(
+                DeclareLaunchArgument(name, default_value=default, description=text)
+                for name, (default, text) in ARGUMENTS.items()
+            ),
+            OpaqueFunction(function=_suite),
+        ]
+    )

@@ -47,7 +47,9 @@ def _summary(name: str, r, full: bool = False) -> dict:  # type: ignore[no-untyp
     if r.scenario.controller_name == "mrac":
         from .analysis.experiments import adaptation_summary
 
-        out.update(adaptation_summary(r) if full else {"bound_fraction": adaptation_summary(r)["bound_fraction"]})
+        out.update(
+            adaptation_summary(r) if full else {"bound_fraction": adaptation_summary(r)["bound_fraction"]}
+        )
     if "imp.energy" in r.signals:
         out["energy_min"] = float(r["imp.energy"].min())
         out["energy_final"] = float(r["imp.energy"][-1])
@@ -84,7 +86,9 @@ def _cmd_sim(args: argparse.Namespace) -> int:
             bar.done()
         row = _summary(name, result, full=args.json)
         if args.out:
-            row["recording"] = ", ".join(str(p) for p in _write_recording(name, result, Path(args.out), len(scenarios), args))
+            row["recording"] = ", ".join(
+                str(p) for p in _write_recording(name, result, Path(args.out), len(scenarios), args)
+            )
         rows.append(row)
     if args.json:
         print(json.dumps(rows, indent=2))
@@ -101,11 +105,15 @@ def _write_recording(name: str, result, out: Path, n_variants: int, args: argpar
     from .recording import RecordingError
     from .recording.simulated import write_sim_recording
 
-    path = out if n_variants == 1 else out.with_name(f"{out.stem}_{name.split('/')[-1]}{out.suffix or '.mcap'}")
+    path = (
+        out if n_variants == 1 else out.with_name(f"{out.stem}_{name.split('/')[-1]}{out.suffix or '.mcap'}")
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     bar = ProgressBar(f"record {path.name}") if result.scenario.duration >= 60.0 else None
     try:
-        paths = write_sim_recording(result, path, internals_decimation=args.internals_decimation, progress=bar)
+        paths = write_sim_recording(
+            result, path, internals_decimation=args.internals_decimation, progress=bar
+        )
     except RecordingError as err:
         raise SeaError(str(err)) from None
     if bar is not None:
@@ -116,7 +124,14 @@ def _write_recording(name: str, result, out: Path, n_variants: int, args: argpar
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from .analysis.runs import analyze_runs, format_analysis, load_runs
 
-    overrides = {k: v for k, v in (("desired_stiffness", args.desired_stiffness), ("spring_stiffness", args.spring_stiffness)) if v is not None}
+    overrides = {
+        k: v
+        for k, v in (
+            ("desired_stiffness", args.desired_stiffness),
+            ("spring_stiffness", args.spring_stiffness),
+        )
+        if v is not None
+    }
     try:
         runs = load_runs(args.recordings, overrides, lambda name: ProgressBar(f"read {name}"), args.namespace)
     except (FileNotFoundError, ValueError) as err:
@@ -140,7 +155,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     report = reproduce(Path(args.out), Path(args.scenarios) if args.scenarios else None)
     print(format_report(report))
-    print(f"\nwrote {Path(args.out) / 'report.json'}, {Path(args.out) / 'report.md'} and {len(report['figures'])} figures")
+    print(
+        f"\nwrote {Path(args.out) / 'report.json'}, {Path(args.out) / 'report.md'} and {len(report['figures'])} figures"
+    )
     return 0
 
 
@@ -169,9 +186,15 @@ def _cmd_twin(args: argparse.Namespace) -> int:
         raise ConfigError("/**/sea_driver", f"no driver section in {', '.join(args.params)}")
     rate = float(drv.get("rate_hz", 1000.0))
     params = from_mapping(PlantParams, drv.get("plant"), prefix="plant")
-    plant = SeaPlant(params, make_load(layered_load_spec(drv.get("load"))), 1.0 / rate, int(drv.get("substeps", 4)))
+    plant = SeaPlant(
+        params, make_load(layered_load_spec(drv.get("load"))), 1.0 / rate, int(drv.get("substeps", 4))
+    )
     config = twin_config(drv.get("can") or {}, params.stiffness, rate, channel=f"sea_twin_{os.getpid()}")
-    faults = from_mapping(TwinFaults, {k: v for k, v in (drv.get("twin") or {}).items() if k != "reply_timeout_s"}, prefix="twin")
+    faults = from_mapping(
+        TwinFaults,
+        {k: v for k, v in (drv.get("twin") or {}).items() if k != "reply_timeout_s"},
+        prefix="twin",
+    )
     stop = threading.Event()
     with TwinServer(plant, config, faults, args.bus, args.host, args.port) as served:
         signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -188,22 +211,44 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="sea", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("sim", help="run one scenario file (all variants) and print a summary")
-    p.add_argument("scenario", help="scenario YAML (see config/scenarios/), or a live params file (config/sea_*.yaml)")
-    p.add_argument("--duration", type=float, help="simulated seconds (default: the scenario's; 60 for a params file)")
+    p.add_argument(
+        "scenario", help="scenario YAML (see config/scenarios/), or a live params file (config/sea_*.yaml)"
+    )
+    p.add_argument(
+        "--duration", type=float, help="simulated seconds (default: the scenario's; 60 for a params file)"
+    )
     p.add_argument("--variant", help="run only this variant")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
-    p.add_argument("--out", help="write the run as a recording of the live suite (MCAP); several variants: OUT_<variant>.mcap")
-    p.add_argument("--internals-decimation", type=int, default=1, metavar="N",
-                   help="record controller_state/passivity_state every N-th sample (default 1: every sample)")
+    p.add_argument(
+        "--out",
+        help="write the run as a recording of the live suite (MCAP); several variants: OUT_<variant>.mcap",
+    )
+    p.add_argument(
+        "--internals-decimation",
+        type=int,
+        default=1,
+        metavar="N",
+        help="record controller_state/passivity_state every N-th sample (default 1: every sample)",
+    )
     p.set_defaults(func=_cmd_sim)
     p = sub.add_parser("analyze", help="the paper's metrics, timing and events from recordings of the suite")
-    p.add_argument("recordings", nargs="+", help="MCAP files or bag directories (ros2 bag record): one run each "
-                                                 "(the files of a split recording form one run)")
+    p.add_argument(
+        "recordings",
+        nargs="+",
+        help="MCAP files or bag directories (ros2 bag record): one run each "
+        "(the files of a split recording form one run)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument("--plots", metavar="DIR", help="write PNG figures to DIR")
-    p.add_argument("--bode", action="store_true", help="also plot Fig. 10 (rendered stiffness Bode) for every run")
-    p.add_argument("--desired-stiffness", type=float, help="K_d for Table II when the recording does not say (live runs)")
-    p.add_argument("--spring-stiffness", type=float, help="K, instead of the value estimated from joint_states")
+    p.add_argument(
+        "--bode", action="store_true", help="also plot Fig. 10 (rendered stiffness Bode) for every run"
+    )
+    p.add_argument(
+        "--desired-stiffness", type=float, help="K_d for Table II when the recording does not say (live runs)"
+    )
+    p.add_argument(
+        "--spring-stiffness", type=float, help="K, instead of the value estimated from joint_states"
+    )
     p.add_argument("--namespace", default="/sea", help="namespace of the SEA to analyse (default /sea)")
     p.set_defaults(func=_cmd_analyze)
     p = sub.add_parser("reproduce", help="run the paper's experiments and compare with the paper")
@@ -211,13 +256,23 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenarios", help="folder of scenario files (default: the shipped ones)")
     p.set_defaults(func=_cmd_reproduce)
     p = sub.add_parser("layouts", help="write the Foxglove and PlotJuggler layouts (docs/recording.md)")
-    p.add_argument("--out", default="config/layouts", help="directory to write them into (default: config/layouts)")
+    p.add_argument(
+        "--out", default="config/layouts", help="directory to write them into (default: config/layouts)"
+    )
     p.set_defaults(func=_cmd_layouts)
-    p = sub.add_parser("twin", help="serve the simulated drive and encoder to other processes over socketcand")
-    p.add_argument("params", nargs="+", help="the driver's params files, in --params-file order (plant, load, can, twin)")
+    p = sub.add_parser(
+        "twin", help="serve the simulated drive and encoder to other processes over socketcand"
+    )
+    p.add_argument(
+        "params", nargs="+", help="the driver's params files, in --params-file order (plant, load, can, twin)"
+    )
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default: loopback)")
-    p.add_argument("--port", type=int, default=0, help="TCP port (default 0: a free one, printed in the ready line)")
-    p.add_argument("--bus", default="can0", help="bus name clients open, the driver's can.channel (default can0)")
+    p.add_argument(
+        "--port", type=int, default=0, help="TCP port (default 0: a free one, printed in the ready line)"
+    )
+    p.add_argument(
+        "--bus", default="can0", help="bus name clients open, the driver's can.channel (default can0)"
+    )
     p.set_defaults(func=_cmd_twin)
     args = parser.parse_args(argv)
     try:

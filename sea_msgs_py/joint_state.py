@@ -83,8 +83,9 @@ def check_finite(values: Sequence[float], what: str) -> None:
             raise InvalidMessage(f"{what}[{i}] is {v!r}, must be finite")
 
 
-def state_to_msg(state: SeaState, stamp_ns: int, msg: JointState | None = None,
-                 names: tuple[str, str] = STATE_JOINTS) -> JointState:
+def state_to_msg(
+    state: SeaState, stamp_ns: int, msg: JointState | None = None, names: tuple[str, str] = STATE_JOINTS
+) -> JointState:
     """Fill a ``joint_states`` message from a :class:`SeaState`.
 
     ``stamp_ns`` is the sample time on the system clock; pass the previous
@@ -120,7 +121,9 @@ def msg_to_state(msg: JointState, names: tuple[str, str] = STATE_JOINTS) -> SeaS
     return SeaState(t, p[0], v[0], p[1], v[1], e[0], e[1])
 
 
-def command_to_msg(tau_a: float, stamp: Time, msg: JointState | None = None, name: str = COMMAND_JOINTS[0]) -> JointState:
+def command_to_msg(
+    tau_a: float, stamp: Time, msg: JointState | None = None, name: str = COMMAND_JOINTS[0]
+) -> JointState:
     """Build a ``motor_command`` answering the state stamped ``stamp`` (``name``: the actuator joint)."""
     if msg is None:
         msg = JointState()

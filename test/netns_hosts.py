@@ -56,7 +56,12 @@ def loss_unavailable() -> str | None:
 def _stale(name: str) -> bool:
     """``name`` is ours (``seanet-<pid>-…``) and its process is gone (a killed pytest)."""
     parts = name.split("-")
-    return len(parts) >= 3 and parts[0] == _PREFIX and parts[1].isdigit() and not Path(f"/proc/{parts[1]}").exists()
+    return (
+        len(parts) >= 3
+        and parts[0] == _PREFIX
+        and parts[1].isdigit()
+        and not Path(f"/proc/{parts[1]}").exists()
+    )
 
 
 def _remove_stale() -> None:
@@ -95,8 +100,21 @@ class Host:
     def command(self, argv: list[str]) -> list[str]:
         """``argv`` run on this host: in its namespace, with its /dev/shm."""
         mount = 'mount --bind "$0" /dev/shm && exec "$@"'
-        return ["ip", "netns", "exec", self.ns, "unshare", "--mount", "--propagation", "private",
-                "sh", "-c", mount, str(self.shm), *argv]
+        return [
+            "ip",
+            "netns",
+            "exec",
+            self.ns,
+            "unshare",
+            "--mount",
+            "--propagation",
+            "private",
+            "sh",
+            "-c",
+            mount,
+            str(self.shm),
+            *argv,
+        ]
 
     def link(self, up: bool) -> None:
         """Connect or disconnect this host (its port on the switch goes up or down)."""
@@ -107,13 +125,29 @@ class Host:
         _run(self.ns, "iptables", "-F")
         if probability > 0.0:
             for chain, flag in (("INPUT", "-s"), ("OUTPUT", "-d")):
-                _run(self.ns, "iptables", "-A", chain, flag, peer.address, "-m", "statistic", "--mode", "random",
-                     "--probability", f"{probability:g}", "-j", "DROP")
+                _run(
+                    self.ns,
+                    "iptables",
+                    "-A",
+                    chain,
+                    flag,
+                    peer.address,
+                    "-m",
+                    "statistic",
+                    "--mode",
+                    "random",
+                    "--probability",
+                    f"{probability:g}",
+                    "-j",
+                    "DROP",
+                )
 
     def dropped(self) -> int:
         """Packets the loss rules dropped so far (both directions)."""
         out = _run(self.ns, "iptables", "-L", "-v", "-n", "-x").stdout
-        return sum(int(line.split()[0]) for line in out.splitlines() if "DROP" in line and "statistic" in line)
+        return sum(
+            int(line.split()[0]) for line in out.splitlines() if "DROP" in line and "statistic" in line
+        )
 
     def _create(self) -> None:
         _ip("netns", "add", self.ns)

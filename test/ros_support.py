@@ -33,8 +33,17 @@ from rclpy.context import Context
 from rclpy.exceptions import InvalidHandle
 from rclpy.executors import SingleThreadedExecutor
 
-__all__ = ["REPO", "ros_environment", "wait_for", "Proc", "SpunNode", "DomainLease", "become_subreaper",
-           "reap_descendants", "kill_tree"]
+__all__ = [
+    "REPO",
+    "ros_environment",
+    "wait_for",
+    "Proc",
+    "SpunNode",
+    "DomainLease",
+    "become_subreaper",
+    "reap_descendants",
+    "kill_tree",
+]
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -90,7 +99,9 @@ class DomainLease:
                 self.env = ros_environment(domain)
                 return
             os.close(fd)
-        raise RuntimeError(f"no free ROS domain in {DOMAINS.start}..{DOMAINS.stop - 1}: every one is locked or has bound ports")
+        raise RuntimeError(
+            f"no free ROS domain in {DOMAINS.start}..{DOMAINS.stop - 1}: every one is locked or has bound ports"
+        )
 
     def release(self) -> None:
         os.close(self._fd)
@@ -156,11 +167,19 @@ def wait_for(predicate: Callable[[], Any], timeout: float, what: str, period: fl
 class Proc:
     """A child process in its own session (process group), its output appended to a log file."""
 
-    def __init__(self, cmd: list[str], log: Path, env: dict[str, str], preexec: Callable[[], None] | None = None) -> None:
+    def __init__(
+        self, cmd: list[str], log: Path, env: dict[str, str], preexec: Callable[[], None] | None = None
+    ) -> None:
         self.log_path = log
         self._log = open(log, "ab")
-        self.popen = subprocess.Popen(cmd, env={**os.environ, **env}, stdout=self._log, stderr=subprocess.STDOUT,
-                                      start_new_session=True, preexec_fn=preexec)
+        self.popen = subprocess.Popen(
+            cmd,
+            env={**os.environ, **env},
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+            preexec_fn=preexec,
+        )
 
     def output(self) -> str:
         return self.log_path.read_text(errors="replace")
@@ -172,7 +191,9 @@ class Proc:
         try:
             return self.popen.wait(timeout)
         except subprocess.TimeoutExpired:
-            raise AssertionError(f"{self.popen.args} still running after {timeout:g} s:\n{self.output()}") from None
+            raise AssertionError(
+                f"{self.popen.args} still running after {timeout:g} s:\n{self.output()}"
+            ) from None
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
         """Signal the process, wait for it (SIGKILL to its group after ``timeout``), return its exit code.

@@ -32,9 +32,16 @@ OUTPUTS = {"report.md"}
 def test_every_document_the_code_and_docs_cite_is_in_the_repository() -> None:
     """A cited markdown file, bare or under docs/, must exist here (``doc/...`` paths of other projects are theirs)."""
     missing = []
-    files = [p for root in SOURCES for p in sorted((REPO / root).rglob("*")) if p.suffix in {".py", ".sh", ".yaml", ".xml"}]
+    files = [
+        p
+        for root in SOURCES
+        for p in sorted((REPO / root).rglob("*"))
+        if p.suffix in {".py", ".sh", ".yaml", ".xml"}
+    ]
     for path in [*files, REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]:
-        for cited in set(re.findall(r"(?<![\w/.-])((?:docs/)?[A-Za-z_0-9]+\.md)\b", path.read_text(errors="replace"))):
+        for cited in set(
+            re.findall(r"(?<![\w/.-])((?:docs/)?[A-Za-z_0-9]+\.md)\b", path.read_text(errors="replace"))
+        ):
             if cited not in OUTPUTS and not ((REPO / cited).exists() or (REPO / "docs" / cited).exists()):
                 missing.append(f"{path.relative_to(REPO)} cites {cited}")
     assert not missing, missing

@@ -17,8 +17,18 @@ def test_package_xml_declares_every_runtime_dependency():
     root = ET.parse(ROOT / "package.xml").getroot()
     assert root.get("format") == "3"
     deps = {e.text for e in root if e.tag in ("exec_depend", "depend")}
-    assert {"rclpy", "sensor_msgs", "std_msgs", "diagnostic_msgs", "std_srvs", "lifecycle_msgs",
-            "python3-numpy", "python3-scipy", "python3-yaml", "python3-can"} <= deps
+    assert {
+        "rclpy",
+        "sensor_msgs",
+        "std_msgs",
+        "diagnostic_msgs",
+        "std_srvs",
+        "lifecycle_msgs",
+        "python3-numpy",
+        "python3-scipy",
+        "python3-yaml",
+        "python3-can",
+    } <= deps
     assert root.find("export/build_type").text == "ament_python"
 
 
@@ -26,7 +36,13 @@ def test_package_xml_declares_every_runtime_dependency():
 def test_colcon_build_installs_executables_and_share_files(tmp_path):
     ws = tmp_path / "ws"
     src = ws / "src" / "sea_control"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".venv", ".git", "out", "build", "install", "log", "__pycache__", "*.egg-info"))
+    shutil.copytree(
+        ROOT,
+        src,
+        ignore=shutil.ignore_patterns(
+            ".venv", ".git", "out", "build", "install", "log", "__pycache__", "*.egg-info"
+        ),
+    )
     env = {k: v for k, v in os.environ.items() if not k.startswith("AMENT") and not k.startswith("COLCON")}
     done = subprocess.run([COLCON, "build"], cwd=ws, capture_output=True, text=True, timeout=300, env=env)
     assert done.returncode == 0, done.stdout + done.stderr
@@ -42,6 +58,11 @@ def test_colcon_build_installs_executables_and_share_files(tmp_path):
     assert list((share / "launch").glob("*.launch.py"))
     # The installed console script runs from the install space.
     site = next((prefix / "lib").glob("python3*/site-packages"))
-    run = subprocess.run([sys.executable, str(lib / "sea"), "--help"], capture_output=True, text=True, timeout=60,
-                         env={**os.environ, "PYTHONPATH": str(site)})
+    run = subprocess.run(
+        [sys.executable, str(lib / "sea"), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "PYTHONPATH": str(site)},
+    )
     assert run.returncode == 0 and "reproduce" in run.stdout

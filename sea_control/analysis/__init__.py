@@ -9,4 +9,11 @@ from .metrics import (
     windowed_l2,
 )
 
-__all__ = ["Table2Row", "frequency_response", "normalised_error", "rendered_stiffness", "table2_row", "windowed_l2"]
+__all__ = [
+    "Table2Row",
+    "frequency_response",
+    "normalised_error",
+    "rendered_stiffness",
+    "table2_row",
+    "windowed_l2",
+]

@@ -33,7 +33,9 @@ __all__ = [
 Progress = Callable[[str], None]
 
 
-def _run_all(path: Path, progress: Progress | None, mrac: dict[str, Any] | None = None) -> dict[str, SimResult]:
+def _run_all(
+    path: Path, progress: Progress | None, mrac: dict[str, Any] | None = None
+) -> dict[str, SimResult]:
     """Run every variant of ``path``; ``mrac`` overrides the MRAC variants' controller keys."""
     from dataclasses import replace
 
@@ -71,8 +73,13 @@ def estimate_bounds(params: dict[str, Any]) -> dict[str, tuple[float, float]]:
     from ..core.controllers import MracConfig
 
     c = from_mapping(MracConfig, params)
-    return {"j_hat": (c.j_min, c.j_max), "b_hat": (c.b_min, c.b_max), "k_hat": (c.k_min, c.k_max),
-            "mu1_hat": (-np.inf, c.mu_max), "mu2_hat": (-np.inf, c.mu_max)}
+    return {
+        "j_hat": (c.j_min, c.j_max),
+        "b_hat": (c.b_min, c.b_max),
+        "k_hat": (c.k_min, c.k_max),
+        "mu1_hat": (-np.inf, c.mu_max),
+        "mu2_hat": (-np.inf, c.mu_max),
+    }
 
 
 def adaptation_summary(r: SimResult, window: float = 2.0) -> dict[str, Any]:
@@ -84,7 +91,9 @@ def adaptation_summary(r: SimResult, window: float = 2.0) -> dict[str, Any]:
         "model_error_windows": w.tolist(),
         "model_error_window_s": window,
         "model_error_last_over_first": float(w[-1] / w[0]) if w.size and w[0] > 0 else float("nan"),
-        "estimates": {k: {"final": float(v[-1]), "min": float(v.min()), "max": float(v.max())} for k, v in est.items()},
+        "estimates": {
+            k: {"final": float(v[-1]), "min": float(v.min()), "max": float(v.max())} for k, v in est.items()
+        },
         "bound_fraction": bound_fraction(est, estimate_bounds(dict(r.scenario.controller_params))),
     }
     return out
@@ -99,7 +108,9 @@ def is_unstable(r: SimResult) -> bool:
     return bool(not np.all(np.isfinite(u)) or np.max(np.abs(u)) >= r.scenario.plant.torque_limit)
 
 
-def run_fig7(path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_fig7(
+    path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """MRAC from wrong initial estimates: windowed error over time and final estimates."""
     r = next(iter(_run_all(path, progress, mrac).values()))
     w = model_error_windows(r)
@@ -107,21 +118,34 @@ def run_fig7(path: Path, progress: Progress | None = None, mrac: dict[str, Any] 
     return {
         "windowed_error": w.tolist(),
         "error_ratio_last_first": float(w[-1] / w[0]),
-        "final_estimates": {k: float(r[f"ctrl.{k}"][-1]) for k in ("j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat")},
+        "final_estimates": {
+            k: float(r[f"ctrl.{k}"][-1]) for k in ("j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat")
+        },
         "j_hat_over_true": float(r["ctrl.j_hat"][-1] / true_j),
         "paper": {"error": "decreases over 30 s", "j_hat_over_true": 2.0},
         "_results": {"fig7": r},
     }
 
 
-def run_fig8(path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_fig8(
+    path: Path, progress: Progress | None = None, mrac: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """DOB vs MRAC for K̂/K = 1..2.5: windowed errors and stability per trial."""
     runs = _run_all(path, progress, mrac)
     trials = {}
     for name, r in runs.items():
         w = model_error_windows(r)
-        trials[name] = {"windowed_error": w.tolist(), "unstable": is_unstable(r), "first": float(w[0]), "last": float(w[-1])}
-    return {"trials": trials, "paper": {"dob_unstable_at": 2.5, "mrac": "bounded, converges to a common behaviour"}, "_results": runs}
+        trials[name] = {
+            "windowed_error": w.tolist(),
+            "unstable": is_unstable(r),
+            "first": float(w[0]),
+            "last": float(w[-1]),
+        }
+    return {
+        "trials": trials,
+        "paper": {"dob_unstable_at": 2.5, "mrac": "bounded, converges to a common behaviour"},
+        "_results": runs,
+    }
 
 
 def dob_growth_rate(base: Scenario, ratio: float, delay: int | None = None, duration: float = 10.0) -> float:
@@ -130,14 +154,25 @@ def dob_growth_rate(base: Scenario, ratio: float, delay: int | None = None, dura
     from dataclasses import replace
 
     sc = _with_controller(base, "dob", {"k_hat": float(ratio * base.plant.stiffness)})
-    sc = replace(sc, setpoint=0.0, initial={"theta_a": 1e-4}, duration=duration,
-                 command_delay=base.command_delay if delay is None else delay)
+    sc = replace(
+        sc,
+        setpoint=0.0,
+        initial={"theta_a": 1e-4},
+        duration=duration,
+        command_delay=base.command_delay if delay is None else delay,
+    )
     r = simulate(sc)
     return growth_rate(r["t"], r["theta_a"])
 
 
-def dob_critical_ratio(path: Path, start: float = 1.0, step: float = 0.05, stop: float = 5.0, delay: int | None = None,
-                       progress: Progress | None = None) -> dict[str, float] | None:
+def dob_critical_ratio(
+    path: Path,
+    start: float = 1.0,
+    step: float = 0.05,
+    stop: float = 5.0,
+    delay: int | None = None,
+    progress: Progress | None = None,
+) -> dict[str, float] | None:
     """Scan K̂/K upward in ``step`` (≤ 0.05) until the DOB's growth rate turns positive.
 
     Criterion: the free response's exponential growth rate σ (least-squares slope of
@@ -156,10 +191,19 @@ def dob_critical_ratio(path: Path, start: float = 1.0, step: float = 0.05, stop:
         sigma = dob_growth_rate(base, float(ratio), delay)
         if sigma > 0:
             if prev is None:
-                return {"critical": float(ratio), "first_unstable": round(float(ratio), 6), "sigma": sigma, "sigma_before": float("nan")}
+                return {
+                    "critical": float(ratio),
+                    "first_unstable": round(float(ratio), 6),
+                    "sigma": sigma,
+                    "sigma_before": float("nan"),
+                }
             r0, s0 = prev
-            return {"critical": float(r0 + (ratio - r0) * (-s0) / (sigma - s0)), "first_unstable": round(float(ratio), 6),
-                    "sigma": sigma, "sigma_before": s0}
+            return {
+                "critical": float(r0 + (ratio - r0) * (-s0) / (sigma - s0)),
+                "first_unstable": round(float(ratio), 6),
+                "sigma": sigma,
+                "sigma_before": s0,
+            }
         prev = (float(ratio), sigma)
     return None
 
@@ -170,7 +214,14 @@ def _with_controller(sc: Scenario, name: str, params: dict[str, Any]) -> Scenari
     return replace(sc, name=f"{sc.name}/{name}", controller_name=name, controller_params=params)
 
 
-TABLE2_COLUMNS = ("x_L norm. error", "E_P dissipated [J]", "f mean", "f std", "% time Zs>=1.5K", "F_L norm. error")
+TABLE2_COLUMNS = (
+    "x_L norm. error",
+    "E_P dissipated [J]",
+    "f mean",
+    "f std",
+    "% time Zs>=1.5K",
+    "F_L norm. error",
+)
 
 
 def run_table2(path: Path, progress: Progress | None = None) -> dict[str, Any]:
@@ -182,15 +233,30 @@ def run_table2(path: Path, progress: Progress | None = None) -> dict[str, Any]:
     for name, r in runs.items():
         imp = r.scenario.impedance
         assert imp is not None
-        row = table2_row(r["theta_l"], r["tau_l"], r["imp.energy"], r["imp.f"], mean_path, imp.stiffness, r.scenario.plant.stiffness)
-        rows[name] = {"ours": row.as_list(), "paper": paper.get(name), "energy_min": float(r["imp.energy"].min())}
+        row = table2_row(
+            r["theta_l"],
+            r["tau_l"],
+            r["imp.energy"],
+            r["imp.f"],
+            mean_path,
+            imp.stiffness,
+            r.scenario.plant.stiffness,
+        )
+        rows[name] = {
+            "ours": row.as_list(),
+            "paper": paper.get(name),
+            "energy_min": float(r["imp.energy"].min()),
+        }
     return {"columns": list(TABLE2_COLUMNS), "rows": rows, "_results": runs}
 
 
 def run_fig5(path: Path, progress: Progress | None = None) -> dict[str, Any]:
     """Rotary knee rendering 2K: E_P with and without the iPC."""
     runs = _run_all(path, progress)
-    out = {name: {"energy_min": float(r["imp.energy"].min()), "energy_end": float(r["imp.energy"][-1])} for name, r in runs.items()}
+    out = {
+        name: {"energy_min": float(r["imp.energy"].min()), "energy_end": float(r["imp.energy"][-1])}
+        for name, r in runs.items()
+    }
     imp = next(iter(runs.values())).scenario.impedance
     return {
         "trials": out,
@@ -218,4 +284,11 @@ def run_fig10(path: Path, progress: Progress | None = None) -> dict[str, Any]:
             "coherence_min": float(np.min(coh[idx])),
             "energy_min": float(r["imp.energy"].min()),
         }
-    return {"trials": trials, "paper": {"no_ipc_1.5k": "not passive", "ipc": "|Z(s)s| between Z_d* s and Z_d s; -> K at high frequency"}, "_results": runs}
+    return {
+        "trials": trials,
+        "paper": {
+            "no_ipc_1.5k": "not passive",
+            "ipc": "|Z(s)s| between Z_d* s and Z_d s; -> K at high frequency",
+        },
+        "_results": runs,
+    }

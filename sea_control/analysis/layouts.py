@@ -50,12 +50,22 @@ _ACTUATOR, _LOAD = contract.STATE_JOINTS
 
 #: Panel title and its series, for the default MRAC + iPC suite.
 PANELS: tuple[tuple[str, tuple[Series, ...]], ...] = (
-    ("Torque tracking [N or N m]", (Series("tau_L,d", _CS, "setpoint"), Series("tau_L measured", _CS, "spring_torque"),
-                                    Series("tau_A applied", _JS, _ACTUATOR, "effort"), Series("tau_A command", _CS, "command"))),
+    (
+        "Torque tracking [N or N m]",
+        (
+            Series("tau_L,d", _CS, "setpoint"),
+            Series("tau_L measured", _CS, "spring_torque"),
+            Series("tau_A applied", _JS, _ACTUATOR, "effort"),
+            Series("tau_A command", _CS, "command"),
+        ),
+    ),
     ("MRAC B_hat", (Series("B_hat", _CS, "b_hat"),)),
     ("MRAC K_hat", (Series("K_hat", _CS, "k_hat"),)),
     ("MRAC J_hat", (Series("J_hat", _CS, "j_hat"),)),
-    ("E_P and the iPC region [J]", (Series("E_P", _PS, "energy"), Series("E_L", _PS, "e_lower"), Series("E_U", _PS, "e_upper"))),
+    (
+        "E_P and the iPC region [J]",
+        (Series("E_P", _PS, "energy"), Series("E_L", _PS, "e_lower"), Series("E_U", _PS, "e_upper")),
+    ),
     ("iPC blend f", (Series("f", _PS, "f"),)),
     ("Loop timing: sample interval [s]", (Series("sample interval", _CS, "sample_interval"),)),
 )
@@ -90,24 +100,54 @@ def foxglove_layout(namespace: str = contract.NAMESPACE) -> dict:
         plots.append(pid)
         config[pid] = {
             "title": title,
-            "paths": [{"value": series_paths(s, namespace)[0], "enabled": True, "timestampMethod": "headerStamp", "label": s.label}
-                      for s in series],
-            "showLegend": True, "showXAxisLabels": True, "showYAxisLabels": True, "isSynced": True, "xAxisVal": "timestamp",
+            "paths": [
+                {
+                    "value": series_paths(s, namespace)[0],
+                    "enabled": True,
+                    "timestampMethod": "headerStamp",
+                    "label": s.label,
+                }
+                for s in series
+            ],
+            "showLegend": True,
+            "showXAxisLabels": True,
+            "showYAxisLabels": True,
+            "isSynced": True,
+            "xAxisVal": "timestamp",
         }
-    config["DiagnosticSummary!sea"] = {"topicToRender": contract.DIAGNOSTICS, "minLevel": 0, "pinnedIds": [],
-                                       "hardwareIdFilter": "", "sortByLevel": True}
+    config["DiagnosticSummary!sea"] = {
+        "topicToRender": contract.DIAGNOSTICS,
+        "minLevel": 0,
+        "pinnedIds": [],
+        "hardwareIdFilter": "",
+        "sortByLevel": True,
+    }
 
     def stack(ids: list[str], direction: str) -> str | dict:
         if len(ids) == 1:
             return ids[0]
         half = len(ids) // 2
-        return {"first": stack(ids[:half], direction), "second": stack(ids[half:], direction), "direction": direction,
-                "splitPercentage": 100.0 * half / len(ids)}
+        return {
+            "first": stack(ids[:half], direction),
+            "second": stack(ids[half:], direction),
+            "direction": direction,
+            "splitPercentage": 100.0 * half / len(ids),
+        }
 
     left, right = plots[:4], [*plots[4:], "DiagnosticSummary!sea"]
-    return {"configById": config, "globalVariables": {}, "userNodes": {}, "linkedGlobalVariables": [],
-            "playbackConfig": {"speed": 1.0}, "layout": {"first": stack(left, "column"), "second": stack(right, "column"),
-                                                          "direction": "row", "splitPercentage": 50.0}}
+    return {
+        "configById": config,
+        "globalVariables": {},
+        "userNodes": {},
+        "linkedGlobalVariables": [],
+        "playbackConfig": {"speed": 1.0},
+        "layout": {
+            "first": stack(left, "column"),
+            "second": stack(right, "column"),
+            "direction": "row",
+            "splitPercentage": 50.0,
+        },
+    }
 
 
 _COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#ff7f0e")
@@ -117,8 +157,10 @@ def plotjuggler_layout(namespace: str = contract.NAMESPACE) -> str:
     """A PlotJuggler layout (Layout > Load), one plot per :data:`PANELS` entry in one tab."""
     areas = []
     for title, series in PANELS:
-        curves = "".join(f"\n       <curve name={quoteattr(series_paths(s, namespace)[1])} color=\"{_COLORS[j % len(_COLORS)]}\"/>"
-                         for j, s in enumerate(series))
+        curves = "".join(
+            f'\n       <curve name={quoteattr(series_paths(s, namespace)[1])} color="{_COLORS[j % len(_COLORS)]}"/>'
+            for j, s in enumerate(series)
+        )
         areas.append(f"""    <DockArea name={quoteattr(title)}>
      <plot style="Lines" mode="TimeSeries" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
@@ -143,7 +185,7 @@ def plotjuggler_layout(namespace: str = contract.NAMESPACE) -> str:
   <plugin ID="DataLoad MCAP"/>
   <plugin ID="ROS2 Topic Subscriber">
    <use_header_stamp value="true"/>
-   <selected_topics>{"".join(f'<topic name={quoteattr(t)}/>' for t in sorted({_topic(s.topic, namespace) for _, ss in PANELS for s in ss}))}</selected_topics>
+   <selected_topics>{"".join(f"<topic name={quoteattr(t)}/>" for t in sorted({_topic(s.topic, namespace) for _, ss in PANELS for s in ss}))}</selected_topics>
   </plugin>
  </Plugins>
 </root>

@@ -7,7 +7,17 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import signal as sps
 
-__all__ = ["windowed_l2", "growth_rate", "model_following_error", "bound_fraction", "normalised_error", "rendered_stiffness", "Table2Row", "table2_row", "frequency_response"]
+__all__ = [
+    "windowed_l2",
+    "growth_rate",
+    "model_following_error",
+    "bound_fraction",
+    "normalised_error",
+    "rendered_stiffness",
+    "Table2Row",
+    "table2_row",
+    "frequency_response",
+]
 
 
 def windowed_l2(t: np.ndarray, error: np.ndarray, window: float = 2.0) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,15 @@ import numpy as np  # noqa: E402
 from ..core.simulator import SimResult  # noqa: E402
 from .metrics import frequency_response, model_following_error, windowed_l2  # noqa: E402
 
-__all__ = ["plot_fig5", "plot_fig7", "plot_fig8", "plot_fig9", "plot_fig10", "plot_energy", "plot_windowed_error"]
+__all__ = [
+    "plot_fig5",
+    "plot_fig7",
+    "plot_fig8",
+    "plot_fig9",
+    "plot_fig10",
+    "plot_energy",
+    "plot_windowed_error",
+]
 
 
 def _save(fig: plt.Figure, path: Path) -> Path:
@@ -34,12 +42,16 @@ def plot_fig7(r: SimResult, path: Path) -> Path:
     ax[1].plot(t, 1e3 * (r["theta_a"] - r["ctrl.theta_am"]))
     ax[1].set_ylabel("error [mm]")
     p = r.scenario.plant
-    for key, true, label in (("j_hat", p.inertia, "M_A"), ("b_hat", p.damping, "B_A"), ("k_hat", p.stiffness, "K")):
+    for key, true, label in (
+        ("j_hat", p.inertia, "M_A"),
+        ("b_hat", p.damping, "B_A"),
+        ("k_hat", p.stiffness, "K"),
+    ):
         ax[2].plot(t, r[f"ctrl.{key}"] / true, label=f"{label} estimate / true")
     ax[2].set_ylabel("estimate / true")
     ax[2].legend(loc="upper right")
     for key, field, label in (("mu1_hat", "mu_pos", "mu_1"), ("mu2_hat", "mu_neg", "mu_2")):
-        line, = ax[3].plot(t, r[f"ctrl.{key}"], label=f"{label} estimate")
+        (line,) = ax[3].plot(t, r[f"ctrl.{key}"], label=f"{label} estimate")
         true = float(getattr(p, field, float("nan")))  # a live recording may not know it
         if np.isfinite(true):
             ax[3].axhline(true, color=line.get_color(), ls="--", lw=0.8, label=f"{label} true")
@@ -69,7 +81,10 @@ def plot_fig8(runs: dict[str, SimResult], path: Path) -> Path:
 FIG9_PANELS = (
     ("(a) force control schemes", ("baseline", "dob", "mrac")),
     ("(b) upper bound E_U of the interpolation region", ("baseline", "e_u_0.1", "e_u_0.01")),
-    ("(c) passive impedance Z_d* (dashed: with damping B_d*)", ("baseline", "z_star_0.5k", "z_star_0.1k_b50", "z_star_0.5k_b50", "z_star_1k_b50")),
+    (
+        "(c) passive impedance Z_d* (dashed: with damping B_d*)",
+        ("baseline", "z_star_0.5k", "z_star_0.1k_b50", "z_star_0.5k_b50", "z_star_1k_b50"),
+    ),
 )
 
 
@@ -101,7 +116,9 @@ def plot_fig9(runs: dict[str, SimResult], path: Path, bins: int = 20) -> Path:
         ax.legend(fontsize=7)
     axes[0].set_ylabel("mean load force F_L [N]")
     r = next(iter(runs.values()))
-    fig.suptitle(f"Fig. 9: load force vs displacement, Table II trials ({r.scenario.duration:g} s each, simulated)")
+    fig.suptitle(
+        f"Fig. 9: load force vs displacement, Table II trials ({r.scenario.duration:g} s each, simulated)"
+    )
     return _save(fig, path)
 
 
@@ -159,7 +176,9 @@ def plot_fig10(runs: dict[str, SimResult], path: Path, f_band: tuple[float, floa
         f, h, coh = frequency_response(-r["theta_l"], r["tau_l"], fs)
         band = (f >= f_band[0] - 1e-9) & (f <= f_band[1] + 1e-9)
         style = ":" if name.startswith("ipc") else "-"
-        ax[0].semilogx(f[band], 20 * np.log10(np.abs(h[band]) / r.scenario.plant.stiffness), style, label=name)
+        ax[0].semilogx(
+            f[band], 20 * np.log10(np.abs(h[band]) / r.scenario.plant.stiffness), style, label=name
+        )
         ax[1].semilogx(f[band], coh[band], style)
     ax[0].set_ylabel("|Z(s)s| / K [dB]")
     ax[0].set_title("Fig. 10: rendered stiffness (solid: no iPC, dotted: iPC)")
@@ -174,7 +193,9 @@ def plot_energy(runs: dict[str, SimResult], path: Path, title: str) -> Path:
     n = len(runs)
     cols = min(3, n)
     rows = -(-n // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.6 * rows), sharex=True, sharey=True, squeeze=False)
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(4.2 * cols, 2.6 * rows), sharex=True, sharey=True, squeeze=False
+    )
     for ax, (name, r) in zip(axes.ravel(), runs.items()):
         ax.plot(r["t"], r["imp.energy"], lw=0.9)
         imp = r.scenario.impedance

@@ -40,8 +40,23 @@ from .metrics import normalised_error, table2_row
 
 __all__ = ["RecordedRun", "load_run", "analyze_runs", "format_analysis", "load_runs", "plot_recorded_runs"]
 
-_COUNTERS = ("ticks", "overruns", "skipped_ticks", "watchdog_trips", "stale_ticks", "invalid", "clamped", "late",
-             "missing", "on_time", "fault", "estop", "invalid_states", "state_gaps", "rejected_changes")
+_COUNTERS = (
+    "ticks",
+    "overruns",
+    "skipped_ticks",
+    "watchdog_trips",
+    "stale_ticks",
+    "invalid",
+    "clamped",
+    "late",
+    "missing",
+    "on_time",
+    "fault",
+    "estop",
+    "invalid_states",
+    "state_gaps",
+    "rejected_changes",
+)
 _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 _TRANSITION_EVENT = "lifecycle_msgs/msg/TransitionEvent"
 _ROSOUT = "/rosout"
@@ -91,8 +106,20 @@ class RecordedRun:
         for k in keys:
             keep &= np.isfinite(self.signals[k])
         sig = {k: v[keep] for k, v in self.signals.items()}
-        return RecordedRun(self.name, self.paths, sig, self.stamp_ns[keep], self.log_ns[keep], self.command_log_ns[keep],
-                           self.scenario, self.metadata, self.counts, self.events, self.counters, self.truncated)
+        return RecordedRun(
+            self.name,
+            self.paths,
+            sig,
+            self.stamp_ns[keep],
+            self.log_ns[keep],
+            self.command_log_ns[keep],
+            self.scenario,
+            self.metadata,
+            self.counts,
+            self.events,
+            self.counters,
+            self.truncated,
+        )
 
 
 def _estimated_stiffness(s: Mapping[str, np.ndarray]) -> float:
@@ -101,26 +128,43 @@ def _estimated_stiffness(s: Mapping[str, np.ndarray]) -> float:
     return float(np.dot(d, s["tau_l"]) / den) if den > 0 else float("nan")
 
 
-def _scenario(name: str, meta: Mapping[str, str], dt: float, signals: Mapping[str, np.ndarray],
-              overrides: Mapping[str, float]) -> SimpleNamespace:
+def _scenario(
+    name: str,
+    meta: Mapping[str, str],
+    dt: float,
+    signals: Mapping[str, np.ndarray],
+    overrides: Mapping[str, float],
+) -> SimpleNamespace:
     plant = json.loads(meta["plant"]) if meta.get("plant") else {}
     plant.setdefault("stiffness", _estimated_stiffness(signals))
     for key in ("inertia", "damping", "torque_limit"):
         plant.setdefault(key, float("nan"))
     impedance = json.loads(meta["impedance"]) if meta.get("impedance") else None
     if "desired_stiffness" in overrides:
-        impedance = {**(impedance or {"e_lower": float("nan"), "e_upper": float("nan")}), "stiffness": overrides["desired_stiffness"]}
+        impedance = {
+            **(impedance or {"e_lower": float("nan"), "e_upper": float("nan")}),
+            "stiffness": overrides["desired_stiffness"],
+        }
     if "spring_stiffness" in overrides:
         plant["stiffness"] = overrides["spring_stiffness"]
     paper = json.loads(meta["paper"]) if meta.get("paper") else {}
-    return SimpleNamespace(name=name, dt=float(meta.get("dt", dt)), plant=SimpleNamespace(**plant),
-                           impedance=SimpleNamespace(**impedance) if impedance else None, paper=paper,
-                           source=meta.get("source", "recording"))
+    return SimpleNamespace(
+        name=name,
+        dt=float(meta.get("dt", dt)),
+        plant=SimpleNamespace(**plant),
+        impedance=SimpleNamespace(**impedance) if impedance else None,
+        paper=paper,
+        source=meta.get("source", "recording"),
+    )
 
 
-def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
-             overrides: Mapping[str, float] | None = None,
-             progress: Callable[[float], None] | None = None, namespace: str = contract.NAMESPACE) -> RecordedRun:
+def load_run(
+    paths: str | Path | Sequence[str | Path],
+    name: str | None = None,
+    overrides: Mapping[str, float] | None = None,
+    progress: Callable[[float], None] | None = None,
+    namespace: str = contract.NAMESPACE,
+) -> RecordedRun:
     """Read one recording (one file, or the files of a split recording) into a :class:`RecordedRun`.
 
     Parameters
@@ -143,10 +187,14 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
     """
     rec = Recording.open(paths)
     total = rec.size or 1
-    joint_topic, command_topic, setpoint_topic = (contract.qualified(t, namespace) for t in
-                                   (contract.JOINT_STATES, contract.MOTOR_COMMAND, contract.TORQUE_SETPOINT))
-    internals_topics = {contract.qualified(contract.CONTROLLER_STATE, namespace): "ctrl",
-                  contract.qualified(contract.PASSIVITY_STATE, namespace): "imp"}
+    joint_topic, command_topic, setpoint_topic = (
+        contract.qualified(t, namespace)
+        for t in (contract.JOINT_STATES, contract.MOTOR_COMMAND, contract.TORQUE_SETPOINT)
+    )
+    internals_topics = {
+        contract.qualified(contract.CONTROLLER_STATE, namespace): "ctrl",
+        contract.qualified(contract.PASSIVITY_STATE, namespace): "imp",
+    }
     js_stamp: list[int] = []
     js_log: list[int] = []
     js_rows: list[tuple[float, ...]] = []
@@ -160,8 +208,11 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
     k = 0
     fast = {joint_topic, command_topic, *internals_topics}
     logger_prefix = namespace.strip("/").replace("/", ".") + "."
-    lifecycle = {t for t, type_name in rec.scan_channels().items()
-                 if type_name == _TRANSITION_EVENT and t.startswith(namespace.rstrip("/") + "/")}
+    lifecycle = {
+        t
+        for t, type_name in rec.scan_channels().items()
+        if type_name == _TRANSITION_EVENT and t.startswith(namespace.rstrip("/") + "/")
+    }
     rec.truncated.clear()  # scan_channels reads a file without summary once; messages() says it again
     for m in rec.messages(decode=[contract.DIAGNOSTICS, _ROSOUT, *lifecycle]):
         counts[m.topic] = counts.get(m.topic, 0) + 1
@@ -181,18 +232,32 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
             _diagnostics(m.message, m.log_time, events, counters, last_state)
         elif m.topic in lifecycle:
             node = m.topic.rsplit("/", 1)[0]
-            events.append({"log_time_ns": m.log_time, "status": f"{node} lifecycle", "level": "INFO",
-                           "message": f"{m.message.start_state.label} -> {m.message.goal_state.label}"})
+            events.append(
+                {
+                    "log_time_ns": m.log_time,
+                    "status": f"{node} lifecycle",
+                    "level": "INFO",
+                    "message": f"{m.message.start_state.label} -> {m.message.goal_state.label}",
+                }
+            )
         elif m.topic == _ROSOUT and m.message.level >= _LOG_WARN and m.message.name.startswith(logger_prefix):
-            events.append({"log_time_ns": m.log_time, "status": m.message.name,
-                           "level": _LOG_LEVELS.get(m.message.level, str(m.message.level)), "message": m.message.msg})
+            events.append(
+                {
+                    "log_time_ns": m.log_time,
+                    "status": m.message.name,
+                    "level": _LOG_LEVELS.get(m.message.level, str(m.message.level)),
+                    "message": m.message.msg,
+                }
+            )
         if progress is not None:
             k += 1
             if k % 20000 == 0:
                 progress(min(0.99, rec.bytes_read / total))
     events.sort(key=lambda e: e["log_time_ns"])
     if not js_stamp:
-        raise ValueError(f"{', '.join(map(str, rec.paths))}: no {joint_topic} messages; is this a recording of the suite?")
+        raise ValueError(
+            f"{', '.join(map(str, rec.paths))}: no {joint_topic} messages; is this a recording of the suite?"
+        )
     stamps = np.array(js_stamp, dtype=np.int64)
     order = np.argsort(stamps, kind="stable")
     stamps = stamps[order]
@@ -224,11 +289,25 @@ def load_run(paths: str | Path | Sequence[str | Path], name: str | None = None,
     scenario = _scenario(label, meta, dt, signals, overrides or {})
     if progress is not None:
         progress(1.0)
-    return RecordedRun(label, list(rec.paths), signals, stamps, log, command_log, scenario, dict(rec.metadata), counts,
-                       events, counters, list(rec.truncated))
+    return RecordedRun(
+        label,
+        list(rec.paths),
+        signals,
+        stamps,
+        log,
+        command_log,
+        scenario,
+        dict(rec.metadata),
+        counts,
+        events,
+        counters,
+        list(rec.truncated),
+    )
 
 
-def _joint_state(rec: Recording, m: RecordedMessage) -> tuple[int, Sequence[str], Sequence[float], Sequence[float], Sequence[float]]:
+def _joint_state(
+    rec: Recording, m: RecordedMessage
+) -> tuple[int, Sequence[str], Sequence[float], Sequence[float], Sequence[float]]:
     """A JointState's (stamp, name, position, velocity, effort): fast path, generic decoder as fallback."""
     try:
         return cdr.joint_state(m.data)
@@ -244,8 +323,13 @@ def _float64(rec: Recording, m: RecordedMessage) -> float:
         return float(rec.decode(m).data)
 
 
-def _diagnostics(msg: Any, log_ns: int, events: list[dict[str, Any]], counters: dict[str, dict[str, str]],
-                 last: dict[str, tuple[int, str]]) -> None:
+def _diagnostics(
+    msg: Any,
+    log_ns: int,
+    events: list[dict[str, Any]],
+    counters: dict[str, dict[str, str]],
+    last: dict[str, tuple[int, str]],
+) -> None:
     """Record changes of a status (level, or the wording of a WARN/ERROR) and of a reported ``lifecycle``
     state as events; keep its last counters.
 
@@ -261,23 +345,45 @@ def _diagnostics(msg: Any, log_ns: int, events: list[dict[str, Any]], counters: 
             key = f"{st.name}#lifecycle"
             before = last.get(key)
             if before is None or before[1] != state:
-                events.append({"log_time_ns": log_ns, "status": st.name, "level": "INFO",
-                               "message": f"lifecycle {before[1]} -> {state}" if before else f"lifecycle {state}"})
+                events.append(
+                    {
+                        "log_time_ns": log_ns,
+                        "status": st.name,
+                        "level": "INFO",
+                        "message": f"lifecycle {before[1]} -> {state}" if before else f"lifecycle {state}",
+                    }
+                )
             last[key] = (0, state)
         wording = _NUMBER.sub("#", st.message)
         previous = last.get(st.name)
         last[st.name] = (level, wording)
-        if (previous is None and level == 0) or previous == (level, wording) or (previous and previous[0] == level == 0):
+        if (
+            (previous is None and level == 0)
+            or previous == (level, wording)
+            or (previous and previous[0] == level == 0)
+        ):
             continue
-        events.append({"log_time_ns": log_ns, "status": st.name, "level": _LEVELS.get(level, str(level)), "message": st.message})
+        events.append(
+            {
+                "log_time_ns": log_ns,
+                "status": st.name,
+                "level": _LEVELS.get(level, str(level)),
+                "message": st.message,
+            }
+        )
 
 
 def _stats_us(values_ns: np.ndarray) -> dict[str, float]:
     if values_ns.size == 0:
         return {}
     us = values_ns.astype(float) / 1e3
-    return {"mean": float(np.mean(us)), "std": float(np.std(us)), "p50": float(np.percentile(us, 50)),
-            "p99": float(np.percentile(us, 99)), "max": float(np.max(us))}
+    return {
+        "mean": float(np.mean(us)),
+        "std": float(np.std(us)),
+        "p50": float(np.percentile(us, 50)),
+        "p99": float(np.percentile(us, 99)),
+        "max": float(np.max(us)),
+    }
 
 
 def _timing(run: RecordedRun) -> dict[str, Any]:
@@ -308,9 +414,18 @@ def _model_following(run: RecordedRun) -> dict[str, Any] | None:
     w = model_error_windows(sub)
     if w.size == 0:
         return None
-    out = {"window_s": 2.0, "windowed_error": w.tolist(), "first": float(w[0]), "last": float(w[-1]),
-           "ratio_last_first": float(w[-1] / w[0]) if w[0] else float("nan")}
-    estimates = {k: float(sub[f"ctrl.{k}"][-1]) for k in ("j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat") if f"ctrl.{k}" in sub.signals}
+    out = {
+        "window_s": 2.0,
+        "windowed_error": w.tolist(),
+        "first": float(w[0]),
+        "last": float(w[-1]),
+        "ratio_last_first": float(w[-1] / w[0]) if w[0] else float("nan"),
+    }
+    estimates = {
+        k: float(sub[f"ctrl.{k}"][-1])
+        for k in ("j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat")
+        if f"ctrl.{k}" in sub.signals
+    }
     if estimates:
         out["final_estimates"] = estimates
         inertia = getattr(run.scenario.plant, "inertia", float("nan"))
@@ -326,14 +441,21 @@ def _tracking(run: RecordedRun) -> dict[str, Any] | None:
     err = run["tau_l"][keep] - run["tau_ld"][keep]
     if err.size == 0:
         return None
-    return {"torque_rms_error": float(np.sqrt(np.mean(err**2))), "torque_max_abs_error": float(np.max(np.abs(err))),
-            "torque_normalised_error": normalised_error(run["tau_l"][keep], run["tau_ld"][keep]),
-            "max_abs_command": float(np.nanmax(np.abs(run["command"]))) if np.any(np.isfinite(run["command"])) else float("nan")}
+    return {
+        "torque_rms_error": float(np.sqrt(np.mean(err**2))),
+        "torque_max_abs_error": float(np.max(np.abs(err))),
+        "torque_normalised_error": normalised_error(run["tau_l"][keep], run["tau_ld"][keep]),
+        "max_abs_command": float(np.nanmax(np.abs(run["command"])))
+        if np.any(np.isfinite(run["command"]))
+        else float("nan"),
+    }
 
 
 def _table2(runs: Sequence[RecordedRun]) -> dict[str, Any] | None:
     """Table II rows for the runs with passivity_state; x̄_L is the mean load path over those runs."""
-    subs = [r.subset(["imp.energy", "imp.f"]) for r in runs if "imp.energy" in r.signals and "imp.f" in r.signals]
+    subs = [
+        r.subset(["imp.energy", "imp.f"]) for r in runs if "imp.energy" in r.signals and "imp.f" in r.signals
+    ]
     if not subs:
         return None
     n = min(s.stamp_ns.size for s in subs)
@@ -342,11 +464,20 @@ def _table2(runs: Sequence[RecordedRun]) -> dict[str, Any] | None:
     for s in subs:
         imp = s.scenario.impedance
         k_d = getattr(imp, "stiffness", float("nan")) if imp is not None else float("nan")
-        row = table2_row(s["theta_l"][:n], s["tau_l"][:n], s["imp.energy"][:n], s["imp.f"][:n], mean_path, k_d,
-                         s.scenario.plant.stiffness)
+        row = table2_row(
+            s["theta_l"][:n],
+            s["tau_l"][:n],
+            s["imp.energy"][:n],
+            s["imp.f"][:n],
+            mean_path,
+            k_d,
+            s.scenario.plant.stiffness,
+        )
         paper = s.scenario.paper.get(s.name.split("/")[-1]) if isinstance(s.scenario.paper, dict) else None
         rows[s.name] = {"ours": row.as_list(), "paper": paper, "energy_min": float(np.min(s["imp.energy"]))}
-    note = "x_L error is relative to the mean load path of these runs" + (" (one run: 0 by construction)" if len(subs) == 1 else "")
+    note = "x_L error is relative to the mean load path of these runs" + (
+        " (one run: 0 by construction)" if len(subs) == 1 else ""
+    )
     return {"columns": list(TABLE2_COLUMNS), "rows": rows, "note": note}
 
 
@@ -371,7 +502,10 @@ def analyze_runs(runs: Sequence[RecordedRun]) -> dict[str, Any]:
                 entry[key] = value
         if "imp.energy" in r.signals:
             sub = r.subset(["imp.energy"])
-            entry["passivity"] = {"energy_min": float(np.min(sub["imp.energy"])), "energy_final": float(sub["imp.energy"][-1])}
+            entry["passivity"] = {
+                "energy_min": float(np.min(sub["imp.energy"])),
+                "energy_final": float(sub["imp.energy"][-1]),
+            }
         out["runs"][r.name] = entry
     table2 = _table2(runs)
     if table2 is not None:
@@ -379,9 +513,12 @@ def analyze_runs(runs: Sequence[RecordedRun]) -> dict[str, Any]:
     return out
 
 
-def load_runs(paths: Sequence[str | Path], overrides: Mapping[str, float] | None = None,
-              progress_factory: Callable[[str], Callable[[float], None]] | None = None,
-              namespace: str = contract.NAMESPACE) -> list[RecordedRun]:
+def load_runs(
+    paths: Sequence[str | Path],
+    overrides: Mapping[str, float] | None = None,
+    progress_factory: Callable[[str], Callable[[float], None]] | None = None,
+    namespace: str = contract.NAMESPACE,
+) -> list[RecordedRun]:
     """One run per recording file or bag directory; the files of one split recording form one run."""
     from sea_control.recording import split_path
 
@@ -405,7 +542,9 @@ def load_runs(paths: Sequence[str | Path], overrides: Mapping[str, float] | None
         run = load_run(g, bag_name, overrides=overrides, progress=bar, namespace=namespace)
         taken = {r.name for r in runs}
         if run.name in taken:  # e.g. two recordings of one scenario: keep both in the report
-            run.name = next(f"{run.name}#{i}" for i in range(2, len(runs) + 3) if f"{run.name}#{i}" not in taken)
+            run.name = next(
+                f"{run.name}#{i}" for i in range(2, len(runs) + 3) if f"{run.name}#{i}" not in taken
+            )
         runs.append(run)
         if bar is not None and hasattr(bar, "done"):
             bar.done()  # type: ignore[attr-defined]
@@ -426,29 +565,41 @@ def format_analysis(report: Mapping[str, Any]) -> str:
         lines.append("  messages: " + ", ".join(f"{t} {n}" for t, n in r["messages"].items()))
         mf = r.get("model_following")
         if mf:
-            lines.append(f"  model following, 2-s L2 of x_A - x_A,m: first {mf['first']:.3e}, last {mf['last']:.3e} "
-                         f"(ratio {mf['ratio_last_first']:.3g}, {len(mf['windowed_error'])} windows)")
+            lines.append(
+                f"  model following, 2-s L2 of x_A - x_A,m: first {mf['first']:.3e}, last {mf['last']:.3e} "
+                f"(ratio {mf['ratio_last_first']:.3g}, {len(mf['windowed_error'])} windows)"
+            )
             if "j_hat_over_true" in mf:
                 lines.append(f"  M_A estimate / true: {mf['j_hat_over_true']:.3f}")
         tr = r.get("tracking")
         if tr:
-            lines.append(f"  torque tracking: rms {tr['torque_rms_error']:.4g}, max {tr['torque_max_abs_error']:.4g}, "
-                         f"normalised {tr['torque_normalised_error']:.4g}; max |command| {tr['max_abs_command']:.4g}")
+            lines.append(
+                f"  torque tracking: rms {tr['torque_rms_error']:.4g}, max {tr['torque_max_abs_error']:.4g}, "
+                f"normalised {tr['torque_normalised_error']:.4g}; max |command| {tr['max_abs_command']:.4g}"
+            )
         ps = r.get("passivity")
         if ps:
             lines.append(f"  E_P: min {ps['energy_min']:+.4g} J, final {ps['energy_final']:+.4g} J")
         tm = r["timing"]
         js = tm["joint_states"]
-        lines.append(f"  timing: {tm['samples']} samples at {tm['rate_hz']:.2f} Hz; joint_states received {js['received']} "
-                     f"of {js['expected']} expected ({js['lost']} lost in {js['gaps']} gaps)")
+        lines.append(
+            f"  timing: {tm['samples']} samples at {tm['rate_hz']:.2f} Hz; joint_states received {js['received']} "
+            f"of {js['expected']} expected ({js['lost']} lost in {js['gaps']} gaps)"
+        )
         skipped = r["diagnostics_counters"].get("sea_driver: loop", {}).get("skipped_ticks")
         if skipped is not None and js["lost"]:
-            lines.append(f"    of which never published: the driver skipped {skipped} ticks (overruns) since its activation")
+            lines.append(
+                f"    of which never published: the driver skipped {skipped} ticks (overruns) since its activation"
+            )
         for key in ("period_us", "sample_to_record_latency_us", "sample_to_command_latency_us"):
             st = tm[key]
             if st:
-                lines.append(f"    {key:30s} p50 {st['p50']:9.1f}  p99 {st['p99']:9.1f}  max {st['max']:9.1f}")
-        lines.append(f"    commands answering a sample: {tm['commands_answering_a_sample']} ({100 * tm['commands_answered_fraction']:.1f} %)")
+                lines.append(
+                    f"    {key:30s} p50 {st['p50']:9.1f}  p99 {st['p99']:9.1f}  max {st['max']:9.1f}"
+                )
+        lines.append(
+            f"    commands answering a sample: {tm['commands_answering_a_sample']} ({100 * tm['commands_answered_fraction']:.1f} %)"
+        )
         if r["events"]:
             lines.append(f"  diagnostics events ({len(r['events'])}):")
             for ev in r["events"][:20]:

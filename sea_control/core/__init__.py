@@ -4,7 +4,15 @@ Nothing here imports rclpy; the nodes in :mod:`sea_control.nodes` and the offlin
 simulator call the same objects.
 """
 
-from .controllers import CONTROLLER_CONFIGS, CONTROLLERS, CascadedPi, Dob, Mrac, TorqueController, make_controller
+from .controllers import (
+    CONTROLLER_CONFIGS,
+    CONTROLLERS,
+    CascadedPi,
+    Dob,
+    Mrac,
+    TorqueController,
+    make_controller,
+)
 from .errors import ConfigError, SeaError
 from .impedance import ImpedanceConfig, ImpedanceController, PassivityObserver, ipc_blend
 from .loads import FixedLoad, HumanLoad, MotionLoad, ServoLoad, make_load

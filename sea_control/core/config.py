@@ -73,9 +73,7 @@ def from_mapping(cls: type[T], mapping: Mapping[str, Any] | None, prefix: str = 
     unknown = sorted(set(mapping) - set(fields))
     if unknown:
         near = ", ".join(sorted(fields))
-        raise ConfigError(
-            _join(prefix, unknown[0]), f"unknown key (known keys: {near})"
-        )
+        raise ConfigError(_join(prefix, unknown[0]), f"unknown key (known keys: {near})")
     kwargs: dict[str, Any] = {}
     for name, f in fields.items():
         if name in mapping:

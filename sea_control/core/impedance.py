@@ -28,22 +28,37 @@ class ImpedanceConfig:
 
     stiffness: float = param(2150.0, "Desired stiffness K_d of Z_d (Eq. 22) [N/m or N m/rad]", 0.0, 1e9)
     damping: float = param(0.0, "Desired damping B_d of Z_d [N s/m or N m s/rad]", 0.0, 1e9)
-    stiffness_star: float = param(107.5, "Passive stiffness K_d* of Z_d* (Eq. 30), rendered when E_P <= E_L", 0.0, 1e9)
+    stiffness_star: float = param(
+        107.5, "Passive stiffness K_d* of Z_d* (Eq. 30), rendered when E_P <= E_L", 0.0, 1e9
+    )
     damping_star: float = param(0.0, "Passive damping B_d* of Z_d*", 0.0, 1e9)
     e_lower: float = param(0.001, "E_L: lower limit of the iPC interpolation region [J]", 0.0, 1e9)
     e_upper: float = param(0.05, "E_U: upper limit of the iPC interpolation region [J]", 0.0, 1e9)
     e_initial: float = param(0.0, "E_P(0): initial physical interaction energy [J]", -1e9, 1e9)
     ipc_enabled: bool = param(True, "Apply the iPC (Eq. 30); off renders Z_d regardless of E_P")
     degraded_interval: float = param(
-        0.01, "A sample interval longer than this [s] (late or missing samples) is integrated conservatively and starts degraded_hold", 1e-6, 10.0)
-    degraded_hold: float = param(0.5, "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; 0: only the conservative integral", 0.0, 60.0)
+        0.01,
+        "A sample interval longer than this [s] (late or missing samples) is integrated conservatively and starts degraded_hold",
+        1e-6,
+        10.0,
+    )
+    degraded_hold: float = param(
+        0.5,
+        "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; 0: only the conservative integral",
+        0.0,
+        60.0,
+    )
     # A signal spec, not a scalar parameter: a factory default keeps it out of the ROS
     # parameters declared from the scalar fields (the node declares ``reference.*`` itself).
     reference: Any = dataclasses.field(default_factory=float, metadata={})
 
     def __post_init__(self) -> None:
         check_ranges(self)
-        require(self.e_lower < self.e_upper, "e_lower", f"E_L ({self.e_lower:g} J) must be < E_U ({self.e_upper:g} J)")
+        require(
+            self.e_lower < self.e_upper,
+            "e_lower",
+            f"E_L ({self.e_lower:g} J) must be < E_U ({self.e_upper:g} J)",
+        )
         make_signal(self.reference)
 
     @classmethod
@@ -142,7 +157,9 @@ class ImpedanceController:
         """One sample: observe E_P, blend the impedance, return τL,d."""
         c = self.config
         t = state.t
-        elapsed = max(0.0, t - self._t_last) if self._t_last is not None else self.dt  # from the sample stamps
+        elapsed = (
+            max(0.0, t - self._t_last) if self._t_last is not None else self.dt
+        )  # from the sample stamps
         self._t_last = t
         degraded = elapsed > c.degraded_interval
         if degraded:
@@ -150,7 +167,9 @@ class ImpedanceController:
             self._degraded_until = t + c.degraded_hold
         a = 1.0 - math.exp(-elapsed / BUMPLESS_TIME_CONSTANT)  # bumpless gain changes: first-order approach
         k_d, b_d, k_star, b_star = (
-            target if abs(target - g) <= 1e-9 * max(abs(target), 1.0) else g + a * (target - g) for g, target in zip(self.gains, self._targets()))
+            target if abs(target - g) <= 1e-9 * max(abs(target), 1.0) else g + a * (target - g)
+            for g, target in zip(self.gains, self._targets())
+        )
         self.gains = (k_d, b_d, k_star, b_star)
         th_ld, om_ld = self._reference.value(t), self._reference.rate(t)
         # Eq. (23): τ'_L = τL − τ_ref, with τ_ref the torque the reference path asks for
@@ -162,7 +181,9 @@ class ImpedanceController:
             self.f = 1.0  # the loop is degraded: render the passive Z_d* until it has recovered
         self.k_rendered = k_d + self.f * (k_star - k_d)  # Eq. (30)
         self.b_rendered = b_d + self.f * (b_star - b_d)
-        self.tau_ld = self.k_rendered * (th_ld - state.theta_l) + self.b_rendered * (om_ld - state.omega_l)  # Eq. (22)
+        self.tau_ld = self.k_rendered * (th_ld - state.theta_l) + self.b_rendered * (
+            om_ld - state.omega_l
+        )  # Eq. (22)
         return self.tau_ld
 
     @property

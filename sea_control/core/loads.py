@@ -132,7 +132,9 @@ def make_load(spec: Mapping[str, Any] | None) -> Load:
         spec["motion_spec"] = spec.pop("motion")
     if spec.get("type") == "human" and "force" in spec:
         spec["force_spec"] = spec.pop("force")
-    load: Load = build({"fixed": FixedLoad, "motion": MotionLoad, "human": HumanLoad, "servo": ServoLoad}, spec, "load")
+    load: Load = build(
+        {"fixed": FixedLoad, "motion": MotionLoad, "human": HumanLoad, "servo": ServoLoad}, spec, "load"
+    )
     if isinstance(load, MotionLoad):
         require(isinstance(load.motion_spec, (int, float, Mapping)), "load.motion", "must be a signal")
         load.motion()  # validate the signal now, not at the first step

@@ -18,7 +18,9 @@ __all__ = ["param", "check_ranges", "unset_value"]
 _NO_UNSET = object()
 
 
-def param(default: Any, description: str, lo: float = -math.inf, hi: float = math.inf, unset: Any = _NO_UNSET) -> Any:
+def param(
+    default: Any, description: str, lo: float = -math.inf, hi: float = math.inf, unset: Any = _NO_UNSET
+) -> Any:
     """A dataclass field with a description and an inclusive range [lo, hi].
 
     ``default`` may be ``dataclasses.MISSING`` (a required field). ``unset`` is the plain value

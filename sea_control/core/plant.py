@@ -62,11 +62,18 @@ class PlantParams:
     stiffness: float = param(1075.0, "Spring constant K [N m/rad or N/m]", 1e-9, 1e9)
     mu_pos: float = param(0.0, "Coulomb friction mu_1 for positive actuator velocity", 0.0, 1e6)
     mu_neg: float = param(0.0, "Coulomb friction mu_2 for negative actuator velocity", 0.0, 1e6)
-    friction_velocity: float = param(1e-3, "Velocity scale of the smooth friction sign tanh(v/eps)", 1e-9, 1e3)
+    friction_velocity: float = param(
+        1e-3, "Velocity scale of the smooth friction sign tanh(v/eps)", 1e-9, 1e3
+    )
     torque_limit: float = param(100.0, "Actuator (amplifier) torque saturation", 1e-9, 1e9)
     resolution_a: float = param(0.0, "Actuator encoder quantum (0: ideal)", 0.0, 1.0)
     resolution_l: float = param(0.0, "Load encoder quantum (0: ideal)", 0.0, 1.0)
-    resolution_deflection: float = param(0.0, "Spring-deflection encoder quantum; theta_L = theta_A - deflection (0: no deflection encoder)", 0.0, 1.0)
+    resolution_deflection: float = param(
+        0.0,
+        "Spring-deflection encoder quantum; theta_L = theta_A - deflection (0: no deflection encoder)",
+        0.0,
+        1.0,
+    )
     resolution_velocity: float = param(0.0, "Velocity reading quantum (0: ideal)", 0.0, 1e3)
     noise_a: float = param(0.0, "Actuator position noise standard deviation", 0.0, 1.0)
     noise_l: float = param(0.0, "Load position noise standard deviation", 0.0, 1.0)
@@ -82,7 +89,15 @@ class PlantParams:
         require_finite(self.mu_neg, "mu_neg", nonneg=True)
         require_finite(self.friction_velocity, "friction_velocity", positive=True)
         require(self.torque_limit > 0, "torque_limit", "must be > 0")
-        for name in ("resolution_a", "resolution_l", "resolution_deflection", "resolution_velocity", "noise_a", "noise_l", "noise_velocity"):
+        for name in (
+            "resolution_a",
+            "resolution_l",
+            "resolution_deflection",
+            "resolution_velocity",
+            "noise_a",
+            "noise_l",
+            "noise_velocity",
+        ):
             require_finite(getattr(self, name), name, nonneg=True)
 
 
@@ -105,7 +120,9 @@ class SeaPlant:
         Integration substeps per control period.
     """
 
-    def __init__(self, params: PlantParams, load: Load | None = None, dt: float = 1e-3, substeps: int = 4) -> None:
+    def __init__(
+        self, params: PlantParams, load: Load | None = None, dt: float = 1e-3, substeps: int = 4
+    ) -> None:
         require(substeps >= 1, "substeps", "must be >= 1")
         require(dt > 0, "dt", "must be > 0")
         self.params = params
@@ -134,8 +151,12 @@ class SeaPlant:
             ld = self.load
             m = ld.mass  # type: ignore[union-attr]
             kl, bl = ld.stiffness, ld.damping  # type: ignore[union-attr]
-            a = np.array([[0, 1, 0, 0], [-k / j, -b / j, k / j, 0], [0, 0, 0, 1], [k / m, 0, -(k + kl) / m, -bl / m]])
-            bu = np.array([[0, 0], [1 / j, 0], [0, 0], [0, 1 / m]])  # inputs: net actuator torque, human force
+            a = np.array(
+                [[0, 1, 0, 0], [-k / j, -b / j, k / j, 0], [0, 0, 0, 1], [k / m, 0, -(k + kl) / m, -bl / m]]
+            )
+            bu = np.array(
+                [[0, 0], [1 / j, 0], [0, 0], [0, 1 / m]]
+            )  # inputs: net actuator torque, human force
         else:
             a = np.array([[0, 1], [-k / j, -b / j]])
             bu = np.array([[0, 0], [1 / j, k / j]])  # inputs: net actuator torque, θL
@@ -146,7 +167,14 @@ class SeaPlant:
         ad, bd = e[:n, :n], e[:n, n:]
         return tuple(map(tuple, ad.tolist())), tuple(map(tuple, bd.tolist()))
 
-    def reset(self, theta_a: float = 0.0, omega_a: float = 0.0, theta_l: float | None = None, omega_l: float = 0.0, t: float = 0.0) -> None:
+    def reset(
+        self,
+        theta_a: float = 0.0,
+        omega_a: float = 0.0,
+        theta_l: float | None = None,
+        omega_l: float = 0.0,
+        t: float = 0.0,
+    ) -> None:
         """Set the state; a kinematic load takes θL from its motion at ``t``."""
         self.t = t
         self._t0, self._ticks = t, 0
@@ -166,7 +194,12 @@ class SeaPlant:
         if self._one_step:
             return  # a fixed output needs no table
         if self._motion is not None:
-            self._table = (self.t, half, self._motion.values(times).tolist(), self._motion.rates(times).tolist())
+            self._table = (
+                self.t,
+                half,
+                self._motion.values(times).tolist(),
+                self._motion.rates(times).tolist(),
+            )
         else:
             self._table = (self.t, half, self._force.values(times).tolist(), [])  # type: ignore[union-attr]
 
@@ -210,7 +243,12 @@ class SeaPlant:
             if self._coupled:
                 fh = self._force_at(t + (i + 0.5) * h)
                 x = [
-                    ad[r][0] * x[0] + ad[r][1] * x[1] + ad[r][2] * x[2] + ad[r][3] * x[3] + bd[r][0] * net + bd[r][1] * fh
+                    ad[r][0] * x[0]
+                    + ad[r][1] * x[1]
+                    + ad[r][2] * x[2]
+                    + ad[r][3] * x[3]
+                    + bd[r][0] * net
+                    + bd[r][1] * fh
                     for r in range(4)
                 ]
             else:

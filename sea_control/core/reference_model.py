@@ -17,7 +17,7 @@ class ReferenceModel:
 
     def __init__(self, omega_n: float, zeta: float, dt: float) -> None:
         self.omega_n, self.zeta, self.dt = omega_n, zeta, dt
-        self.am = np.array([[0.0, 1.0], [-omega_n**2, -2.0 * zeta * omega_n]])
+        self.am = np.array([[0.0, 1.0], [-(omega_n**2), -2.0 * zeta * omega_n]])
         self.bm = np.array([0.0, omega_n**2])
         big = np.zeros((3, 3))
         big[:2, :2], big[:2, 2] = self.am, self.bm

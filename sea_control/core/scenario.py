@@ -24,15 +24,39 @@ from .loads import Load, make_load
 from .plant import PlantParams
 from .signals import make_signal
 
-__all__ = ["Scenario", "load_scenarios", "scenario_from_mapping", "scenario_from_params_file", "params_file_nodes", "MAX_COMMAND_DELAY", "SIM_BACKENDS"]
+__all__ = [
+    "Scenario",
+    "load_scenarios",
+    "scenario_from_mapping",
+    "scenario_from_params_file",
+    "params_file_nodes",
+    "MAX_COMMAND_DELAY",
+    "SIM_BACKENDS",
+]
 
 #: Largest command delay [ticks] a scenario may ask for (the live loop runs at 1-3).
 MAX_COMMAND_DELAY = 10
 
 
-
-_TOP_KEYS = {"name", "description", "duration", "dt", "substeps", "command_delay", "backend", "can", "setpoint_rate_limit", "plant", "load",
-             "controller", "setpoint", "impedance", "initial", "variants", "paper"}
+_TOP_KEYS = {
+    "name",
+    "description",
+    "duration",
+    "dt",
+    "substeps",
+    "command_delay",
+    "backend",
+    "can",
+    "setpoint_rate_limit",
+    "plant",
+    "load",
+    "controller",
+    "setpoint",
+    "impedance",
+    "initial",
+    "variants",
+    "paper",
+}
 
 #: ``plant``: the core plant stepped directly; ``twin``: the driver's CAN backend against the
 #: twin on a virtual bus, in lockstep (:func:`sea_control.hardware.lockstep.simulate_scenario`).
@@ -59,14 +83,19 @@ class Scenario:
     paper: Mapping[str, Any] = field(default_factory=dict)
     backend: str = "plant"
     can: Mapping[str, Any] = field(default_factory=dict)  # the driver's can.* block (backend twin)
-    setpoint_rate_limit: float = 0.0  # |dτL,d/dt| bound applied before the torque controller, as the node does (0: off)
+    setpoint_rate_limit: float = (
+        0.0  # |dτL,d/dt| bound applied before the torque controller, as the node does (0: off)
+    )
 
 
 def _deep_merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     """Merge ``over`` into a copy of ``base``; a sub-mapping with a different ``type`` replaces."""
     out = copy.deepcopy(base)
     for k, v in over.items():
-        replaces = isinstance(v, Mapping) and v.get("type") not in (None, (out.get(k) or {}).get("type") if isinstance(out.get(k), dict) else None)
+        replaces = isinstance(v, Mapping) and v.get("type") not in (
+            None,
+            (out.get(k) or {}).get("type") if isinstance(out.get(k), dict) else None,
+        )
         if isinstance(v, Mapping) and isinstance(out.get(k), dict) and not replaces:
             out[k] = _deep_merge(out[k], v)
         else:
@@ -89,15 +118,24 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
     substeps = spec.get("substeps", 4)
     require(isinstance(substeps, int) and substeps >= 1, "substeps", "must be an integer >= 1")
     delay = spec.get("command_delay", 1)
-    require(isinstance(delay, int) and not isinstance(delay, bool) and 0 <= delay <= MAX_COMMAND_DELAY,
-            "command_delay", f"must be an integer number of ticks in 0..{MAX_COMMAND_DELAY}, got {delay!r}")
+    require(
+        isinstance(delay, int) and not isinstance(delay, bool) and 0 <= delay <= MAX_COMMAND_DELAY,
+        "command_delay",
+        f"must be an integer number of ticks in 0..{MAX_COMMAND_DELAY}, got {delay!r}",
+    )
     backend = spec.get("backend", "plant")
     require(backend in SIM_BACKENDS, "backend", f"must be one of {', '.join(SIM_BACKENDS)}, got {backend!r}")
-    require(backend == "plant" or delay >= 1, "command_delay",
-            "must be >= 1 with backend twin (the driver applies a command at the exchange after its sample)")
+    require(
+        backend == "plant" or delay >= 1,
+        "command_delay",
+        "must be >= 1 with backend twin (the driver applies a command at the exchange after its sample)",
+    )
     rate_limit = spec.get("setpoint_rate_limit", 0.0)
-    require(isinstance(rate_limit, (int, float)) and not isinstance(rate_limit, bool) and rate_limit >= 0,
-            "setpoint_rate_limit", f"must be a number >= 0 [N/s or N m/s] (0: off), got {rate_limit!r}")
+    require(
+        isinstance(rate_limit, (int, float)) and not isinstance(rate_limit, bool) and rate_limit >= 0,
+        "setpoint_rate_limit",
+        f"must be a number >= 0 [N/s or N m/s] (0: off), got {rate_limit!r}",
+    )
     can = spec.get("can") or {}
     require(isinstance(can, Mapping), "can", "must be a mapping (the driver's can.* block)")
     plant = from_mapping(PlantParams, spec.get("plant"), prefix="plant")
@@ -105,7 +143,9 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
     ctrl = dict(spec["controller"] or {})
     cname = ctrl.pop("type", None)
     if cname not in CONTROLLER_CONFIGS:
-        raise ConfigError("controller.type", f"unknown controller {cname!r} (choose from {', '.join(CONTROLLER_CONFIGS)})")
+        raise ConfigError(
+            "controller.type", f"unknown controller {cname!r} (choose from {', '.join(CONTROLLER_CONFIGS)})"
+        )
     try:
         make_controller(cname, ctrl, dt)
     except ConfigError as err:
@@ -114,7 +154,9 @@ def scenario_from_mapping(spec: Mapping[str, Any], name: str = "scenario") -> Sc
     try:
         make_signal(setpoint)
     except ConfigError as err:
-        raise ConfigError(f"setpoint.{err.field}".replace("setpoint.signal", "setpoint"), err.reason) from None
+        raise ConfigError(
+            f"setpoint.{err.field}".replace("setpoint.signal", "setpoint"), err.reason
+        ) from None
     imp = None
     if spec.get("impedance") is not None:
         imp = from_mapping(ImpedanceConfig, spec["impedance"], prefix="impedance")
@@ -160,7 +202,9 @@ def _merge_parameters(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[
     """``over`` on ``base`` parameter by parameter, as ROS layers params files."""
     out = dict(base)
     for k, v in over.items():
-        out[k] = _merge_parameters(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+        out[k] = (
+            _merge_parameters(out[k], v) if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) else v
+        )
     return out
 
 
@@ -176,7 +220,9 @@ def params_file_nodes(*raws: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
         for key, value in raw.items():
             node = str(key).split("/")[-1]
             if node in _NODES:
-                nodes[node] = _merge_parameters(nodes.get(node, {}), (value or {}).get("ros__parameters") or {})
+                nodes[node] = _merge_parameters(
+                    nodes.get(node, {}), (value or {}).get("ros__parameters") or {}
+                )
     return nodes
 
 
@@ -194,11 +240,15 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
     nodes = params_file_nodes(raw)
     missing = [n for n in _NODES if n not in nodes]
     if missing:
-        raise ConfigError(f"/**/{missing[0]}", "a params file needs the driver, torque controller and impedance sections")
+        raise ConfigError(
+            f"/**/{missing[0]}", "a params file needs the driver, torque controller and impedance sections"
+        )
     drv, ctl, imp = nodes["sea_driver"], nodes["sea_torque_controller"], dict(nodes["sea_impedance"])
     backend = drv.get("backend", "twin")
     if backend not in SIM_BACKEND_OF:
-        raise ConfigError("sea_driver.backend", f"unknown backend {backend!r} (choose from {', '.join(SIM_BACKEND_OF)})")
+        raise ConfigError(
+            "sea_driver.backend", f"unknown backend {backend!r} (choose from {', '.join(SIM_BACKEND_OF)})"
+        )
     plant = dict(drv.get("plant") or {})
     limit = (drv.get("limits") or {}).get("torque")
     if limit is not None:
@@ -206,12 +256,19 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
     kind = ctl.get("controller", "mrac")
     imp.pop("realtime", None)
     return {
-        "name": name, "duration": duration, "dt": 1.0 / float(drv.get("rate_hz", 1000.0)),
-        "substeps": int(drv.get("substeps", 4)), "command_delay": 1,
-        "backend": SIM_BACKEND_OF[backend], "can": dict(drv.get("can") or {}),
+        "name": name,
+        "duration": duration,
+        "dt": 1.0 / float(drv.get("rate_hz", 1000.0)),
+        "substeps": int(drv.get("substeps", 4)),
+        "command_delay": 1,
+        "backend": SIM_BACKEND_OF[backend],
+        "can": dict(drv.get("can") or {}),
         "setpoint_rate_limit": float(ctl.get("setpoint_rate_limit", 0.0)),
-        "plant": plant, "load": drv.get("load"), "controller": {"type": kind, **dict(ctl.get(kind) or {})},
-        "impedance": imp, "description": f"live params file {name} (backend {backend})",
+        "plant": plant,
+        "load": drv.get("load"),
+        "controller": {"type": kind, **dict(ctl.get(kind) or {})},
+        "impedance": imp,
+        "description": f"live params file {name} (backend {backend})",
     }
 
 

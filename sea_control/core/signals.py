@@ -65,7 +65,9 @@ class Sine:
         return self.amplitude * w * math.cos(w * t + self.phase)
 
     def values(self, t: np.ndarray) -> np.ndarray:
-        return np.asarray(self.offset + self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase), dtype=float)
+        return np.asarray(
+            self.offset + self.amplitude * np.sin(2 * np.pi * self.frequency * t + self.phase), dtype=float
+        )
 
     def rates(self, t: np.ndarray) -> np.ndarray:
         w = 2 * np.pi * self.frequency
@@ -95,7 +97,10 @@ class Square:
 
     def values(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
-        return np.asarray(self.offset + np.where(np.mod(t * self.frequency, 1.0) < 0.5, self.amplitude, -self.amplitude), dtype=float)
+        return np.asarray(
+            self.offset + np.where(np.mod(t * self.frequency, 1.0) < 0.5, self.amplitude, -self.amplitude),
+            dtype=float,
+        )
 
     def rates(self, t: np.ndarray) -> np.ndarray:
         return np.asarray(np.zeros(np.shape(t)), dtype=float)

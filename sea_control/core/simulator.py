@@ -67,8 +67,12 @@ def build_plant(sc: Scenario) -> SeaPlant:
     return plant
 
 
-def simulate(sc: Scenario, progress: Callable[[float], None] | None = None,
-             backend: Exchanger | None = None, plant: SeaPlant | None = None) -> SimResult:
+def simulate(
+    sc: Scenario,
+    progress: Callable[[float], None] | None = None,
+    backend: Exchanger | None = None,
+    plant: SeaPlant | None = None,
+) -> SimResult:
     """Run one scenario to its end and return all signals.
 
     ``backend`` (with the ``plant`` it drives) replaces stepping the plant directly:

@@ -74,7 +74,10 @@ class Backend(ABC):
         if self._lifecycle in allowed:
             return
         if self._lifecycle is Lifecycle.FAULTED:
-            raise BackendError(f"{action}() while faulted", "the backend faulted (see health()); close() then open() to recover")
+            raise BackendError(
+                f"{action}() while faulted",
+                "the backend faulted (see health()); close() then open() to recover",
+            )
         wanted = " or ".join(s.value for s in allowed)
         raise BackendError(
             f"{action}() while {self._lifecycle.value}",

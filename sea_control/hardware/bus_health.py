@@ -89,4 +89,6 @@ def error_frame(error_class: int, controller_status: int = 0) -> can.Message:
     """Build a SocketCAN-style error frame (used by the twin to inject bus events)."""
     data = bytearray(8)
     data[1] = controller_status
-    return can.Message(arbitration_id=error_class, is_error_frame=True, is_extended_id=False, data=bytes(data), dlc=8)
+    return can.Message(
+        arbitration_id=error_class, is_error_frame=True, is_extended_id=False, data=bytes(data), dlc=8
+    )

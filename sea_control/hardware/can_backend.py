@@ -98,7 +98,12 @@ DRIVE = "drive"
 ENCODER = "encoder"
 _DEVICES = (DRIVE, ENCODER)
 _BITS = tuple(frame_bits(n) for n in range(9))
-_SEVERITY = {BusHealthState.ACTIVE: 0, BusHealthState.WARNING: 1, BusHealthState.PASSIVE: 2, BusHealthState.BUS_OFF: 3}
+_SEVERITY = {
+    BusHealthState.ACTIVE: 0,
+    BusHealthState.WARNING: 1,
+    BusHealthState.PASSIVE: 2,
+    BusHealthState.BUS_OFF: 3,
+}
 _MALFORMED_KINDS = ("wrong_length", "unknown_id", "out_of_range", "bad_frame")
 
 
@@ -106,8 +111,15 @@ def make_drive(config: CanBackendConfig) -> Drive:
     """The drive adapter ``config.drive`` names."""
     if config.drive == "cia402":
         return Cia402Drive(config.cia402, config.open_timeout_s)
-    return MitDrive(config.motor_id, config.mit_reply_id, config.mit_reply_dlc, config.limits,
-                    config.torque_error_feedback, config.mit_reply_truncated, config.mit_model)
+    return MitDrive(
+        config.motor_id,
+        config.mit_reply_id,
+        config.mit_reply_dlc,
+        config.limits,
+        config.torque_error_feedback,
+        config.mit_reply_truncated,
+        config.mit_model,
+    )
 
 
 class CanBackend(Backend):
@@ -128,8 +140,13 @@ class CanBackend(Backend):
         super().__init__()
         self.config = config
         self.drive = make_drive(config)
-        self.encoder: Encoder = Cia406Encoder(config.encoder, config.encoder_max_step, config.encoder_stuck_ticks,
-                                              config.encoder_stuck_motion, config.encoder_sdo_check)
+        self.encoder: Encoder = Cia406Encoder(
+            config.encoder,
+            config.encoder_max_step,
+            config.encoder_stuck_ticks,
+            config.encoder_stuck_motion,
+            config.encoder_sdo_check,
+        )
         self._names = {DRIVE: self.drive.name, ENCODER: self.encoder.name}
         self.budget: BusBudget = bus_budget(
             (*self.drive.tx_dlcs, 0),
@@ -250,17 +267,27 @@ class CanBackend(Backend):
             if not drive_ok:
                 for frame in self.drive.start_frames():
                     self._send(frame)
-            need = {device: n for device, n, got in ((DRIVE, self.drive.answers_per_tick, drive_ok), (ENCODER, 1, encoder_ok))
-                    if not got}
+            need = {
+                device: n
+                for device, n, got in (
+                    (DRIVE, self.drive.answers_per_tick, drive_ok),
+                    (ENCODER, 1, encoder_ok),
+                )
+                if not got
+            }
             missing = self._collect(need, self.config.open_timeout_s, time.perf_counter())
             drive_ok = drive_ok or (DRIVE not in missing and self.drive.accept())
             encoder_ok = encoder_ok or (ENCODER not in missing and self.encoder.take_first())
             if drive_ok and encoder_ok:
                 return
         device = DRIVE if not drive_ok else ENCODER
-        raise self._not_answering(device, f"the start-up check (NMT start, the drive's start frames; {attempts} tries)")
+        raise self._not_answering(
+            device, f"the start-up check (NMT start, the drive's start frames; {attempts} tries)"
+        )
 
-    def _run_steps(self, steps: Iterator[Step], on_missing: Callable[[Step], None], attempts: int = 3) -> None:
+    def _run_steps(
+        self, steps: Iterator[Step], on_missing: Callable[[Step], None], attempts: int = 3
+    ) -> None:
         """Send each step of a drive's sequence and collect its answers.
 
         A step with a SYNC is one tick (paced at the period, answers within ``reply_timeout_s``); its
@@ -276,7 +303,9 @@ class CanBackend(Backend):
                 for frame in step.frames:
                     self._send(frame)
                 need = {DRIVE: step.answers, **({ENCODER: 1} if step.sync else {})}
-                missing = self._collect(need, cfg.reply_timeout_s if step.sync else cfg.open_timeout_s, time.perf_counter())
+                missing = self._collect(
+                    need, cfg.reply_timeout_s if step.sync else cfg.open_timeout_s, time.perf_counter()
+                )
                 answered = DRIVE not in missing and self.drive.accept()
                 if answered:
                     break
@@ -402,7 +431,9 @@ class CanBackend(Backend):
             sent_at = self._last_sync = time.perf_counter()
             for frame in self.drive.tick_frames(self._sync, self._clamped(tau if enabled else 0.0), enabled):
                 self._send(frame)
-            missing = self._collect({DRIVE: self.drive.answers_per_tick, ENCODER: 1}, self.config.reply_timeout_s, sent_at)
+            missing = self._collect(
+                {DRIVE: self.drive.answers_per_tick, ENCODER: 1}, self.config.reply_timeout_s, sent_at
+            )
             self.drive.end_tick()
             answered = DRIVE not in missing and self.drive.accept()
             if answered:
@@ -410,7 +441,11 @@ class CanBackend(Backend):
                 self._consecutive[DRIVE] = 0
             else:
                 self._miss(DRIVE, "lost")
-            reading = self.encoder.accept(tick, self.config.period, self._theta_a) if ENCODER not in missing else "lost"
+            reading = (
+                self.encoder.accept(tick, self.config.period, self._theta_a)
+                if ENCODER not in missing
+                else "lost"
+            )
             if reading == "ok":
                 self._consecutive[ENCODER] = 0
             else:
@@ -432,7 +467,13 @@ class CanBackend(Backend):
         else:
             theta_l, omega_l = reading, rate
         return SeaState(
-            tick * cfg.period, theta_a, omega_a, theta_l, omega_l, self._applied, cfg.stiffness * (theta_a - theta_l)
+            tick * cfg.period,
+            theta_a,
+            omega_a,
+            theta_l,
+            omega_l,
+            self._applied,
+            cfg.stiffness * (theta_a - theta_l),
         )
 
     # ================================================================ frames out
@@ -610,9 +651,14 @@ class CanBackend(Backend):
             return
         reported = self.drive.fault()
         if reported:
-            self._trip(DriveFault(self._names[DRIVE], reported,
-                                  "the drive took its torque off by itself: read its error code (603Fh) and EMCY, clear "
-                                  "the cause, then configure again (a fault reset is part of activate)"))
+            self._trip(
+                DriveFault(
+                    self._names[DRIVE],
+                    reported,
+                    "the drive took its torque off by itself: read its error code (603Fh) and EMCY, clear "
+                    "the cause, then configure again (a fault reset is part of activate)",
+                )
+            )
         if self.bus_state is BusHealthState.BUS_OFF:
             if cfg.bus_off_policy == "fault":
                 self._trip(
@@ -645,8 +691,13 @@ class CanBackend(Backend):
             )
         stuck = self.encoder.fault(self._theta_a)
         if stuck:
-            self._trip(SensorFault(self._names[ENCODER], stuck,
-                                   "the encoder answers but does not measure: check its mounting and its firmware state"))
+            self._trip(
+                SensorFault(
+                    self._names[ENCODER],
+                    stuck,
+                    "the encoder answers but does not measure: check its mounting and its firmware state",
+                )
+            )
 
     def _restart_or_fault(self, why: str) -> None:
         """Start a bus restart (policy ``restart``) or fault when none is left."""
@@ -663,7 +714,12 @@ class CanBackend(Backend):
         self._recovering = True
         self._applied = 0.0
         self._restart_deadline = time.monotonic() + cfg.restart_timeout_s
-        log.warning("CAN %s: restarting the bus (attempt %d of %d), zero torque", why, self._restarts, cfg.max_restarts)
+        log.warning(
+            "CAN %s: restarting the bus (attempt %d of %d), zero torque",
+            why,
+            self._restarts,
+            cfg.max_restarts,
+        )
         self._shutdown_bus()
         try:
             self._bus = self._open_bus()
@@ -711,7 +767,9 @@ class CanBackend(Backend):
         """A python-can bus from the config, or a BusOpenError that says what to check."""
         cfg = self.config
         try:
-            return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate, **cfg.bus_kwargs)
+            return can.Bus(
+                interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate, **cfg.bus_kwargs
+            )
         except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as err:
             raise BusOpenError(
                 f"cannot open the {cfg.interface!r} bus on channel {cfg.channel!r} at {cfg.bitrate} bit/s: {err}",

@@ -21,7 +21,14 @@ from .cia406 import Cia406Config, heartbeat_cob_id, tpdo_cob_id
 from .frames import MAX_STANDARD_ID
 from .mit_protocol import MitLimits
 
-__all__ = ["SYNC_COB_ID", "DRIVES", "ENCODER_MEASURES", "BUS_OFF_POLICIES", "CanBackendConfig", "default_encoder"]
+__all__ = [
+    "SYNC_COB_ID",
+    "DRIVES",
+    "ENCODER_MEASURES",
+    "BUS_OFF_POLICIES",
+    "CanBackendConfig",
+    "default_encoder",
+]
 
 SYNC_COB_ID = 0x080
 """CANopen SYNC (CiA 301 default COB-ID): the tick's sampling instant."""
@@ -53,7 +60,9 @@ def _option_value(text: str) -> bool | int | float | str:
 
 def default_encoder() -> Cia406Config:
     """A 17-bit single-turn deflection encoder with its zero at half a turn, so ±π reads without a wrap."""
-    return Cia406Config(node_id=2, counts_per_revolution=131072.0, offset_counts=65536, measuring_range=131072)
+    return Cia406Config(
+        node_id=2, counts_per_revolution=131072.0, offset_counts=65536, measuring_range=131072
+    )
 
 
 @dataclass(frozen=True)
@@ -163,61 +172,98 @@ class CanBackendConfig:
     """
 
     stiffness: float
-    interface: str = param("virtual", "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); "
-                                      "backend 'can' only, 'twin' uses virtual")
-    channel: str = param("sea_can0", "python-can channel (backend 'can'; 'twin' uses a virtual channel "
-                                     "unique to this process)")
+    interface: str = param(
+        "virtual",
+        "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); "
+        "backend 'can' only, 'twin' uses virtual",
+    )
+    channel: str = param(
+        "sea_can0", "python-can channel (backend 'can'; 'twin' uses a virtual channel unique to this process)"
+    )
     bitrate: int = param(1_000_000, "CAN bitrate [bit/s], also used for the bus budget")
-    bus_options: str = param("", "Further python-can bus arguments, comma-separated key=value "
-                                 "(socketcand: host=127.0.0.1,port=29536,tcp_tune=true; docs/hardware.md); "
-                                 "backend 'can' only")
+    bus_options: str = param(
+        "",
+        "Further python-can bus arguments, comma-separated key=value "
+        "(socketcand: host=127.0.0.1,port=29536,tcp_tune=true; docs/hardware.md); "
+        "backend 'can' only",
+    )
     rate_hz: float = param(1000.0, "Tick rate [Hz] of the bus budget (the driver passes its own rate_hz)")
-    drive: str = param("mit", "Drive protocol: mit (MIT mode: motor_id, mit_*) or cia402 (CANopen CiA 402 "
-                              "cyclic synchronous torque: cia402.*, configured by SDO at configure)")
+    drive: str = param(
+        "mit",
+        "Drive protocol: mit (MIT mode: motor_id, mit_*) or cia402 (CANopen CiA 402 "
+        "cyclic synchronous torque: cia402.*, configured by SDO at configure)",
+    )
     cia402: Cia402Config = field(default_factory=Cia402Config)
     motor_id: int = param(1, "MIT drive CAN id (1..127)")
-    mit_model: str = param("AK80-9", "MIT motor model (fixed-point ranges): AK80-9, AK80-64, "
-                                     "mini-cheetah, ...")
+    mit_model: str = param(
+        "AK80-9", "MIT motor model (fixed-point ranges): AK80-9, AK80-64, mini-cheetah, ..."
+    )
     mit_reply_id: int = param(0, "Arbitration id the MIT drive replies on (CAN_MASTER)")
     mit_reply_dlc: int = param(6, "MIT reply length, 6 or 8")
     transmission: float = param(1.0, "Actuator units per motor radian (1 rotary direct; m/rad for a screw)")
     encoder: Cia406Config = field(default_factory=default_encoder)
-    encoder_sdo_check: bool = param(True, "Check the CiA 406 encoder by SDO at configure: device type, TPDO "
-                                          "mapping, synchronous transmission, measuring units per revolution")
+    encoder_sdo_check: bool = param(
+        True,
+        "Check the CiA 406 encoder by SDO at configure: device type, TPDO "
+        "mapping, synchronous transmission, measuring units per revolution",
+    )
     encoder_measures: str = param("deflection", "What the CiA 406 encoder reads: deflection or load_position")
-    reply_timeout_s: float = param(0.0005, "How long a tick waits for the replies [s] (backend 'can'; 'twin' "
-                                           "uses twin.reply_timeout_s)")
+    reply_timeout_s: float = param(
+        0.0005, "How long a tick waits for the replies [s] (backend 'can'; 'twin' uses twin.reply_timeout_s)"
+    )
     open_timeout_s: float = param(0.1, "How long configure/activate/deactivate wait for a device [s]")
     max_consecutive_losses: int = param(5, "Ticks in a row a device may miss before the backend faults")
     encoder_max_step: float = param(0.02, "Largest plausible encoder change per tick [rad or m]")
     encoder_stuck_ticks: int = param(0, "Stuck-encoder fault after this many identical counts (0: off)")
-    encoder_stuck_motion: float = param(0.05, "Actuator travel that must show in the encoder for the stuck "
-                                              "check")
+    encoder_stuck_motion: float = param(
+        0.05, "Actuator travel that must show in the encoder for the stuck check"
+    )
     bus_off_policy: str = param("fault", "Bus-off reaction: fault or restart")
     max_restarts: int = param(3, "Bus-off restarts allowed per configure (policy restart)")
     restart_timeout_s: float = param(0.2, "How long one bus restart waits for the devices [s]")
     state_poll_ticks: int = param(100, "Read python-can's bus.state every this many ticks (0: never)")
     budget_warn_percent: float = param(80.0, "Bus load [%] above which the budget is a warning")
-    drive_can_timeout_s: float = param(0.0, "CAN timeout set in the drive's firmware [s] (AK: 'CAN Timeout' "
-                                            "setting, docs/safety.md); the MIT protocol cannot read it back, "
-                                            "so this states it; the sim twin runs it. 0: not set (warned at "
-                                            "configure)")
-    torque_error_feedback: bool = param(True, "Carry each MIT command's 12-bit quantisation error into the "
-                                              "next frame, so the torque on the wire averages to the "
-                                              "command (docs/hardware.md); read at configure")
-    mit_reply_truncated: bool = param(True, "The drive's firmware truncates its replies (bgkatz/CubeMars): "
-                                            "read each at the middle of its code (+1/2 LSB), unbiased "
-                                            "(docs/hardware.md); read at configure")
+    drive_can_timeout_s: float = param(
+        0.0,
+        "CAN timeout set in the drive's firmware [s] (AK: 'CAN Timeout' "
+        "setting, docs/safety.md); the MIT protocol cannot read it back, "
+        "so this states it; the sim twin runs it. 0: not set (warned at "
+        "configure)",
+    )
+    torque_error_feedback: bool = param(
+        True,
+        "Carry each MIT command's 12-bit quantisation error into the "
+        "next frame, so the torque on the wire averages to the "
+        "command (docs/hardware.md); read at configure",
+    )
+    mit_reply_truncated: bool = param(
+        True,
+        "The drive's firmware truncates its replies (bgkatz/CubeMars): "
+        "read each at the middle of its code (+1/2 LSB), unbiased "
+        "(docs/hardware.md); read at configure",
+    )
 
     def __post_init__(self) -> None:
         require_finite(self.stiffness, "stiffness", positive=True)
         require(bool(self.interface), "interface", "must name a python-can interface, e.g. 'socketcan'")
-        require(isinstance(self.bitrate, int) and self.bitrate > 0, "bitrate", f"must be a positive integer, got {self.bitrate!r}")
+        require(
+            isinstance(self.bitrate, int) and self.bitrate > 0,
+            "bitrate",
+            f"must be a positive integer, got {self.bitrate!r}",
+        )
         self.bus_kwargs  # noqa: B018 -- parsed here so a typo fails at configure, with the field's name
         require_finite(self.rate_hz, "rate_hz", positive=True)
         require(self.drive in DRIVES, "drive", f"must be one of {', '.join(DRIVES)}, got {self.drive!r}")
-        require(isinstance(self.cia402, Cia402Config), "cia402", "must be a Cia402Config (or a mapping via from_mapping)")
-        require(_is_int(self.motor_id) and 1 <= self.motor_id <= 127, "motor_id", f"must be 1..127, got {self.motor_id!r}")
+        require(
+            isinstance(self.cia402, Cia402Config),
+            "cia402",
+            "must be a Cia402Config (or a mapping via from_mapping)",
+        )
+        require(
+            _is_int(self.motor_id) and 1 <= self.motor_id <= 127,
+            "motor_id",
+            f"must be 1..127, got {self.motor_id!r}",
+        )
         try:
             MitLimits.for_model(self.mit_model)
         except ConfigError as err:
@@ -229,17 +275,34 @@ class CanBackendConfig:
         )
         require(self.mit_reply_dlc in (6, 8), "mit_reply_dlc", f"must be 6 or 8, got {self.mit_reply_dlc!r}")
         require_finite(self.transmission, "transmission", positive=True)
-        require(isinstance(self.encoder, Cia406Config), "encoder", "must be a Cia406Config (or a mapping via from_mapping)")
+        require(
+            isinstance(self.encoder, Cia406Config),
+            "encoder",
+            "must be a Cia406Config (or a mapping via from_mapping)",
+        )
         require(
             self.encoder_measures in ENCODER_MEASURES,
             "encoder_measures",
             f"must be one of {', '.join(ENCODER_MEASURES)}, got {self.encoder_measures!r}",
         )
-        for name in ("reply_timeout_s", "open_timeout_s", "encoder_max_step", "encoder_stuck_motion", "restart_timeout_s"):
+        for name in (
+            "reply_timeout_s",
+            "open_timeout_s",
+            "encoder_max_step",
+            "encoder_stuck_motion",
+            "restart_timeout_s",
+        ):
             require_finite(getattr(self, name), name, positive=True)
-        for name, lowest in (("max_consecutive_losses", 1), ("encoder_stuck_ticks", 0), ("max_restarts", 0), ("state_poll_ticks", 0)):
+        for name, lowest in (
+            ("max_consecutive_losses", 1),
+            ("encoder_stuck_ticks", 0),
+            ("max_restarts", 0),
+            ("state_poll_ticks", 0),
+        ):
             value = getattr(self, name)
-            require(_is_int(value) and value >= lowest, name, f"must be an integer >= {lowest}, got {value!r}")
+            require(
+                _is_int(value) and value >= lowest, name, f"must be an integer >= {lowest}, got {value!r}"
+            )
         require(
             self.bus_off_policy in BUS_OFF_POLICIES,
             "bus_off_policy",
@@ -250,9 +313,12 @@ class CanBackendConfig:
         if self.drive == "cia402":
             c = self.cia402
             # A tick that waits out its reply timeout delays the next heartbeat by that much.
-            require(self.reply_timeout_s * 1e3 + c.heartbeat_period_ms < c.heartbeat_consumer_ms, "cia402.heartbeat_consumer_ms",
-                    f"{c.heartbeat_consumer_ms} ms is not above heartbeat_period_ms + reply_timeout_s "
-                    f"({c.heartbeat_period_ms} + {self.reply_timeout_s * 1e3:g} ms): one lost reply would fault the drive")
+            require(
+                self.reply_timeout_s * 1e3 + c.heartbeat_period_ms < c.heartbeat_consumer_ms,
+                "cia402.heartbeat_consumer_ms",
+                f"{c.heartbeat_consumer_ms} ms is not above heartbeat_period_ms + reply_timeout_s "
+                f"({c.heartbeat_period_ms} + {self.reply_timeout_s * 1e3:g} ms): one lost reply would fault the drive",
+            )
         self._check_ids()
 
     @property
@@ -269,7 +335,11 @@ class CanBackendConfig:
         for item in filter(None, (part.strip() for part in self.bus_options.split(","))):
             key, eq, value = (x.strip() for x in item.partition("="))
             require(bool(eq) and key.isidentifier(), "bus_options", f"items are key=value, got {item!r}")
-            require(key not in _OWN_FIELDS, "bus_options", f"{key!r} is a field of its own (can.{key}), not a bus option")
+            require(
+                key not in _OWN_FIELDS,
+                "bus_options",
+                f"{key!r} is a field of its own (can.{key}), not a bus option",
+            )
             out[key] = _option_value(value)
         return out
 
@@ -284,9 +354,22 @@ class CanBackendConfig:
         if self.drive == "cia402":
             c = self.cia402
             require(c.node_id != encoder, "cia402.node_id", f"{c.node_id} is the encoder's node id too")
-            require(c.master_node_id != encoder, "cia402.master_node_id", f"{c.master_node_id} is the encoder's node id")
-            drive_ids = {rpdo1_cob_id(c.node_id), tpdo1_cob_id(c.node_id), tpdo2_cob_id(c.node_id), emcy_cob_id(c.node_id)}
-            require(self.tpdo_id not in drive_ids, "encoder.tpdo", f"COB-ID 0x{self.tpdo_id:03X} is one of the drive's PDOs")
+            require(
+                c.master_node_id != encoder,
+                "cia402.master_node_id",
+                f"{c.master_node_id} is the encoder's node id",
+            )
+            drive_ids = {
+                rpdo1_cob_id(c.node_id),
+                tpdo1_cob_id(c.node_id),
+                tpdo2_cob_id(c.node_id),
+                emcy_cob_id(c.node_id),
+            }
+            require(
+                self.tpdo_id not in drive_ids,
+                "encoder.tpdo",
+                f"COB-ID 0x{self.tpdo_id:03X} is one of the drive's PDOs",
+            )
             return
         taken = {
             self.motor_id: "motor_id",
@@ -341,7 +424,9 @@ class CanBackendConfig:
         encoder = values.pop("encoder", None)
         if isinstance(encoder, Mapping):
             # A ROS parameter cannot be None: a field's param(unset=...) value stands for "not set".
-            unset = {f.name: unset_value(f) for f in dataclasses.fields(Cia406Config) if unset_value(f) is not None}
+            unset = {
+                f.name: unset_value(f) for f in dataclasses.fields(Cia406Config) if unset_value(f) is not None
+            }
             encoder = {k: (None if k in unset and v == unset[k] else v) for k, v in encoder.items()}
             values["encoder"] = from_mapping(Cia406Config, encoder, prefix=f"{prefix}.encoder")
         elif encoder is not None:

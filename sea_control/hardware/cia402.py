@@ -141,7 +141,9 @@ def state_of(statusword: int) -> State402:
     for mask, value, state in _SW_MASKS:
         if statusword & mask == value:
             return state
-    raise MalformedFrameError(f"statusword 0x{statusword:04X} shows no CiA 402 state", struct.pack("<H", statusword))
+    raise MalformedFrameError(
+        f"statusword 0x{statusword:04X} shows no CiA 402 state", struct.pack("<H", statusword)
+    )
 
 
 @dataclass(frozen=True)
@@ -153,38 +155,66 @@ class Cia402Config:
     """
 
     node_id: int = param(3, "CANopen node id of the drive (1..127)", 1, 127)
-    master_node_id: int = param(127, "Node id the driver's heartbeat is sent as (0x700 + id); the drive "
-                                     "consumes it (1016h)", 1, 127)
-    counts_per_revolution: int = param(65536, "Position increments per motor revolution (608Fh, checked at "
-                                              "configure)", 1, 2**31 - 1)
-    rated_torque_mnm: int = param(1000, "Motor rated torque [mN·m] (6076h, checked at configure): torques "
-                                        "go on the wire in per mille of it", 1, 2**31 - 1)
-    velocity_unit_rad_s: float = param(2 * math.pi / 60000.0, "rad/s per unit of 606Ch velocity actual "
-                                                               "(0.001 rpm: 2π/60000)", 1e-12, 1e6)
-    heartbeat_period_ms: int = param(10, "Period of the driver's heartbeat [ms], sent from the loop: a "
-                                         "frozen loop stops it", 1, 1000)
-    heartbeat_consumer_ms: int = param(25, "The drive's heartbeat consumer time (1016h) [ms]: no heartbeat "
-                                           "from the driver for this long and the drive faults on its own "
-                                           "(written and read back at configure)", 1, 65535)
-    drive_heartbeat_ms: int = param(100, "The drive's own heartbeat period (1017h) [ms], written at "
-                                         "configure", 0, 65535)
-    eds: str = param("", "EDS file of the drive for the SDO configuration ('' : the twin drive's "
-                         "sea_cst_drive.eds shipped with the package)")
+    master_node_id: int = param(
+        127, "Node id the driver's heartbeat is sent as (0x700 + id); the drive consumes it (1016h)", 1, 127
+    )
+    counts_per_revolution: int = param(
+        65536, "Position increments per motor revolution (608Fh, checked at configure)", 1, 2**31 - 1
+    )
+    rated_torque_mnm: int = param(
+        1000,
+        "Motor rated torque [mN·m] (6076h, checked at configure): torques go on the wire in per mille of it",
+        1,
+        2**31 - 1,
+    )
+    velocity_unit_rad_s: float = param(
+        2 * math.pi / 60000.0, "rad/s per unit of 606Ch velocity actual (0.001 rpm: 2π/60000)", 1e-12, 1e6
+    )
+    heartbeat_period_ms: int = param(
+        10, "Period of the driver's heartbeat [ms], sent from the loop: a frozen loop stops it", 1, 1000
+    )
+    heartbeat_consumer_ms: int = param(
+        25,
+        "The drive's heartbeat consumer time (1016h) [ms]: no heartbeat "
+        "from the driver for this long and the drive faults on its own "
+        "(written and read back at configure)",
+        1,
+        65535,
+    )
+    drive_heartbeat_ms: int = param(
+        100, "The drive's own heartbeat period (1017h) [ms], written at configure", 0, 65535
+    )
+    eds: str = param(
+        "",
+        "EDS file of the drive for the SDO configuration ('' : the twin drive's "
+        "sea_cst_drive.eds shipped with the package)",
+    )
 
     def __post_init__(self) -> None:
         for name in ("node_id", "master_node_id"):
             value = getattr(self, name)
             require(_is_int(value) and 1 <= value <= 127, name, f"must be a node id 1..127, got {value!r}")
         require(self.node_id != self.master_node_id, "master_node_id", "must differ from the drive's node_id")
-        for name in ("counts_per_revolution", "rated_torque_mnm", "heartbeat_period_ms", "heartbeat_consumer_ms"):
+        for name in (
+            "counts_per_revolution",
+            "rated_torque_mnm",
+            "heartbeat_period_ms",
+            "heartbeat_consumer_ms",
+        ):
             value = getattr(self, name)
             require(_is_int(value) and value > 0, name, f"must be a positive integer, got {value!r}")
-        require(_is_int(self.drive_heartbeat_ms) and 0 <= self.drive_heartbeat_ms <= 65535, "drive_heartbeat_ms",
-                f"must be 0..65535, got {self.drive_heartbeat_ms!r}")
+        require(
+            _is_int(self.drive_heartbeat_ms) and 0 <= self.drive_heartbeat_ms <= 65535,
+            "drive_heartbeat_ms",
+            f"must be 0..65535, got {self.drive_heartbeat_ms!r}",
+        )
         require(self.heartbeat_consumer_ms <= 65535, "heartbeat_consumer_ms", "must fit 16 bits (1016h)")
-        require(self.heartbeat_consumer_ms >= 2 * self.heartbeat_period_ms, "heartbeat_consumer_ms",
-                f"must be at least twice heartbeat_period_ms ({self.heartbeat_period_ms} ms), or one late "
-                "heartbeat faults the drive")
+        require(
+            self.heartbeat_consumer_ms >= 2 * self.heartbeat_period_ms,
+            "heartbeat_consumer_ms",
+            f"must be at least twice heartbeat_period_ms ({self.heartbeat_period_ms} ms), or one late "
+            "heartbeat faults the drive",
+        )
         require_finite(self.velocity_unit_rad_s, "velocity_unit_rad_s", positive=True)
 
     @property

@@ -84,12 +84,19 @@ class Cia402Drive(Drive):
         self.name = f"drive (CiA 402 node {node})"
         self.answers_per_tick = 2
         self.tx_dlcs, self.rx_dlcs = (4,), (8, 4)
-        self._ids = {tpdo1_cob_id(node): "tpdo1", tpdo2_cob_id(node): "tpdo2", emcy_cob_id(node): "emcy",
-                     heartbeat_cob_id(node): "heartbeat", 0x580 + node: "sdo"}
+        self._ids = {
+            tpdo1_cob_id(node): "tpdo1",
+            tpdo2_cob_id(node): "tpdo2",
+            emcy_cob_id(node): "emcy",
+            heartbeat_cob_id(node): "heartbeat",
+            0x580 + node: "sdo",
+        }
         self.reply_ids = tuple(self._ids)
         self._rpdo_id = rpdo1_cob_id(node)
         self._sync = make_message(SYNC_COB_ID, b"")
-        self._heartbeat = make_message(heartbeat_cob_id(config.master_node_id), bytes((NmtState.OPERATIONAL,)))
+        self._heartbeat = make_message(
+            heartbeat_cob_id(config.master_node_id), bytes((NmtState.OPERATIONAL,))
+        )
         self._heartbeat_period = config.heartbeat_period_ms * 1e-3
         self._timeout = timeout  # how long a state transition may take
         self._lsb = config.torque_lsb
@@ -137,41 +144,63 @@ class Cia402Drive(Drive):
         except canopen.SdoCommunicationError as err:
             raise DeviceTimeout(self.name, f"no SDO answer ({err})", self.hint("", "", 0)) from err
         except canopen.SdoAbortedError as err:
-            raise BackendError(f"{self.name}: SDO aborted: {err}",
-                               "the drive refused an object: compare its EDS with the one in can.cia402.eds") from err
+            raise BackendError(
+                f"{self.name}: SDO aborted: {err}",
+                "the drive refused an object: compare its EDS with the one in can.cia402.eds",
+            ) from err
         finally:
             notifier.stop(1.0)
 
     def _configure_node(self, node: Any) -> None:
         cfg, sdo = self.config, node.sdo
         device_type = sdo[0x1000].raw
-        _expect(device_type & 0xFFFF == 402, "1000h device type", f"0x{device_type:08X} is not a CiA 402 drive",
-                "check can.cia402.node_id: another device answers on it")
+        _expect(
+            device_type & 0xFFFF == 402,
+            "1000h device type",
+            f"0x{device_type:08X} is not a CiA 402 drive",
+            "check can.cia402.node_id: another device answers on it",
+        )
         sdo[0x6060].raw = CST_MODE
         mode = sdo[0x6061].raw
-        _expect(mode == CST_MODE, "6061h modes of operation display", f"{mode} after writing {CST_MODE} (CST)",
-                "the drive does not support cyclic synchronous torque (6502h bit 9)")
+        _expect(
+            mode == CST_MODE,
+            "6061h modes of operation display",
+            f"{mode} after writing {CST_MODE} (CST)",
+            "the drive does not support cyclic synchronous torque (6502h bit 9)",
+        )
         increments, revolutions = sdo[0x608F][1].raw, sdo[0x608F][2].raw
         counts = increments / revolutions if revolutions else 0.0
-        _expect(counts == cfg.counts_per_revolution, "608Fh position encoder resolution",
-                f"{increments}/{revolutions} increments per revolution, config says {cfg.counts_per_revolution}",
-                "set can.cia402.counts_per_revolution to the drive's (a mismatch rescales every position)")
+        _expect(
+            counts == cfg.counts_per_revolution,
+            "608Fh position encoder resolution",
+            f"{increments}/{revolutions} increments per revolution, config says {cfg.counts_per_revolution}",
+            "set can.cia402.counts_per_revolution to the drive's (a mismatch rescales every position)",
+        )
         rated = sdo[0x6076].raw
-        _expect(rated == cfg.rated_torque_mnm, "6076h motor rated torque",
-                f"{rated} mN·m, config says {cfg.rated_torque_mnm}",
-                "set can.cia402.rated_torque_mnm to the drive's (a mismatch rescales every torque)")
+        _expect(
+            rated == cfg.rated_torque_mnm,
+            "6076h motor rated torque",
+            f"{rated} mN·m, config says {cfg.rated_torque_mnm}",
+            "set can.cia402.rated_torque_mnm to the drive's (a mismatch rescales every torque)",
+        )
         self.max_torque_permille = int(sdo[0x6072].raw)
         self.t_max = self.max_torque_permille * self._lsb
         self.t_min = -self.t_max
         consumer = cfg.master_node_id << 16 | cfg.heartbeat_consumer_ms
         sdo[0x1016][1].raw = consumer
-        _expect(sdo[0x1016][1].raw == consumer, "1016h consumer heartbeat time", "did not keep the value written",
-                "the drive must supervise the driver's heartbeat, or a dead driver leaves its torque on")
+        _expect(
+            sdo[0x1016][1].raw == consumer,
+            "1016h consumer heartbeat time",
+            "did not keep the value written",
+            "the drive must supervise the driver's heartbeat, or a dead driver leaves its torque on",
+        )
         sdo[0x1017].raw = cfg.drive_heartbeat_ms
         sdo[0x6007].raw = 1  # abort connection (heartbeat lost): fault, whose reaction takes the torque off
-        for maps, number, entries, cob in ((node.rpdo, 1, RPDO1, self._rpdo_id),
-                                          (node.tpdo, 1, TPDO1, tpdo1_cob_id(cfg.node_id)),
-                                          (node.tpdo, 2, TPDO2, tpdo2_cob_id(cfg.node_id))):
+        for maps, number, entries, cob in (
+            (node.rpdo, 1, RPDO1, self._rpdo_id),
+            (node.tpdo, 1, TPDO1, tpdo1_cob_id(cfg.node_id)),
+            (node.tpdo, 2, TPDO2, tpdo2_cob_id(cfg.node_id)),
+        ):
             self._map_pdo(maps[number], entries, cob)
 
     @staticmethod
@@ -184,9 +213,12 @@ class Cia402Drive(Drive):
         pdo.save()
         pdo.read()
         got = tuple(PdoEntry(v.index, v.subindex, v.length) for v in pdo.map)
-        _expect(got == entries and pdo.trans_type == 1 and pdo.cob_id == cob_id, f"PDO 0x{cob_id:03X} mapping",
-                f"read back {[f'{e.mapping:08X}' for e in got]}, transmission type {pdo.trans_type}",
-                "the drive did not take the mapping: it may need pre-operational, or a fixed mapping")
+        _expect(
+            got == entries and pdo.trans_type == 1 and pdo.cob_id == cob_id,
+            f"PDO 0x{cob_id:03X} mapping",
+            f"read back {[f'{e.mapping:08X}' for e in got]}, transmission type {pdo.trans_type}",
+            "the drive did not take the mapping: it may need pre-operational, or a fixed mapping",
+        )
 
     # ------------------------------------------------------------------ lifecycle
     def start_frames(self) -> list[can.Message]:
@@ -205,7 +237,9 @@ class Cia402Drive(Drive):
 
     def disable_steps(self) -> Iterator[Step]:
         self.enabled = False
-        yield from self._reach(Controlword.SHUTDOWN, (State402.READY_TO_SWITCH_ON, State402.SWITCH_ON_DISABLED, *_FAULT_STATES))
+        yield from self._reach(
+            Controlword.SHUTDOWN, (State402.READY_TO_SWITCH_ON, State402.SWITCH_ON_DISABLED, *_FAULT_STATES)
+        )
 
     def _reach(self, command: Controlword, states: tuple[State402, ...]) -> Iterator[Step]:
         """Send ``command`` every tick until the statusword shows one of ``states``, for ``timeout`` at most.
@@ -217,16 +251,26 @@ class Cia402Drive(Drive):
         deadline = time.perf_counter() + self._timeout
         heard = self._answers
         while True:
-            yield Step([*self._heartbeat_due(), self._rpdo(0), self._sync], self.answers_per_tick, sync=True, what=what)
+            yield Step(
+                [*self._heartbeat_due(), self._rpdo(0), self._sync],
+                self.answers_per_tick,
+                sync=True,
+                what=what,
+            )
             if self.state in states and self._answers > heard:
                 return
             if time.perf_counter() > deadline:
                 break
         if self._answers == heard:
-            raise DeviceTimeout(self.name, f"no answer to {what} within {self._timeout * 1e3:g} ms", self.hint("", "", 0))
-        raise DriveFault(self.name, f"{what}: the drive is {self.state.value} (statusword 0x{self.statusword:04X}), "
-                         f"not {' or '.join(s.value for s in states)}{self._emcy_text()}",
-                         "read the drive's error code (603Fh) in its tool; clear the cause, then configure again")
+            raise DeviceTimeout(
+                self.name, f"no answer to {what} within {self._timeout * 1e3:g} ms", self.hint("", "", 0)
+            )
+        raise DriveFault(
+            self.name,
+            f"{what}: the drive is {self.state.value} (statusword 0x{self.statusword:04X}), "
+            f"not {' or '.join(s.value for s in states)}{self._emcy_text()}",
+            "read the drive's error code (603Fh) in its tool; clear the cause, then configure again",
+        )
 
     def stop_frames(self, urgent: bool) -> list[can.Message]:
         self.enabled = False
@@ -241,7 +285,11 @@ class Cia402Drive(Drive):
         that stops ticking stops it), RPDO1, SYNC."""
         # The heartbeat first: a drive that checks its consumer on every frame must see it before the
         # SYNC that may take it into a supervised state after a pause of the loop.
-        return [*self._heartbeat_due(), self._rpdo(round(torque / self._lsb) if enabled and self.enabled else 0), sync]
+        return [
+            *self._heartbeat_due(),
+            self._rpdo(round(torque / self._lsb) if enabled and self.enabled else 0),
+            sync,
+        ]
 
     def _heartbeat_due(self) -> list[can.Message]:
         """The driver's heartbeat if ``heartbeat_period_ms`` has passed since the last one."""
@@ -316,13 +364,20 @@ class Cia402Drive(Drive):
 
     def hint(self, interface: str, channel: str, bitrate: int) -> str:
         node = self.config.node_id
-        return (f"check that the drive is powered, CANopen node id {node} (TPDO1 0x{tpdo1_cob_id(node):03X}, "
-                f"SDO 0x{0x600 + node:03X}), the bitrate and the termination, and that its EDS matches can.cia402.eds")
+        return (
+            f"check that the drive is powered, CANopen node id {node} (TPDO1 0x{tpdo1_cob_id(node):03X}, "
+            f"SDO 0x{0x600 + node:03X}), the bitrate and the termination, and that its EDS matches can.cia402.eds"
+        )
 
     def health(self) -> dict[str, int | float | str]:
-        return {**self.counts, "drive.state": self.state.value, "drive.statusword": f"0x{self.statusword:04X}",
-                "drive.nmt_state": self.nmt_state, "drive.last_emcy": str(self.last_emcy or ""),
-                "drive.heartbeat_consumer_ms": self.config.heartbeat_consumer_ms}
+        return {
+            **self.counts,
+            "drive.state": self.state.value,
+            "drive.statusword": f"0x{self.statusword:04X}",
+            "drive.nmt_state": self.nmt_state,
+            "drive.last_emcy": str(self.last_emcy or ""),
+            "drive.heartbeat_consumer_ms": self.config.heartbeat_consumer_ms,
+        }
 
 
 def _expect(ok: bool, what: str, found: str, hint: str) -> None:

@@ -137,17 +137,26 @@ class Cia406Config:
     """
 
     node_id: int = param(dataclasses.MISSING, "CiA 406 encoder CANopen node id (1..127)", 1, 127)
-    counts_per_revolution: float | None = param(None, "Rotary encoder resolution [counts/rev] (0: unset; set "
-                                                      "exactly one of the two)", 0.0, unset=0.0)
-    counts_per_metre: float | None = param(None, "Linear encoder resolution [counts/m] (0: unset; set exactly "
-                                                 "one of the two)", 0.0, unset=0.0)
+    counts_per_revolution: float | None = param(
+        None, "Rotary encoder resolution [counts/rev] (0: unset; set exactly one of the two)", 0.0, unset=0.0
+    )
+    counts_per_metre: float | None = param(
+        None, "Linear encoder resolution [counts/m] (0: unset; set exactly one of the two)", 0.0, unset=0.0
+    )
     offset_counts: int = param(0, "Raw count read at the zero position")
     direction: int = param(1, "+1, or -1 when the encoder counts against the SEA's positive direction", -1, 1)
-    signed: bool = param(False, "Position is INTEGER32 (6010h, linear encoders) rather than UNSIGNED32 (6004h)")
-    velocity_lsb: float | None = param(None, "Speed per raw unit of 6030h sub 1 in the TPDO (0: the TPDO "
-                                             "carries position only)", 0.0, unset=0.0)
-    measuring_range: int | None = param(None, "Measuring range of an unsigned position in counts (0: no check)",
-                                        0, 2**32, unset=0)
+    signed: bool = param(
+        False, "Position is INTEGER32 (6010h, linear encoders) rather than UNSIGNED32 (6004h)"
+    )
+    velocity_lsb: float | None = param(
+        None,
+        "Speed per raw unit of 6030h sub 1 in the TPDO (0: the TPDO carries position only)",
+        0.0,
+        unset=0.0,
+    )
+    measuring_range: int | None = param(
+        None, "Measuring range of an unsigned position in counts (0: no check)", 0, 2**32, unset=0
+    )
     tpdo: int = param(1, "Which TPDO (1..4) carries the encoder data", 1, 4)
 
     def __post_init__(self) -> None:
@@ -164,7 +173,11 @@ class Cia406Config:
         for name in ("counts_per_revolution", "counts_per_metre"):
             if getattr(self, name) is not None:
                 require_finite(getattr(self, name), name, positive=True)
-        require(isinstance(self.offset_counts, int), "offset_counts", f"must be an integer, got {self.offset_counts!r}")
+        require(
+            isinstance(self.offset_counts, int),
+            "offset_counts",
+            f"must be an integer, got {self.offset_counts!r}",
+        )
         require(self.direction in (1, -1), "direction", f"must be 1 or -1, got {self.direction!r}")
         if self.velocity_lsb is not None:
             require_finite(self.velocity_lsb, "velocity_lsb", positive=True)

@@ -41,8 +41,14 @@ class Cia406Encoder(Encoder):
         Check the encoder by SDO at configure.
     """
 
-    def __init__(self, config: Cia406Config, max_step: float, stuck_ticks: int = 0, stuck_motion: float = 0.05,
-                 sdo_check: bool = True) -> None:
+    def __init__(
+        self,
+        config: Cia406Config,
+        max_step: float,
+        stuck_ticks: int = 0,
+        stuck_motion: float = 0.05,
+        sdo_check: bool = True,
+    ) -> None:
         super().__init__()
         self.config = config
         self.name = f"encoder (CANopen node {config.node_id})"
@@ -73,7 +79,10 @@ class Cia406Encoder(Encoder):
     def start_frames(self) -> list[can.Message]:
         """Pre-operational, then operational: a CiA 406 encoder sends its TPDO on entering Operational."""
         node = self.config.node_id
-        return [nmt_message(NmtCommand.ENTER_PRE_OPERATIONAL, node), nmt_message(NmtCommand.START_REMOTE_NODE, node)]
+        return [
+            nmt_message(NmtCommand.ENTER_PRE_OPERATIONAL, node),
+            nmt_message(NmtCommand.START_REMOTE_NODE, node),
+        ]
 
     def decode(self, ident: int, data: bytes) -> bool | None:
         if ident == self._tpdo_id:
@@ -120,7 +129,11 @@ class Cia406Encoder(Encoder):
         self._tick = tick
         if self._stuck_limit:
             if sample.raw_position != self._stuck_raw:
-                self._stuck_raw, self.stuck_ticks, self._stuck_from = sample.raw_position, 0, actuator_position
+                self._stuck_raw, self.stuck_ticks, self._stuck_from = (
+                    sample.raw_position,
+                    0,
+                    actuator_position,
+                )
             else:
                 self.stuck_ticks += 1
         return "ok"
@@ -129,13 +142,17 @@ class Cia406Encoder(Encoder):
         if self._stuck_limit and self.stuck_ticks >= self._stuck_limit:
             moved = abs(actuator_position - self._stuck_from)
             if moved > self._stuck_motion:
-                return f"stuck: the same count for {self.stuck_ticks} ticks while the actuator moved {moved:.3g}"
+                return (
+                    f"stuck: the same count for {self.stuck_ticks} ticks while the actuator moved {moved:.3g}"
+                )
         return ""
 
     def hint(self) -> str:
         c = self.config
-        return (f"check that the encoder is powered, node id {c.node_id}, the bitrate, and that "
-                f"TPDO{c.tpdo} maps 6004h ({c.dlc} bytes) with synchronous transmission")
+        return (
+            f"check that the encoder is powered, node id {c.node_id}, the bitrate, and that "
+            f"TPDO{c.tpdo} maps 6004h ({c.dlc} bytes) with synchronous transmission"
+        )
 
     def health(self) -> dict[str, int | float | str]:
         return {**self.counts, "encoder.stuck_ticks": self.stuck_ticks, "encoder.nmt_state": self.nmt_state}

@@ -59,10 +59,15 @@ def check_encoder(bus: can.BusABC, config: Cia406Config, timeout: float) -> None
         node.sdo.RESPONSE_TIMEOUT = max(timeout, 0.05)
         _check(node.sdo, config, name)
     except canopen.SdoCommunicationError as err:
-        raise DeviceTimeout(name, f"no SDO answer ({err})",
-                            f"check that the encoder is powered and node id {config.node_id}, and the bitrate") from err
+        raise DeviceTimeout(
+            name,
+            f"no SDO answer ({err})",
+            f"check that the encoder is powered and node id {config.node_id}, and the bitrate",
+        ) from err
     except canopen.SdoAbortedError as err:
-        raise BackendError(f"{name}: SDO aborted: {err}", "the encoder lacks a standard CiA 406 object") from err
+        raise BackendError(
+            f"{name}: SDO aborted: {err}", "the encoder lacks a standard CiA 406 object"
+        ) from err
     finally:
         notifier.stop(1.0)
 
@@ -70,25 +75,33 @@ def check_encoder(bus: can.BusABC, config: Cia406Config, timeout: float) -> None
 def _check(sdo: Any, config: Cia406Config, name: str) -> None:
     device_type = sdo[0x1000].raw
     if device_type & 0xFFFF != 406:
-        raise BackendError(f"{name}: 1000h device type 0x{device_type:08X} is not a CiA 406 encoder",
-                           "check can.encoder.node_id: another device answers on it")
+        raise BackendError(
+            f"{name}: 1000h device type 0x{device_type:08X} is not a CiA 406 encoder",
+            "check can.encoder.node_id: another device answers on it",
+        )
     mapping_index, comm_index = 0x1A00 + config.tpdo - 1, 0x1800 + config.tpdo - 1
     count = sdo[mapping_index][0].raw
     got = tuple(sdo[mapping_index][i].raw for i in range(1, count + 1))
     want = expected_mapping(config)
     if got != want:
-        raise BackendError(f"{name}: TPDO{config.tpdo} maps {[f'{e:08X}' for e in got]}, the config reads {[f'{e:08X}' for e in want]}",
-                           "set can.encoder.signed and velocity_lsb to what the encoder sends, or remap its TPDO")
+        raise BackendError(
+            f"{name}: TPDO{config.tpdo} maps {[f'{e:08X}' for e in got]}, the config reads {[f'{e:08X}' for e in want]}",
+            "set can.encoder.signed and velocity_lsb to what the encoder sends, or remap its TPDO",
+        )
     if sdo[comm_index][2].raw != _SYNCHRONOUS:
         sdo[comm_index][2].raw = _SYNCHRONOUS
         if sdo[comm_index][2].raw != _SYNCHRONOUS:
-            raise BackendError(f"{name}: TPDO{config.tpdo} transmission type is not synchronous (1) and cannot be set",
-                               "set it in the encoder's tool: the backend samples it at every SYNC")
+            raise BackendError(
+                f"{name}: TPDO{config.tpdo} transmission type is not synchronous (1) and cannot be set",
+                "set it in the encoder's tool: the backend samples it at every SYNC",
+            )
     if config.counts_per_revolution is not None:
         per_rev = sdo[0x6001].raw
         if per_rev != config.counts_per_revolution:
-            raise BackendError(f"{name}: 6001h measuring units per revolution {per_rev}, config says {config.counts_per_revolution:g}",
-                               "set can.encoder.counts_per_revolution to the encoder's (a mismatch rescales the deflection)")
+            raise BackendError(
+                f"{name}: 6001h measuring units per revolution {per_rev}, config says {config.counts_per_revolution:g}",
+                "set can.encoder.counts_per_revolution to the encoder's (a mismatch rescales the deflection)",
+            )
 
 
 def twin_encoder_node(config: Cia406Config, transmit: Callable[[can.Message], None]) -> Any:

@@ -34,8 +34,13 @@ _OFFLINE_REPLY_TIMEOUT_S = 0.5
 _OFFLINE_REPLY_TIMEOUT_CIA402_S = 0.005
 
 
-def twin_config(can: Mapping[str, Any], stiffness: float, rate_hz: float, reply_timeout_s: float | None = None,
-                channel: str | None = None) -> CanBackendConfig:
+def twin_config(
+    can: Mapping[str, Any],
+    stiffness: float,
+    rate_hz: float,
+    reply_timeout_s: float | None = None,
+    channel: str | None = None,
+) -> CanBackendConfig:
     """The driver's ``can`` block as the ``twin`` backend uses it: a virtual channel of its own.
 
     ``sea twin`` serves the same twin to another process (:mod:`~sea_control.hardware.twin_server`).
@@ -47,14 +52,25 @@ def twin_config(can: Mapping[str, Any], stiffness: float, rate_hz: float, reply_
         Naming the offending ``can.*`` field.
     """
     if reply_timeout_s is None:
-        reply_timeout_s = _OFFLINE_REPLY_TIMEOUT_CIA402_S if can.get("drive") == "cia402" else _OFFLINE_REPLY_TIMEOUT_S
-    values = {**can, "stiffness": stiffness, "rate_hz": rate_hz, "interface": "virtual", "bus_options": "",
-              "channel": channel or f"sea_twin_{uuid.uuid4().hex}", "reply_timeout_s": reply_timeout_s}
+        reply_timeout_s = (
+            _OFFLINE_REPLY_TIMEOUT_CIA402_S if can.get("drive") == "cia402" else _OFFLINE_REPLY_TIMEOUT_S
+        )
+    values = {
+        **can,
+        "stiffness": stiffness,
+        "rate_hz": rate_hz,
+        "interface": "virtual",
+        "bus_options": "",
+        "channel": channel or f"sea_twin_{uuid.uuid4().hex}",
+        "reply_timeout_s": reply_timeout_s,
+    }
     return CanBackendConfig.from_mapping(values, prefix="can")
 
 
 @contextmanager
-def twin_backend(plant: SeaPlant, config: CanBackendConfig, faults: TwinFaults | None = None) -> Iterator[CanBackend]:
+def twin_backend(
+    plant: SeaPlant, config: CanBackendConfig, faults: TwinFaults | None = None
+) -> Iterator[CanBackend]:
     """The twin started on ``plant`` and a CAN backend opened and enabled against it; both closed after."""
     twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True).start()
     backend = CanBackend(config)

@@ -46,8 +46,16 @@ class MitDrive(Drive):
         See the module docstring.
     """
 
-    def __init__(self, motor_id: int, reply_id: int, reply_dlc: int, limits: MitLimits,
-                 torque_error_feedback: bool = True, reply_truncated: bool = True, model: str = "") -> None:
+    def __init__(
+        self,
+        motor_id: int,
+        reply_id: int,
+        reply_dlc: int,
+        limits: MitLimits,
+        torque_error_feedback: bool = True,
+        reply_truncated: bool = True,
+        model: str = "",
+    ) -> None:
         super().__init__()
         self.motor_id, self.reply_id, self.limits = motor_id, reply_id, limits
         self.name = f"drive (MIT motor id {motor_id})"
@@ -58,7 +66,9 @@ class MitDrive(Drive):
         self.t_min, self.t_max = limits.t_min, limits.t_max
         self._feedback = torque_error_feedback
         self._span = limits.p_max - limits.p_min
-        self._half_codes = (0.5 * limits.step("position"), 0.5 * limits.step("velocity")) if reply_truncated else (0.0, 0.0)
+        self._half_codes = (
+            (0.5 * limits.step("position"), 0.5 * limits.step("velocity")) if reply_truncated else (0.0, 0.0)
+        )
         self.reset()
 
     def reset(self) -> None:
@@ -75,12 +85,18 @@ class MitDrive(Drive):
         return [special_message(self.motor_id, MitSpecial.EXIT_MOTOR_MODE)]
 
     def enable_steps(self) -> Iterator[Step]:
-        yield Step([self._command(0.0), special_message(self.motor_id, MitSpecial.ENTER_MOTOR_MODE)], 2,
-                   what="enter motor mode")
+        yield Step(
+            [self._command(0.0), special_message(self.motor_id, MitSpecial.ENTER_MOTOR_MODE)],
+            2,
+            what="enter motor mode",
+        )
 
     def disable_steps(self) -> Iterator[Step]:
-        yield Step([self._command(0.0), special_message(self.motor_id, MitSpecial.EXIT_MOTOR_MODE)], 2,
-                   what="exit motor mode")
+        yield Step(
+            [self._command(0.0), special_message(self.motor_id, MitSpecial.EXIT_MOTOR_MODE)],
+            2,
+            what="exit motor mode",
+        )
 
     def stop_frames(self, urgent: bool) -> list[can.Message]:
         exit_mode = special_message(self.motor_id, MitSpecial.EXIT_MOTOR_MODE)
@@ -154,6 +170,8 @@ class MitDrive(Drive):
         return min(-self.limits.v_min, self.limits.v_max)
 
     def hint(self, interface: str, channel: str, bitrate: int) -> str:
-        return (f"check that the drive is powered, that motor_id {self.motor_id} is its CAN id and "
-                f"mit_reply_id 0x{self.reply_id:03X} its master id, the bitrate ({bitrate} bit/s) "
-                "and the 120 ohm termination at both ends")
+        return (
+            f"check that the drive is powered, that motor_id {self.motor_id} is its CAN id and "
+            f"mit_reply_id 0x{self.reply_id:03X} its master id, the bitrate ({bitrate} bit/s) "
+            "and the 120 ohm termination at both ends"
+        )

@@ -97,8 +97,10 @@ class MitSpecial(Enum):
     SET_ZERO_POSITION = _SPECIAL_PREFIX + b"\xfe"
 
 
-_RANGE_ATTRIBUTES = {field: (f"{prefix}_min", f"{prefix}_max")
-                     for field, prefix in {"position": "p", "velocity": "v", "kp": "kp", "kd": "kd", "torque": "t"}.items()}
+_RANGE_ATTRIBUTES = {
+    field: (f"{prefix}_min", f"{prefix}_max")
+    for field, prefix in {"position": "p", "velocity": "v", "kp": "kp", "kd": "kd", "torque": "t"}.items()
+}
 _SPECIALS = {member.value: member for member in MitSpecial}
 
 
@@ -270,7 +272,9 @@ def _quantise(
 
 def special_kind(data: bytes) -> MitSpecial | None:
     """Return which special frame ``data`` is, or ``None`` for any other payload."""
-    return _SPECIALS.get(bytes(data))  # not MitSpecial(data): its ValueError for every ordinary frame cost ~5 us
+    return _SPECIALS.get(
+        bytes(data)
+    )  # not MitSpecial(data): its ValueError for every ordinary frame cost ~5 us
 
 
 def encode_command(cmd: MitCommand, limits: MitLimits) -> EncodedFrame:
@@ -346,7 +350,11 @@ def encode_reply(reply: MitReply, limits: MitLimits) -> EncodedFrame:
         If the id, temperature or error code is not a byte, or only one of the last two is set.
     """
     extras = (reply.temperature_raw, reply.error_code)
-    for name, byte in (("motor_id", reply.motor_id), ("temperature_raw", extras[0]), ("error_code", extras[1])):
+    for name, byte in (
+        ("motor_id", reply.motor_id),
+        ("temperature_raw", extras[0]),
+        ("error_code", extras[1]),
+    ):
         if byte is not None and not 0 <= byte <= 0xFF:
             raise ValueError(f"{name} must fit in one byte, got {byte!r}")
     if (extras[0] is None) != (extras[1] is None):
@@ -374,7 +382,9 @@ def decode_reply(data: bytes, limits: MitLimits, expected_id: int | None = None)
     if expected_id is not None and data[0] != expected_id:
         raise UnexpectedIdError("motor id", data[0], (expected_id,))
     raws = ((data[1] << 8) | data[2], (data[3] << 4) | (data[4] >> 4), ((data[4] & 0xF) << 8) | data[5])
-    p, v, t = (_to_float(raw, *limits.range_of(name), FIELD_BITS[name]) for name, raw in zip(_REPLY_FIELDS, raws))
+    p, v, t = (
+        _to_float(raw, *limits.range_of(name), FIELD_BITS[name]) for name, raw in zip(_REPLY_FIELDS, raws)
+    )
     temperature, error = (data[6], data[7]) if len(data) == 8 else (None, None)
     return MitReply(data[0], p, v, t, temperature, error)
 

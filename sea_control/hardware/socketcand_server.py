@@ -115,7 +115,9 @@ class SocketcandServer(Running):
         """Listen and accept clients in a background thread."""
         if self._listener is None:
             self._listener = socket.create_server(self._bind)
-            self._thread = threading.Thread(target=self._accept, name=f"socketcand[{self.bus_name}]", daemon=True)
+            self._thread = threading.Thread(
+                target=self._accept, name=f"socketcand[{self.bus_name}]", daemon=True
+            )
             self._thread.start()
         return self
 
@@ -145,7 +147,9 @@ class SocketcandServer(Running):
             with self._lock:
                 self._clients.add(conn)
                 self.counts["clients"] += 1
-            threading.Thread(target=self._serve, args=(conn, peer), name=f"socketcand[{peer[1]}]", daemon=True).start()
+            threading.Thread(
+                target=self._serve, args=(conn, peer), name=f"socketcand[{peer[1]}]", daemon=True
+            ).start()
 
     def _serve(self, conn: socket.socket, peer: tuple[str, int]) -> None:
         """One client: the handshake, then its sends onto the channel until it hangs up."""
@@ -155,7 +159,11 @@ class SocketcandServer(Running):
             conn.sendall(b"< hi >")
             opened = next(elements, "")
             if opened != f"< open {self.bus_name} >":
-                conn.sendall(f"< error could not open bus: expected '< open {self.bus_name} >', got {opened!r} >".encode("ascii"))
+                conn.sendall(
+                    f"< error could not open bus: expected '< open {self.bus_name} >', got {opened!r} >".encode(
+                        "ascii"
+                    )
+                )
                 return
             conn.sendall(b"< ok >")
             if next(elements, "") != "< rawmode >":
@@ -171,6 +179,7 @@ class SocketcandServer(Running):
                         self.counts["sent"] += 1
                     except OSError:
                         pass  # the client left; its reader thread ends the session
+
             # Frames flow only after the last "< ok >": python-can's client reads each handshake
             # answer with one recv() and must find it alone.
             conn.sendall(b"< ok >")
@@ -205,7 +214,7 @@ def _elements(conn: socket.socket) -> Iterator[str]:
         buffer += chunk
         while (end := buffer.find(b">")) >= 0:
             start = buffer.find(b"<")
-            element, buffer = buffer[start: end + 1] if 0 <= start < end else b"", buffer[end + 1:]
+            element, buffer = buffer[start : end + 1] if 0 <= start < end else b"", buffer[end + 1 :]
             if element:
                 yield element.decode("ascii", "replace")
         if len(buffer) > _MAX_COMMAND:

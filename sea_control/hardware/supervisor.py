@@ -58,8 +58,14 @@ class SafetySupervisor:
         true speed is at or beyond it (``inf``: no such edge).
     """
 
-    def __init__(self, torque_limit: float = math.nan, deflection_limit: float = math.inf,
-                 velocity_limit: float = math.inf, watchdog_ns: int = 0, speed_edge: float = math.inf) -> None:
+    def __init__(
+        self,
+        torque_limit: float = math.nan,
+        deflection_limit: float = math.inf,
+        velocity_limit: float = math.inf,
+        watchdog_ns: int = 0,
+        speed_edge: float = math.inf,
+    ) -> None:
         self.torque_limit = torque_limit
         self.deflection_limit = deflection_limit
         self.velocity_limit = velocity_limit
@@ -86,7 +92,9 @@ class SafetySupervisor:
         if command is None or now_ns - command[3] > self.watchdog_ns:
             tripped = not self.watchdog_tripped
             self.watchdog_tripped = True
-            return Decision(0.0, Outcome.STALE, tripped=tripped, age_ns=None if command is None else now_ns - command[3])
+            return Decision(
+                0.0, Outcome.STALE, tripped=tripped, age_ns=None if command is None else now_ns - command[3]
+            )
         self.watchdog_tripped = False
         tau, stamp, seq, sampled = command
         if seq != self._applied_seq:
@@ -111,8 +119,10 @@ class SafetySupervisor:
         if speed > self.velocity_limit:
             return f"speed {speed:.4g} beyond limit {self.velocity_limit:g}"
         if velocity_pinned:
-            return (f"actuator speed reading {state.omega_a:.4g} pinned at the drive's range edge "
-                    f"+-{self.speed_edge:g}: the true speed is at or beyond it")
+            return (
+                f"actuator speed reading {state.omega_a:.4g} pinned at the drive's range edge "
+                f"+-{self.speed_edge:g}: the true speed is at or beyond it"
+            )
         return None
 
     def check(self, state: SeaState, velocity_pinned: bool = False) -> str | None:

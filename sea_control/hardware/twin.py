@@ -65,7 +65,15 @@ from .can_config import SYNC_COB_ID, CanBackendConfig
 from .cia406 import NMT_COB_ID, NmtCommand, NmtState, encode_tpdo, heartbeat_cob_id, tpdo_cob_id
 from .errors import CanProtocolError
 from .frames import make_message, payload_of
-from .mit_protocol import COMMAND_DLC, MitCommand, MitReply, MitSpecial, decode_command, encode_reply, special_kind
+from .mit_protocol import (
+    COMMAND_DLC,
+    MitCommand,
+    MitReply,
+    MitSpecial,
+    decode_command,
+    encode_reply,
+    special_kind,
+)
 from .cia406_sdo import twin_encoder_node
 from .twin_cia402 import Cia402TwinDrive
 
@@ -89,26 +97,43 @@ class TwinFaults:
     seed: int = param(0, "Seed of the generator behind every fault rate (reproducible runs)", 0, 2**31 - 1)
     drop_drive: float = param(0.0, "Probability that one reply of the drive is not sent", 0.0, 1.0)
     drop_encoder: float = param(0.0, "Probability that one TPDO of the encoder is not sent", 0.0, 1.0)
-    silent_drive: bool = param(False, "The drive obeys commands but never transmits (broken transmitter, "
-                                      "wrong reply id)")
+    silent_drive: bool = param(
+        False, "The drive obeys commands but never transmits (broken transmitter, wrong reply id)"
+    )
     silent_encoder: bool = param(False, "The encoder never transmits its TPDO")
     delay_drive_s: float = param(0.0, "Every reply of the drive is sent this late [s]", 0.0, 10.0)
     delay_encoder_s: float = param(0.0, "Every TPDO of the encoder is sent this late [s]", 0.0, 10.0)
-    corrupt_rate: float = param(0.0, "Probability that a reply is replaced by a corrupted one of corrupt_kind",
-                                0.0, 1.0)
-    corrupt_kind: str = param("wrong_length", "wrong_length (truncated payload) or unknown_id (drive: wrong "
-                                              "motor id byte; encoder: another node's TPDO COB-ID)")
+    corrupt_rate: float = param(
+        0.0, "Probability that a reply is replaced by a corrupted one of corrupt_kind", 0.0, 1.0
+    )
+    corrupt_kind: str = param(
+        "wrong_length",
+        "wrong_length (truncated payload) or unknown_id (drive: wrong "
+        "motor id byte; encoder: another node's TPDO COB-ID)",
+    )
     encoder_stuck: bool = param(False, "The encoder repeats its last TPDO whatever the position")
-    encoder_jump_counts: int = param(0, "A glitched TPDO is off by this many counts", -2**31, 2**31 - 1)
-    encoder_jump_rate: float = param(0.0, "Probability that a TPDO is glitched by encoder_jump_counts", 0.0, 1.0)
+    encoder_jump_counts: int = param(0, "A glitched TPDO is off by this many counts", -(2**31), 2**31 - 1)
+    encoder_jump_rate: float = param(
+        0.0, "Probability that a TPDO is glitched by encoder_jump_counts", 0.0, 1.0
+    )
     error_passive_at: int = param(0, "At this SYNC (1-based; 0: never) report error-passive", 0, 2**31 - 1)
     error_passive_for: int = param(10, "... and error-active again this many SYNCs later", 0, 2**31 - 1)
-    bus_off_at: int = param(0, "At this SYNC (0: never) go bus-off: report it and ignore every frame (no plant "
-                               "steps) for bus_off_s, then report a restart (SocketCAN's restart-ms) and answer "
-                               "again", 0, 2**31 - 1)
+    bus_off_at: int = param(
+        0,
+        "At this SYNC (0: never) go bus-off: report it and ignore every frame (no plant "
+        "steps) for bus_off_s, then report a restart (SocketCAN's restart-ms) and answer "
+        "again",
+        0,
+        2**31 - 1,
+    )
     bus_off_s: float = param(0.05, "How long a bus-off lasts [s]", 0.0, 60.0)
-    drive_fault_at: int = param(0, "At this SYNC (0: never) the CiA 402 drive faults by itself (EMCY 0x2310, "
-                                   "fault reaction, zero torque); drive cia402 only", 0, 2**31 - 1)
+    drive_fault_at: int = param(
+        0,
+        "At this SYNC (0: never) the CiA 402 drive faults by itself (EMCY 0x2310, "
+        "fault reaction, zero torque); drive cia402 only",
+        0,
+        2**31 - 1,
+    )
 
     def __post_init__(self) -> None:
         for name in ("drop_drive", "drop_encoder", "corrupt_rate", "encoder_jump_rate"):
@@ -117,10 +142,22 @@ class TwinFaults:
             require(value <= 1.0, name, f"is a probability, got {value!r}")
         for name in ("delay_drive_s", "delay_encoder_s", "bus_off_s"):
             require_finite(getattr(self, name), name, nonneg=True)
-        require(self.corrupt_kind in CORRUPT_KINDS, "corrupt_kind", f"must be one of {', '.join(CORRUPT_KINDS)}")
-        for name in ("error_passive_at", "error_passive_for", "bus_off_at", "encoder_jump_counts", "drive_fault_at"):
+        require(
+            self.corrupt_kind in CORRUPT_KINDS, "corrupt_kind", f"must be one of {', '.join(CORRUPT_KINDS)}"
+        )
+        for name in (
+            "error_passive_at",
+            "error_passive_for",
+            "bus_off_at",
+            "encoder_jump_counts",
+            "drive_fault_at",
+        ):
             value = getattr(self, name)
-            require(isinstance(value, int) and not isinstance(value, bool), name, f"must be an integer, got {value!r}")
+            require(
+                isinstance(value, int) and not isinstance(value, bool),
+                name,
+                f"must be an integer, got {value!r}",
+            )
 
 
 class Running:
@@ -196,7 +233,16 @@ class SeaTwin(Running):
         self.command = _ZERO_COMMAND
         self.nmt_state = NmtState.PRE_OPERATIONAL
         self.zero_offset = 0.0
-        names = ("received", "sent", "syncs", "dropped", "delayed", "corrupted", "malformed", "ignored_bus_off")
+        names = (
+            "received",
+            "sent",
+            "syncs",
+            "dropped",
+            "delayed",
+            "corrupted",
+            "malformed",
+            "ignored_bus_off",
+        )
         self.counts: dict[str, int] = dict.fromkeys((*names, "can_timeouts", "errors"), 0)
         self.last_error = ""
         self.cpu_seconds = 0.0  # CPU time spent answering frames (see _receive)
@@ -211,8 +257,11 @@ class SeaTwin(Running):
         self._bus_off_until = 0.0
         self._last_activity = time.perf_counter()
         # A silent device's transmitter is broken: its SDO answers are lost too.
-        self.cia402 = (Cia402TwinDrive(config, self._transmitter("drive"), self._reply, self._motor_state)
-                       if config.drive == "cia402" else None)
+        self.cia402 = (
+            Cia402TwinDrive(config, self._transmitter("drive"), self._reply, self._motor_state)
+            if config.drive == "cia402"
+            else None
+        )
         """The simulated CiA 402 drive (``drive: cia402``), else None (the MIT drive)."""
         self.encoder_sdo = twin_encoder_node(config.encoder, self._transmitter("encoder"))
         """The encoder's SDO server (a canopen LocalNode): its object dictionary as the encoder holds it."""
@@ -412,7 +461,13 @@ class SeaTwin(Running):
         """The drive's CAN timeout: no command for ``drive_can_timeout_s`` in motor mode -> zero torque."""
         timeout = self.drive_can_timeout_s
         last = self.last_command_at  # set with every non-zero command
-        if timeout and self.motor_mode and last is not None and self.command != _ZERO_COMMAND and now - last > timeout:
+        if (
+            timeout
+            and self.motor_mode
+            and last is not None
+            and self.command != _ZERO_COMMAND
+            and now - last > timeout
+        ):
             self.command = _ZERO_COMMAND
             self.counts["can_timeouts"] += 1
             self.last_can_timeout_at = now
@@ -534,9 +589,11 @@ class SeaTwin(Running):
 
     def _transmitter(self, device: str) -> Callable[[can.Message], None]:
         """Send for ``device`` now, unless it is injected silent."""
+
         def send(msg: can.Message) -> None:
             if not (self.faults.silent_drive if device == "drive" else self.faults.silent_encoder):
                 self._transmit(msg)
+
         return send
 
     def _transmit(self, msg: can.Message) -> None:

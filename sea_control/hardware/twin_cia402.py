@@ -79,8 +79,13 @@ class Cia402TwinDrive:
         Returns the motor's (position [rad], velocity [rad/s]) now.
     """
 
-    def __init__(self, config: CanBackendConfig, transmit: Callable[[can.Message], None],
-                 reply: Callable[[str, can.Message], None], motor_state: Callable[[], tuple[float, float]]) -> None:
+    def __init__(
+        self,
+        config: CanBackendConfig,
+        transmit: Callable[[can.Message], None],
+        reply: Callable[[str, can.Message], None],
+        motor_state: Callable[[], tuple[float, float]],
+    ) -> None:
         import canopen
 
         self.config = config.cia402
@@ -168,9 +173,16 @@ class Cia402TwinDrive:
         if self._mapped(0x1A00, TPDO1) and self._mapped(0x1A01, TPDO2):
             position, velocity = self._motor_state()
             cfg = self.config
-            data1 = encode_tpdo1(STATUSWORD[self.state], round(position / cfg.position_lsb), round(self.torque / cfg.torque_lsb))
+            data1 = encode_tpdo1(
+                STATUSWORD[self.state],
+                round(position / cfg.position_lsb),
+                round(self.torque / cfg.torque_lsb),
+            )
             self._reply("drive", make_message(tpdo1_cob_id(node), data1))
-            self._reply("drive", make_message(tpdo2_cob_id(node), encode_tpdo2(round(velocity / cfg.velocity_unit_rad_s))))
+            self._reply(
+                "drive",
+                make_message(tpdo2_cob_id(node), encode_tpdo2(round(velocity / cfg.velocity_unit_rad_s))),
+            )
 
     def service(self, now: float) -> None:
         """Time-driven work: the fault reaction's end, the heartbeat consumer and the drive's own heartbeat."""
@@ -179,10 +191,18 @@ class Cia402TwinDrive:
         consumer = int(self.raw(0x1016, 1))
         timeout_ms, master = consumer & 0xFFFF, consumer >> 16 & 0x7F
         last = self.last_heartbeat_at
-        if (timeout_ms and master == self.config.master_node_id and self.nmt_state is NmtState.OPERATIONAL
-                and last is not None and self.state in _ON_STATES and now - last > timeout_ms * 1e-3):
+        if (
+            timeout_ms
+            and master == self.config.master_node_id
+            and self.nmt_state is NmtState.OPERATIONAL
+            and last is not None
+            and self.state in _ON_STATES
+            and now - last > timeout_ms * 1e-3
+        ):
             self.heartbeat_faults += 1
-            self._fault(Emergency(EMCY_HEARTBEAT, 0x11), f"no heartbeat from node {master} for {timeout_ms} ms")
+            self._fault(
+                Emergency(EMCY_HEARTBEAT, 0x11), f"no heartbeat from node {master} for {timeout_ms} ms"
+            )
         period = int(self.raw(0x1017)) * 1e-3
         if period and now >= self._next_heartbeat:
             self._next_heartbeat = now + period
@@ -236,7 +256,9 @@ class Cia402TwinDrive:
 
     def _mapped(self, index: int, entries: tuple[Any, ...]) -> bool:
         count = int(self.raw(index, 0))
-        return count == len(entries) and all(int(self.raw(index, i + 1)) == e.mapping for i, e in enumerate(entries))
+        return count == len(entries) and all(
+            int(self.raw(index, i + 1)) == e.mapping for i, e in enumerate(entries)
+        )
 
     def _on_read(self, index: int, subindex: int, od: Any) -> int | None:
         """Live values for SDO reads: statusword, mode display, actual values."""
@@ -247,8 +269,13 @@ class Cia402TwinDrive:
         if index in (0x6064, 0x606C, 0x6077):
             position, velocity = self._motor_state()
             cfg = self.config
-            return round({0x6064: position / cfg.position_lsb, 0x606C: velocity / cfg.velocity_unit_rad_s,
-                          0x6077: self.torque / cfg.torque_lsb}[index])
+            return round(
+                {
+                    0x6064: position / cfg.position_lsb,
+                    0x606C: velocity / cfg.velocity_unit_rad_s,
+                    0x6077: self.torque / cfg.torque_lsb,
+                }[index]
+            )
         return None
 
     def _on_write(self, index: int, subindex: int, od: Any, data: bytes) -> None:

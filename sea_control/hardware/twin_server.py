@@ -41,8 +41,15 @@ class TwinServer(Running):
         What clients open and where the server listens (port 0: a free one).
     """
 
-    def __init__(self, plant: SeaPlant, config: CanBackendConfig, faults: TwinFaults | None = None,
-                 bus_name: str = "can0", host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(
+        self,
+        plant: SeaPlant,
+        config: CanBackendConfig,
+        faults: TwinFaults | None = None,
+        bus_name: str = "can0",
+        host: str = "127.0.0.1",
+        port: int = 0,
+    ) -> None:
         self.twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True)
         self.server = SocketcandServer(config.channel, bus_name, host, port)
 
@@ -60,9 +67,14 @@ class TwinServer(Running):
     def ready(self) -> dict[str, Any]:
         """What a client needs: where to connect and the options line for ``can.bus_options``."""
         host, port = self.server.address
-        return {"pid": os.getpid(), "host": host, "port": port, "bus": self.server.bus_name,
-                "bus_options": f"host={host},port={port},tcp_tune=true",
-                "drive_can_timeout_s": self.twin.drive_can_timeout_s}
+        return {
+            "pid": os.getpid(),
+            "host": host,
+            "port": port,
+            "bus": self.server.bus_name,
+            "bus_options": f"host={host},port={port},tcp_tune=true",
+            "drive_can_timeout_s": self.twin.drive_can_timeout_s,
+        }
 
     def status(self) -> dict[str, Any]:
         """The drive's state now, with wall-clock times (``time.time()``) another process can compare
@@ -75,13 +87,17 @@ class TwinServer(Running):
             return None if at is None else at + offset
 
         drive = twin.cia402
-        cia402 = {} if drive is None else {
-            "drive_state": drive.state.value,
-            "heartbeat_faults": drive.heartbeat_faults,
-            "last_heartbeat_wall": wall(drive.last_heartbeat_at),
-            "last_fault_wall": wall(drive.last_fault_at),
-            "emcys": [f"0x{e.code:04X}" for e in drive.emcys],
-        }
+        cia402 = (
+            {}
+            if drive is None
+            else {
+                "drive_state": drive.state.value,
+                "heartbeat_faults": drive.heartbeat_faults,
+                "last_heartbeat_wall": wall(drive.last_heartbeat_at),
+                "last_fault_wall": wall(drive.last_fault_at),
+                "emcys": [f"0x{e.code:04X}" for e in drive.emcys],
+            }
+        )
         return {
             **cia402,
             "motor_mode": twin.motor_mode,

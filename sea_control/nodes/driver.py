@@ -94,7 +94,15 @@ from sea_control.hardware.twin import SeaTwin, TwinFaults
 from .driver_params import WATCHDOG_MAX_S, refusal
 from .process import realtime, run_node
 from .diagnostics import key_values, prefixed, publish_statuses
-from .params import config_values, declare, declare_config, declare_free_form, descriptor, joint_names, nested_by_prefix
+from .params import (
+    config_values,
+    declare,
+    declare_config,
+    declare_free_form,
+    descriptor,
+    joint_names,
+    nested_by_prefix,
+)
 from .stats import Histogram
 from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
 
@@ -179,7 +187,9 @@ class SeaDriver(LifecycleNode):
         self._declare_parameters()
         declare_free_form(self, "load")  # the load tree's keys depend on load.type; make_load checks them
         self._joints = joint_names(self)
-        self._state_wire = contract.StateWire(self._joints)  # joint_states published as CDR bytes (sea_msgs_py.wire)
+        self._state_wire = contract.StateWire(
+            self._joints
+        )  # joint_states published as CDR bytes (sea_msgs_py.wire)
         self._command_wire = contract.CommandWire(self._joints[0])
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._plant: SeaPlant | None = None
@@ -200,21 +210,35 @@ class SeaDriver(LifecycleNode):
         self._stats = DriverStats()
         self._last_state: SeaState | None = None
         self._rt_note = "not requested"
-        self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
-        self._state_pub = self._announcer.watch(self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS))
-        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self._announcer = GraphAnnouncer(
+            self
+        )  # names this node again to a host rediscovered after a partition
+        self._state_pub = self._announcer.watch(
+            self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS)
+        )
+        self._diag_pub = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
+        )
         # No executor spins this node: the loop thread takes its commands (module docstring). It
         # ignores the process-wide arguments: launch_ros's Node(name=...) and `ros2 run -r __node:=X`
         # remap __node for the whole process, which would give the helper the driver's name. Its
         # topic is the one the driver's own remappings resolve motor_command to.
         self._command_topic = self.resolve_topic_name(contract.MOTOR_COMMAND)
-        self._command_node = rclpy.create_node(f"_{self.get_name()}_commands", namespace=self.get_namespace(),
-                                               context=self.context, start_parameter_services=False, enable_rosout=False,
-                                               use_global_arguments=False)
+        self._command_node = rclpy.create_node(
+            f"_{self.get_name()}_commands",
+            namespace=self.get_namespace(),
+            context=self.context,
+            start_parameter_services=False,
+            enable_rosout=False,
+            use_global_arguments=False,
+        )
         self._command_sub = self._command_node.create_subscription(
-            JointState, self._command_topic, lambda _msg: None, contract.COMMAND_QOS)  # never called: taken in _take_commands
+            JointState, self._command_topic, lambda _msg: None, contract.COMMAND_QOS
+        )  # never called: taken in _take_commands
         source = str(self.get_parameter("command_source").value)
-        self._command_source = source if source.startswith("/") else f"{self.get_namespace().rstrip('/')}/{source}"
+        self._command_source = (
+            source if source.startswith("/") else f"{self.get_namespace().rstrip('/')}/{source}"
+        )
         self._commanders: list[str] = []
         self._unnamed_since: dict[bytes, float] = {}
         self._vetted_publishers = 0  # publishers the last graph check found to be command_source
@@ -229,40 +253,101 @@ class SeaDriver(LifecycleNode):
         self.create_timer(period, self._publish_diagnostics)
         self.create_timer(0.02, self._check_backend_fault)
         self.create_timer(_COMMANDER_CHECK_S, self._check_commanders)
-        self.get_logger().info(f"driver ready: unconfigured, backend {self.get_parameter('backend').value!r} at configure")
+        self.get_logger().info(
+            f"driver ready: unconfigured, backend {self.get_parameter('backend').value!r} at configure"
+        )
 
     # ------------------------------------------------------------------ parameters
-    def _declare(self, name: str, default: Any, text: str, lo: float | None = None, hi: float | None = None) -> None:
+    def _declare(
+        self, name: str, default: Any, text: str, lo: float | None = None, hi: float | None = None
+    ) -> None:
         kind = bool if isinstance(default, bool) else type(default)
         declare(self, name, default, descriptor(text, lo, hi, kind))
 
     def _declare_parameters(self) -> None:
-        self._declare("backend", "twin", "Hardware backend, read at configure: 'twin' (CAN path against the twin on a "
-                      "virtual bus; 'sim' is its deprecated name), 'plant' (core plant directly), 'can' (hardware via can.*)")
+        self._declare(
+            "backend",
+            "twin",
+            "Hardware backend, read at configure: 'twin' (CAN path against the twin on a "
+            "virtual bus; 'sim' is its deprecated name), 'plant' (core plant directly), 'can' (hardware via can.*)",
+        )
         self._declare("rate_hz", 1000.0, "Loop rate [Hz]; read at configure", 1.0, 10000.0)
         self._declare("substeps", 4, "Plant integration substeps per tick (twin and plant backends)", 1, 1000)
-        self._declare("limits.torque", 50.0, "Motor torque clamp |tau_A| <= limit (counted); tightening applies at once", 0.0, 1e6)
-        self._declare("limits.deflection", 0.05, "Spring deflection |theta_A - theta_L| beyond which the drive faults; "
-                      "tightening applies at once", 0.0, 1e6)
-        self._declare("limits.velocity", 2.0, "Actuator/load speed beyond which the drive faults (below what the drive "
-                      "can report, checked at configure); tightening applies at once", 0.0, 1e6)
-        self._declare("watchdog_timeout", 0.02, "Command age [s] (monotonic time since the state it answers was sampled) "
-                      "beyond which torque is zero; tightening applies at once", 0.0005, WATCHDOG_MAX_S)
-        self._declare("command_source", contract.TORQUE_CONTROLLER_NODE, "The one node allowed to publish motor_command "
-                      "(relative to the driver's namespace, or fully qualified); any other publisher on the topic is a "
-                      "latched fault (docs/safety.md); read at start")
+        self._declare(
+            "limits.torque",
+            50.0,
+            "Motor torque clamp |tau_A| <= limit (counted); tightening applies at once",
+            0.0,
+            1e6,
+        )
+        self._declare(
+            "limits.deflection",
+            0.05,
+            "Spring deflection |theta_A - theta_L| beyond which the drive faults; tightening applies at once",
+            0.0,
+            1e6,
+        )
+        self._declare(
+            "limits.velocity",
+            2.0,
+            "Actuator/load speed beyond which the drive faults (below what the drive "
+            "can report, checked at configure); tightening applies at once",
+            0.0,
+            1e6,
+        )
+        self._declare(
+            "watchdog_timeout",
+            0.02,
+            "Command age [s] (monotonic time since the state it answers was sampled) "
+            "beyond which torque is zero; tightening applies at once",
+            0.0005,
+            WATCHDOG_MAX_S,
+        )
+        self._declare(
+            "command_source",
+            contract.TORQUE_CONTROLLER_NODE,
+            "The one node allowed to publish motor_command "
+            "(relative to the driver's namespace, or fully qualified); any other publisher on the topic is a "
+            "latched fault (docs/safety.md); read at start",
+        )
         self._declare("diagnostics_period", 0.5, "Period of /diagnostics reports [s]", 0.05, 60.0)
-        self._declare("spin_wait_us", 0, "Busy-wait this long before each deadline for precision [us] (0: sleep only)", 0, 1000)
-        self._declare("realtime.priority", 0, "SCHED_FIFO priority of the loop thread (0: off; refused -> warning)", 0, 99)
-        self._declare("realtime.cpu", -1, "CPU to pin the loop thread to (-1: off; refused -> warning)", -1, 1023)
-        self._declare("realtime.executor_priority", 0, "SCHED_FIFO priority of the executor thread that takes commands and "
-                      "serves services (0: off; refused -> warning); read at start", 0, 99)
+        self._declare(
+            "spin_wait_us",
+            0,
+            "Busy-wait this long before each deadline for precision [us] (0: sleep only)",
+            0,
+            1000,
+        )
+        self._declare(
+            "realtime.priority",
+            0,
+            "SCHED_FIFO priority of the loop thread (0: off; refused -> warning)",
+            0,
+            99,
+        )
+        self._declare(
+            "realtime.cpu", -1, "CPU to pin the loop thread to (-1: off; refused -> warning)", -1, 1023
+        )
+        self._declare(
+            "realtime.executor_priority",
+            0,
+            "SCHED_FIFO priority of the executor thread that takes commands and "
+            "serves services (0: off; refused -> warning); read at start",
+            0,
+            99,
+        )
         self._plant_fields = declare_config(self, PlantParams, "plant")
         self._can_fields = [n for n in declare_config(self, CanBackendConfig, "can") if n != "rate_hz"]
         self._cia402_fields = declare_config(self, Cia402Config, "can.cia402")
         self._encoder_fields = declare_config(self, Cia406Config, "can.encoder", defaults=default_encoder())
         self._twin_fields = declare_config(self, TwinFaults, "twin")
-        self._declare("twin.reply_timeout_s", _TWIN_REPLY_TIMEOUT_S, "Reply timeout of the CAN backend against the twin [s]", 1e-5, 1.0)
+        self._declare(
+            "twin.reply_timeout_s",
+            _TWIN_REPLY_TIMEOUT_S,
+            "Reply timeout of the CAN backend against the twin [s]",
+            1e-5,
+            1.0,
+        )
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Accept a change only where it takes effect (:mod:`.driver_params`); apply tightened bounds at once."""
@@ -288,7 +373,9 @@ class SeaDriver(LifecycleNode):
             self._safety.velocity_limit = value
         elif name == "watchdog_timeout":
             self._timeout_ns = int(value * 1e9)
-            self._safety.watchdog_ns = max(self._timeout_ns - (self._period_ns if self._backend_kind != "plant" else 0), 0)
+            self._safety.watchdog_ns = max(
+                self._timeout_ns - (self._period_ns if self._backend_kind != "plant" else 0), 0
+            )
         self.get_logger().info(f"{name} tightened to {value:g}, in force now")
 
     def _device_id(self, kind: str, backend: Backend) -> str:
@@ -296,7 +383,11 @@ class SeaDriver(LifecycleNode):
         if isinstance(backend, CanBackend):
             c = backend.config
             bus = "twin" if kind == "twin" else f"{c.interface}:{c.channel}"
-            drive = f"CiA 402 node {c.cia402.node_id}" if c.drive == "cia402" else f"MIT {c.mit_model} id {c.motor_id}"
+            drive = (
+                f"CiA 402 node {c.cia402.node_id}"
+                if c.drive == "cia402"
+                else f"MIT {c.mit_model} id {c.motor_id}"
+            )
             return f"{bus} {drive}, CiA 406 node {c.encoder.node_id} ({self.get_fully_qualified_name()})"
         return f"plant ({self.get_fully_qualified_name()})"
 
@@ -308,8 +399,13 @@ class SeaDriver(LifecycleNode):
         values["stiffness"] = stiffness
         values["rate_hz"] = rate
         if kind == "twin":
-            return twin_config(values, stiffness, rate, float(self.get_parameter("twin.reply_timeout_s").value),
-                               f"sea_twin_{os.getpid()}_{id(self):x}")
+            return twin_config(
+                values,
+                stiffness,
+                rate,
+                float(self.get_parameter("twin.reply_timeout_s").value),
+                f"sea_twin_{os.getpid()}_{id(self):x}",
+            )
         return CanBackendConfig.from_mapping(values, prefix="can")
 
     def _build_backend(self, kind: str, plant: SeaPlant, rate: float) -> tuple[Backend, SeaTwin | None]:
@@ -327,8 +423,10 @@ class SeaDriver(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         kind = self.get_parameter("backend").value
         if kind in DEPRECATED_BACKENDS:
-            self.get_logger().warning(f"backend: '{kind}' is the old name of '{DEPRECATED_BACKENDS[kind]}'; "
-                                      "use the new name, the old one will be removed")
+            self.get_logger().warning(
+                f"backend: '{kind}' is the old name of '{DEPRECATED_BACKENDS[kind]}'; "
+                "use the new name, the old one will be removed"
+            )
             kind = DEPRECATED_BACKENDS[kind]
         if kind not in BACKENDS:
             self.get_logger().error(f"backend: unknown backend {kind!r} (available: {', '.join(BACKENDS)})")
@@ -379,7 +477,9 @@ class SeaDriver(LifecycleNode):
         # end of its application within watchdog_timeout. The plant backend applies at once.
         safety.watchdog_ns = max(self._timeout_ns - (self._period_ns if kind != "plant" else 0), 0)
         self._state_times = StateTimes(self._timeout_ns + self._period_ns)
-        safety.speed_edge = backend.config.measurable_speed if isinstance(backend, CanBackend) else float("inf")
+        safety.speed_edge = (
+            backend.config.measurable_speed if isinstance(backend, CanBackend) else float("inf")
+        )
         self._spin_ns = int(self.get_parameter("spin_wait_us").value) * 1000
         self._active = False
         self._command = None
@@ -401,28 +501,41 @@ class SeaDriver(LifecycleNode):
         if limit >= edge:
             model = self.get_parameter("can.mit_model").value
             ratio = self.get_parameter("can.transmission").value
-            raise ConfigError("limits.velocity", f"{limit:g} is not below {edge:g}, the largest speed the {model} reply "
-                              f"reports at can.transmission {ratio:g}: the limit could never trip; set it below {edge:g}")
+            raise ConfigError(
+                "limits.velocity",
+                f"{limit:g} is not below {edge:g}, the largest speed the {model} reply "
+                f"reports at can.transmission {ratio:g}: the limit could never trip; set it below {edge:g}",
+            )
 
     def _report_drive_timeout(self, config: CanBackendConfig, twin: SeaTwin | None) -> None:
         """Say whether the drive's own CAN timeout is set; warn loudly when not (a dead driver leaves torque on)."""
         if config.drive == "cia402":
             # Written to 1016h and read back at configure: the drive faults on its own without the heartbeat.
             self._drive_timeout = config.cia402.heartbeat_consumer_ms * 1e-3
-            self.get_logger().info(f"drive heartbeat consumer {config.cia402.heartbeat_consumer_ms} ms (1016h, set and "
-                                   f"read back by SDO): the drive faults by itself if this loop stops")
+            self.get_logger().info(
+                f"drive heartbeat consumer {config.cia402.heartbeat_consumer_ms} ms (1016h, set and "
+                f"read back by SDO): the drive faults by itself if this loop stops"
+            )
             return
         timeout = self._drive_timeout = config.drive_can_timeout_s
         if timeout > 0:
-            where = "run by the twin" if twin is not None else "as stated by can.drive_can_timeout_s; the MIT protocol cannot read it back"
+            where = (
+                "run by the twin"
+                if twin is not None
+                else "as stated by can.drive_can_timeout_s; the MIT protocol cannot read it back"
+            )
             self.get_logger().info(f"drive CAN timeout {timeout * 1e3:g} ms ({where})")
             if timeout < float(self.get_parameter("watchdog_timeout").value):
-                self.get_logger().warning(f"drive CAN timeout {timeout * 1e3:g} ms is shorter than watchdog_timeout: "
-                                          "set it a few ticks above it (docs/safety.md)")
+                self.get_logger().warning(
+                    f"drive CAN timeout {timeout * 1e3:g} ms is shorter than watchdog_timeout: "
+                    "set it a few ticks above it (docs/safety.md)"
+                )
         else:
-            self.get_logger().warning("DRIVE CAN TIMEOUT NOT SET (can.drive_can_timeout_s = 0): if this process dies or "
-                                      "freezes, the drive keeps applying the last torque. Set the drive's CAN timeout a "
-                                      "few ticks above watchdog_timeout and state it in can.drive_can_timeout_s (docs/safety.md)")
+            self.get_logger().warning(
+                "DRIVE CAN TIMEOUT NOT SET (can.drive_can_timeout_s = 0): if this process dies or "
+                "freezes, the drive keeps applying the last torque. Set the drive's CAN timeout a "
+                "few ticks above watchdog_timeout and state it in can.drive_can_timeout_s (docs/safety.md)"
+            )
 
     def _backend_failed(self, what: str, err: BackendError) -> TransitionCallbackReturn:
         """A backend call of a transition failed: record the fault, take the error path."""
@@ -469,7 +582,11 @@ class SeaDriver(LifecycleNode):
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._release()
-        return TransitionCallbackReturn.ERROR if self._backend_fault is not None else TransitionCallbackReturn.SUCCESS
+        return (
+            TransitionCallbackReturn.ERROR
+            if self._backend_fault is not None
+            else TransitionCallbackReturn.SUCCESS
+        )
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self._release()
@@ -510,6 +627,7 @@ class SeaDriver(LifecycleNode):
 
     def _refuse_unavailable(self, change_state: Any) -> Any:
         """Wrap rclpy's ``change_state`` service callback: a transition id not available now is refused."""
+
         def guarded(request: Any, response: Any) -> Any:
             if not request.transition.label:  # a label rclpy resolves itself, refusing an unknown one
                 available = {t[0]: t[1] for t in self._state_machine.available_transitions}
@@ -517,10 +635,12 @@ class SeaDriver(LifecycleNode):
                     self.get_logger().error(
                         f"transition {request.transition.id} refused: not available from "
                         f"'{self._state_machine.current_state[1]}' (available: "
-                        f"{', '.join(f'{i} {label}' for i, label in available.items()) or 'none'})")
+                        f"{', '.join(f'{i} {label}' for i, label in available.items()) or 'none'})"
+                    )
                     response.success = False
                     return response
             return change_state(request, response)
+
         return guarded
 
     def _check_commanders(self) -> None:
@@ -557,10 +677,14 @@ class SeaDriver(LifecycleNode):
         self._duplicates = ours if ours > 1 else 0
         problem = None
         if strangers:
-            problem = f"{self._command_topic} has publishers besides {self._command_source}: {', '.join(strangers)}"
+            problem = (
+                f"{self._command_topic} has publishers besides {self._command_source}: {', '.join(strangers)}"
+            )
         self._commander_problem = problem
         if problem and self._backend is not None and self._safety.latch_fault(f"second commander: {problem}"):
-            self.get_logger().error(f"FAULT: {self._safety.fault}: zero torque until it is gone and ~/clear_estop")
+            self.get_logger().error(
+                f"FAULT: {self._safety.fault}: zero torque until it is gone and ~/clear_estop"
+            )
 
     def _check_backend_fault(self) -> None:
         """Executor side of a fault the loop caught: leave active/inactive through the error path."""
@@ -630,7 +754,9 @@ class SeaDriver(LifecycleNode):
             return response
         if self._backend_fault is not None:
             response.success = False
-            response.message = f"not cleared: {self._safety.fault}; the driver takes the error path, configure again"
+            response.message = (
+                f"not cleared: {self._safety.fault}; the driver takes the error path, configure again"
+            )
             return response
         if self._commander_problem:
             response.success = False
@@ -652,12 +778,18 @@ class SeaDriver(LifecycleNode):
 
     def _limit_violation(self) -> str | None:
         """Why the last sampled state is outside the hard limits (None if within)."""
-        return self._safety.violation(self._last_state, self._backend is not None and self._backend.velocity_pinned)
+        return self._safety.violation(
+            self._last_state, self._backend is not None and self._backend.velocity_pinned
+        )
 
     # ------------------------------------------------------------------ the loop
     def _run(self) -> None:
         """Absolute-deadline loop: sleep to the deadline, spin the last bit, tick."""
-        self._rt_note = realtime(self, int(self.get_parameter("realtime.priority").value), int(self.get_parameter("realtime.cpu").value))
+        self._rt_note = realtime(
+            self,
+            int(self.get_parameter("realtime.priority").value),
+            int(self.get_parameter("realtime.cpu").value),
+        )
         period, spin = self._period_ns, self._spin_ns
         mono = time.monotonic_ns
         deadline = mono() + period
@@ -717,8 +849,14 @@ class SeaDriver(LifecycleNode):
             st.stale_ticks += 1
             if decision.tripped:
                 st.watchdog_trips += 1
-                age = "no command yet" if decision.age_ns is None else f"last command answers a state {decision.age_ns / 1e6:.1f} ms old"
-                self.get_logger().warning(f"watchdog: {age} (timeout {self._timeout_ns / 1e6:g} ms): zero torque")
+                age = (
+                    "no command yet"
+                    if decision.age_ns is None
+                    else f"last command answers a state {decision.age_ns / 1e6:.1f} ms old"
+                )
+                self.get_logger().warning(
+                    f"watchdog: {age} (timeout {self._timeout_ns / 1e6:g} ms): zero torque"
+                )
         elif outcome is Outcome.REPEATED:
             st.missing += 1
         elif outcome is not Outcome.OFF:
@@ -760,7 +898,9 @@ class SeaDriver(LifecycleNode):
     # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
         st = self._stats
-        lifecycle = "active" if self._active else ("inactive" if self._backend is not None else "unconfigured")
+        lifecycle = (
+            "active" if self._active else ("inactive" if self._backend is not None else "unconfigured")
+        )
         elapsed = (st.last_tick_ns - st.started_ns) / 1e9 if st.started_ns and st.last_tick_ns else 0.0
         rate = (st.ticks - 1) / elapsed if elapsed > 0 and st.ticks > 1 else 0.0
         loop = DiagnosticStatus(name="sea_driver: loop", hardware_id=self._hardware_id)
@@ -779,10 +919,15 @@ class SeaDriver(LifecycleNode):
             node=self.get_fully_qualified_name(),
             # As this node's graph sees them, i.e. matched by its own writer: what sea_lifecycle
             # --await-subscriber waits for, so a recorder sees the first transition (volatile topic).
-            transition_event_subscribers=self.count_subscribers(f"{self.get_fully_qualified_name()}/transition_event"),
+            transition_event_subscribers=self.count_subscribers(
+                f"{self.get_fully_qualified_name()}/transition_event"
+            ),
         )
-        loop.level, loop.message = (DiagnosticStatus.OK, f"{lifecycle}, {rate:.1f} Hz") if st.overruns == 0 else (
-            DiagnosticStatus.WARN, f"{lifecycle}, {rate:.1f} Hz, {st.overruns} overruns")
+        loop.level, loop.message = (
+            (DiagnosticStatus.OK, f"{lifecycle}, {rate:.1f} Hz")
+            if st.overruns == 0
+            else (DiagnosticStatus.WARN, f"{lifecycle}, {rate:.1f} Hz, {st.overruns} overruns")
+        )
         cmd = DiagnosticStatus(name="sea_driver: commands", hardware_id=self._hardware_id)
         answered = st.on_time / st.active_ticks if st.active_ticks else float("nan")
         cmd.values = key_values(
@@ -810,17 +955,27 @@ class SeaDriver(LifecycleNode):
             cmd.level, cmd.message = DiagnosticStatus.ERROR, f"second commander: {self._commander_problem}"
         elif self._duplicates:
             cmd.level = DiagnosticStatus.WARN
-            cmd.message = (f"{self._duplicates} publishers named {self._command_source} on {self._command_topic}: "
-                           "a restarted controller (the old one times out in DDS) or an impostor")
+            cmd.message = (
+                f"{self._duplicates} publishers named {self._command_source} on {self._command_topic}: "
+                "a restarted controller (the old one times out in DDS) or an impostor"
+            )
         elif self._active and self._safety.watchdog_tripped:
             cmd.level = DiagnosticStatus.WARN
             cmd.message = f"watchdog: no fresh command within {self._timeout_ns / 1e6:g} ms: zero torque"
         elif st.invalid:
-            cmd.level, cmd.message = DiagnosticStatus.WARN, f"{st.invalid} invalid commands rejected (last: {self._last_invalid})"
+            cmd.level, cmd.message = (
+                DiagnosticStatus.WARN,
+                f"{st.invalid} invalid commands rejected (last: {self._last_invalid})",
+            )
         else:
-            cmd.level, cmd.message = DiagnosticStatus.OK, "commands fresh" if self._active else "not active: zero torque"
+            cmd.level, cmd.message = (
+                DiagnosticStatus.OK,
+                "commands fresh" if self._active else "not active: zero torque",
+            )
         safety = DiagnosticStatus(name="sea_driver: safety", hardware_id=self._hardware_id)
-        safety.values = key_values(estop=self._safety.estop, fault=self._safety.fault or "", torque_limit=self._safety.torque_limit)
+        safety.values = key_values(
+            estop=self._safety.estop, fault=self._safety.fault or "", torque_limit=self._safety.torque_limit
+        )
         if self._safety.fault:
             safety.level, safety.message = DiagnosticStatus.ERROR, f"FAULT: {self._safety.fault}: zero torque"
         elif self._safety.estop:
@@ -832,7 +987,11 @@ class SeaDriver(LifecycleNode):
             self._health = backend.health()
         health = self._health
         if self._twin is not None:  # the simulated devices' share of this process's CPU
-            health = {**health, "twin_cpu_s": round(self._twin.cpu_seconds, 3), "twin_can_timeouts": self._twin.counts["can_timeouts"]}
+            health = {
+                **health,
+                "twin_cpu_s": round(self._twin.cpu_seconds, 3),
+                "twin_can_timeouts": self._twin.counts["can_timeouts"],
+            }
         hw = DiagnosticStatus(name="sea_driver: backend", hardware_id=self._hardware_id)
         drive_timeout = self._drive_timeout
         hw.values = key_values(kind=self._backend_kind, drive_can_timeout_s=drive_timeout, **health)
@@ -842,16 +1001,29 @@ class SeaDriver(LifecycleNode):
             hw.level = DiagnosticStatus.ERROR
             hw.message = f"FAULT {type(err).__name__}: {err.message}" + (f" ({err.hint})" if err.hint else "")
         elif status.startswith("fault") or status.startswith("recovering"):
-            hw.level, hw.message = DiagnosticStatus.ERROR if status.startswith("fault") else DiagnosticStatus.WARN, status
+            hw.level, hw.message = (
+                DiagnosticStatus.ERROR if status.startswith("fault") else DiagnosticStatus.WARN,
+                status,
+            )
         elif "budget.load_percent" in health and float(health["budget.load_percent"]) > float(
-                self.get_parameter("can.budget_warn_percent").value):
-            hw.level, hw.message = DiagnosticStatus.WARN, f"CAN bus load {health['budget.load_percent']} % per tick"
+            self.get_parameter("can.budget_warn_percent").value
+        ):
+            hw.level, hw.message = (
+                DiagnosticStatus.WARN,
+                f"CAN bus load {health['budget.load_percent']} % per tick",
+            )
         elif not health:
             hw.level, hw.message = DiagnosticStatus.OK, "no backend (unconfigured)"
         elif self._backend_kind != "plant" and drive_timeout <= 0:
-            hw.level, hw.message = DiagnosticStatus.WARN, "drive CAN timeout not set: a dead driver leaves the torque on"
+            hw.level, hw.message = (
+                DiagnosticStatus.WARN,
+                "drive CAN timeout not set: a dead driver leaves the torque on",
+            )
         else:
-            hw.level, hw.message = DiagnosticStatus.OK, f"{self._backend_kind}: {health.get('lifecycle', '?')}"
+            hw.level, hw.message = (
+                DiagnosticStatus.OK,
+                f"{self._backend_kind}: {health.get('lifecycle', '?')}",
+            )
         publish_statuses(self, self._diag_pub, loop, cmd, safety, hw)
 
 
@@ -859,7 +1031,14 @@ def main(args: list[str] | None = None) -> None:
     """Run ``sea_driver`` until SIGINT/SIGTERM; the loop applies zero torque before it stops."""
     sys.setswitchinterval(0.0005)  # hand the GIL to the loop thread quickly
     # realtime.priority/cpu are the loop thread's (applied in _run); the executor thread has its own.
-    run_node(SeaDriver, "sea_driver", args, priority="realtime.executor_priority", cpu=None, on_stop=SeaDriver._release)
+    run_node(
+        SeaDriver,
+        "sea_driver",
+        args,
+        priority="realtime.executor_priority",
+        cpu=None,
+        on_stop=SeaDriver._release,
+    )
 
 
 if __name__ == "__main__":

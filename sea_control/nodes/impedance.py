@@ -61,7 +61,12 @@ __all__ = ["SeaImpedance", "REFERENCE_SIGNALS", "main"]
 #: No accepted joint_states for this long [s] is reported as an ERROR (driver stopped or dead).
 STATES_STALE_AFTER = 0.2
 
-REFERENCE_SIGNALS: dict[str, type] = {"constant": Constant, "sine": Sine, "offset_cosine": OffsetCosine, "multisine": Multisine}
+REFERENCE_SIGNALS: dict[str, type] = {
+    "constant": Constant,
+    "sine": Sine,
+    "offset_cosine": OffsetCosine,
+    "multisine": Multisine,
+}
 _REFERENCE_FIELDS: dict[str, tuple[float, str]] = {
     "level": (0.0, "constant: level [m or rad]"),
     "amplitude": (0.0, "sine/offset_cosine/multisine: amplitude [m or rad]"),
@@ -80,36 +85,102 @@ class SeaImpedance(Node):
         super().__init__(contract.IMPEDANCE_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
         self._fields = declare_config(self, ImpedanceConfig, "")
         self._joints = joint_names(self)
-        declare(self, "reference.type", "constant", ParameterDescriptor(description=f"Reference path theta_L,d: one of {', '.join(REFERENCE_SIGNALS)}"))
+        declare(
+            self,
+            "reference.type",
+            "constant",
+            ParameterDescriptor(
+                description=f"Reference path theta_L,d: one of {', '.join(REFERENCE_SIGNALS)}"
+            ),
+        )
         for name, (default, text) in _REFERENCE_FIELDS.items():
             declare(self, f"reference.{name}", default, descriptor(text))
-        declare(self, "realtime.priority", 0, descriptor("SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start", 0, 99, int))
-        declare(self, "realtime.cpu", -1, descriptor("CPU to pin the executor thread to (-1: off; refused -> warning); read at start", -1, 1023, int))
-        declare(self, "dt", 1e-3, ParameterDescriptor(description="Sample period [s] (the driver's tick)", read_only=True))
-        declare(self, "internals_decimation", 10, descriptor("Publish passivity_state every n-th sample", 1, 100000, int))
-        declare(self, "state_source", contract.DRIVER_NODE, ParameterDescriptor(
-            description="Node name whose joint_states are accepted; while any other node publishes joint_states, no setpoint is published"))
-        config = from_mapping(ImpedanceConfig, {**config_values(self, "", self._fields), "reference": self._reference_spec()})
+        declare(
+            self,
+            "realtime.priority",
+            0,
+            descriptor(
+                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start",
+                0,
+                99,
+                int,
+            ),
+        )
+        declare(
+            self,
+            "realtime.cpu",
+            -1,
+            descriptor(
+                "CPU to pin the executor thread to (-1: off; refused -> warning); read at start",
+                -1,
+                1023,
+                int,
+            ),
+        )
+        declare(
+            self,
+            "dt",
+            1e-3,
+            ParameterDescriptor(description="Sample period [s] (the driver's tick)", read_only=True),
+        )
+        declare(
+            self,
+            "internals_decimation",
+            10,
+            descriptor("Publish passivity_state every n-th sample", 1, 100000, int),
+        )
+        declare(
+            self,
+            "state_source",
+            contract.DRIVER_NODE,
+            ParameterDescriptor(
+                description="Node name whose joint_states are accepted; while any other node publishes joint_states, no setpoint is published"
+            ),
+        )
+        config = from_mapping(
+            ImpedanceConfig, {**config_values(self, "", self._fields), "reference": self._reference_spec()}
+        )
         self._law = ImpedanceController(config, float(self.get_parameter("dt").value))
         self._t0: float | None = None
         self._decimation = int(self.get_parameter("internals_decimation").value)
-        self._count = {"states": 0, "setpoints": 0, "invalid_states": 0, "rejected_changes": 0, "dropped_states": 0, "out_of_order_states": 0,
-                       "state_gaps": 0}
+        self._count = {
+            "states": 0,
+            "setpoints": 0,
+            "invalid_states": 0,
+            "rejected_changes": 0,
+            "dropped_states": 0,
+            "out_of_order_states": 0,
+            "state_gaps": 0,
+        }
         self._longest_gap_s = 0.0  # longest gap between accepted states since the last report
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
         self._last_stamp_ns: int | None = None
         self._last_state_arrival: float | None = None
-        self._output_guard = SourceGuard(self, contract.TORQUE_SETPOINT, contract.IMPEDANCE_NODE)  # a second source of our output
+        self._output_guard = SourceGuard(
+            self, contract.TORQUE_SETPOINT, contract.IMPEDANCE_NODE
+        )  # a second source of our output
         self._last_reason = {"state": "", "parameter": ""}
         self._internals_msg: JointState | None = None
-        self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
-        self._setpoint_pub = self._announcer.watch(self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS))
-        self._internals_pub = self.create_publisher(JointState, contract.PASSIVITY_STATE, contract.INTERNALS_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self._announcer = GraphAnnouncer(
+            self
+        )  # names this node again to a host rediscovered after a partition
+        self._setpoint_pub = self._announcer.watch(
+            self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
+        )
+        self._internals_pub = self.create_publisher(
+            JointState, contract.PASSIVITY_STATE, contract.INTERNALS_QOS
+        )
+        self._diag_pub = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
+        )
         # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
         self._state_wire = contract.StateWire(self._joints)
-        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True)
-        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value, states)
+        states = self.create_subscription(
+            JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True
+        )
+        self._state_guard = SourceGuard(
+            self, contract.JOINT_STATES, self.get_parameter("state_source").value, states
+        )
         self.create_timer(0.5, self._publish_diagnostics)
         self.create_timer(0.02, self._state_guard.refresh)  # the window a stranger's samples may get through
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -123,7 +194,9 @@ class SeaImpedance(Node):
         values.update(changes or {})
         kind = values["type"]
         if kind not in REFERENCE_SIGNALS:
-            raise ConfigError("reference.type", f"unknown signal {kind!r} (choose from {', '.join(REFERENCE_SIGNALS)})")
+            raise ConfigError(
+                "reference.type", f"unknown signal {kind!r} (choose from {', '.join(REFERENCE_SIGNALS)})"
+            )
         fields = {f.name for f in dataclasses.fields(REFERENCE_SIGNALS[kind]) if f.init}
         return {"type": kind, **{k: v for k, v in values.items() if k in fields}}
 
@@ -172,7 +245,9 @@ class SeaImpedance(Node):
         now = time.monotonic()
         if self._last_state_arrival is None:
             # Once: the operator (and the multi-host tests) can see when the loop closed here.
-            self.get_logger().info(f"joint_states from {self._state_guard.accepted} arriving: publishing torque_setpoint")
+            self.get_logger().info(
+                f"joint_states from {self._state_guard.accepted} arriving: publishing torque_setpoint"
+            )
         elif now - self._last_state_arrival > STATES_STALE_AFTER:
             # An outage shorter than the 2 Hz report period would otherwise go unreported.
             self._count["state_gaps"] += 1
@@ -186,7 +261,9 @@ class SeaImpedance(Node):
         self._count["states"] += 1
         self._count["setpoints"] += 1
         if self._count["states"] % self._decimation == 0:
-            self._internals_msg = contract.internals_to_msg(self._law.telemetry(), contract.ns_to_stamp(stamp_ns), self._internals_msg)
+            self._internals_msg = contract.internals_to_msg(
+                self._law.telemetry(), contract.ns_to_stamp(stamp_ns), self._internals_msg
+            )
             self._internals_pub.publish(self._internals_msg)
 
     def _publish_diagnostics(self) -> None:
@@ -195,37 +272,68 @@ class SeaImpedance(Node):
         cfg = self._law.config
         errors: list[str] = []
         warnings: list[str] = []
-        age = time.monotonic() - self._last_state_arrival if self._last_state_arrival is not None else math.inf
+        age = (
+            time.monotonic() - self._last_state_arrival if self._last_state_arrival is not None else math.inf
+        )
         if age > STATES_STALE_AFTER:
             since = f"for {age:.1f} s" if math.isfinite(age) else "yet"
-            errors.append(f"no joint_states from {self._state_guard.accepted} {since}: no setpoints published")
+            errors.append(
+                f"no joint_states from {self._state_guard.accepted} {since}: no setpoints published"
+            )
         entry = self._state_guard.report(c["dropped_states"] - self._reported.get("dropped_states", 0))
         if entry:
             (errors if entry[0] else warnings).append(entry[1])
         self._output_guard.refresh()
         if self._output_guard.strangers:
-            errors.append(f"second torque_setpoint source {self._output_guard.last_stranger}: the controller accepts only one")
+            errors.append(
+                f"second torque_setpoint source {self._output_guard.last_stranger}: the controller accepts only one"
+            )
         if c["out_of_order_states"] > self._reported.get("out_of_order_states", 0):
-            warnings.append(f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})")
+            warnings.append(
+                f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})"
+            )
         if c["invalid_states"]:
-            warnings.append(f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})")
+            warnings.append(
+                f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})"
+            )
         if c["state_gaps"] > self._reported.get("state_gaps", 0):
-            warnings.append(f"{c['state_gaps'] - self._reported.get('state_gaps', 0)} gaps in joint_states over "
-                            f"{STATES_STALE_AFTER:g} s since the last report (longest {self._longest_gap_s:.2f} s): "
-                            "no setpoints published meanwhile")
+            warnings.append(
+                f"{c['state_gaps'] - self._reported.get('state_gaps', 0)} gaps in joint_states over "
+                f"{STATES_STALE_AFTER:g} s since the last report (longest {self._longest_gap_s:.2f} s): "
+                "no setpoints published meanwhile"
+            )
             self._longest_gap_s = 0.0
         degraded = self._law.degraded_intervals
         if degraded > self._reported.get("degraded_intervals", 0):
-            warnings.append(f"degraded timing: {degraded - self._reported.get('degraded_intervals', 0)} sample intervals longer than "
-                            f"{cfg.degraded_interval * 1e3:g} ms since the last report; rendering Z_d* meanwhile")
+            warnings.append(
+                f"degraded timing: {degraded - self._reported.get('degraded_intervals', 0)} sample intervals longer than "
+                f"{cfg.degraded_interval * 1e3:g} ms since the last report; rendering Z_d* meanwhile"
+            )
         self._reported["degraded_intervals"] = degraded
-        self._reported.update(dropped_states=c["dropped_states"], out_of_order_states=c["out_of_order_states"],
-                              state_gaps=c["state_gaps"])
-        level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
+        self._reported.update(
+            dropped_states=c["dropped_states"],
+            out_of_order_states=c["out_of_order_states"],
+            state_gaps=c["state_gaps"],
+        )
+        level = (
+            DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
+        )
         message = "; ".join(errors + warnings) or "running"
-        st = status("sea_impedance", level, message, graph_announcements=self._announcer.announcements, energy=self._law.energy, f=self._law.f, ipc_enabled=cfg.ipc_enabled,
-                    stiffness_rendered=self._law.k_rendered, last_rejected_change=self._last_reason["parameter"],
-                    degraded_intervals=degraded, state_age_s=age, state_publishers=" ".join(self._state_guard.publishers), **c)
+        st = status(
+            "sea_impedance",
+            level,
+            message,
+            graph_announcements=self._announcer.announcements,
+            energy=self._law.energy,
+            f=self._law.f,
+            ipc_enabled=cfg.ipc_enabled,
+            stiffness_rendered=self._law.k_rendered,
+            last_rejected_change=self._last_reason["parameter"],
+            degraded_intervals=degraded,
+            state_age_s=age,
+            state_publishers=" ".join(self._state_guard.publishers),
+            **c,
+        )
         publish_statuses(self, self._diag_pub, st)
 
 

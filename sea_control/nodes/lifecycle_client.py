@@ -67,10 +67,14 @@ class LifecycleClient:
         self.node = node
         self.target = target.rstrip("/")
         self._spins = wait is None  # this client spins ``node`` itself
-        self._wait = wait or (lambda future, timeout: rclpy.spin_until_future_complete(node, future, timeout_sec=timeout))
+        self._wait = wait or (
+            lambda future, timeout: rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+        )
         self._change = node.create_client(ChangeState, f"{self.target}/change_state")
         self._get = node.create_client(GetState, f"{self.target}/get_state")
-        self._available = node.create_client(GetAvailableTransitions, f"{self.target}/get_available_transitions")
+        self._available = node.create_client(
+            GetAvailableTransitions, f"{self.target}/get_available_transitions"
+        )
 
     def _ready(self, client: Any, deadline: float) -> None:
         if not client.wait_for_service(timeout_sec=max(0.0, deadline - time.monotonic())):
@@ -89,7 +93,9 @@ class LifecycleClient:
         deadline = time.monotonic() + timeout
         self._ready(client, deadline)
         while True:
-            response = self._call_once(client, request, min(ATTEMPT_TIMEOUT, max(0.0, deadline - time.monotonic())))
+            response = self._call_once(
+                client, request, min(ATTEMPT_TIMEOUT, max(0.0, deadline - time.monotonic()))
+            )
             if response is not None:
                 return response
             if time.monotonic() >= deadline:
@@ -120,7 +126,9 @@ class LifecycleClient:
                 return True
             if self.node.count_subscribers(topic) > 0:
                 first_seen[:] = first_seen or [time.monotonic()]
-                return "count" not in seen and time.monotonic() - first_seen[0] > MATCH_SETTLE  # no report: settle
+                return (
+                    "count" not in seen and time.monotonic() - first_seen[0] > MATCH_SETTLE
+                )  # no report: settle
             return False
 
         return self._watch_diagnostics(on_reports, done, timeout)
@@ -143,15 +151,18 @@ class LifecycleClient:
 
         return self._watch_diagnostics(on_reports, lambda: seen.get("matched", False), timeout)
 
-    def _watch_diagnostics(self, on_reports: Callable[[list[dict[str, str]]], None], done: Callable[[], bool],
-                           timeout: float) -> bool:
+    def _watch_diagnostics(
+        self, on_reports: Callable[[list[dict[str, str]]], None], done: Callable[[], bool], timeout: float
+    ) -> bool:
         """Feed each /diagnostics array (its statuses' key-values) to ``on_reports`` until ``done()``; False after ``timeout``."""
         deadline = time.monotonic() + timeout
 
         def on_diagnostics(msg: DiagnosticArray) -> None:
             on_reports([{kv.key: kv.value for kv in status.values} for status in msg.status])
 
-        sub = self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+        sub = self.node.create_subscription(
+            DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS
+        )
         try:
             while time.monotonic() < deadline:
                 if self._spins:
@@ -181,8 +192,10 @@ class LifecycleClient:
         deadline = time.monotonic() + timeout
         available = self.available(timeout)
         if transition not in available:
-            raise ValueError(f"transition {transition!r} is not available from state {self.get(timeout)!r} of "
-                             f"{self.target} (available: {', '.join(sorted(available)) or 'none'})")
+            raise ValueError(
+                f"transition {transition!r} is not available from state {self.get(timeout)!r} of "
+                f"{self.target} (available: {', '.join(sorted(available)) or 'none'})"
+            )
         request = ChangeState.Request()
         request.transition.id = available[transition]
         request.transition.label = transition
@@ -198,25 +211,41 @@ class LifecycleClient:
                 return True
             if time.monotonic() >= deadline:
                 self._change.remove_pending_request(future)
-                raise TimeoutError(f"{self._change.srv_name} did not answer within {timeout:g} s (state: {state})")
+                raise TimeoutError(
+                    f"{self._change.srv_name} did not answer within {timeout:g} s (state: {state})"
+                )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command-line entry point; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    ros_args = argv[argv.index("--ros-args") :] if "--ros-args" in argv else []
     argv = argv[: len(argv) - len(ros_args)]
     parser = argparse.ArgumentParser(prog="sea_lifecycle", description=__doc__.splitlines()[0])
     parser.add_argument("--node", default="/sea/sea_driver", help="fully qualified lifecycle node name")
-    parser.add_argument("--timeout", type=float, default=30.0, help="seconds to wait for each service and step")
-    parser.add_argument("--await-subscriber", type=float, default=0.0, metavar="SECONDS",
-                        help="before the first transition, wait up to SECONDS for a subscriber of the node's "
-                             "transition_event (a recorder), so the recording shows every transition")
-    parser.add_argument("--await-commander", type=float, default=0.0, metavar="SECONDS",
-                        help="with 'activate' among the steps, wait up to SECONDS before the first of them until the "
-                             "driver has vetted its command_source (the controller) as a publisher of its commands, "
-                             "so that activate follows configure at once and the loop is closed from the first tick")
-    parser.add_argument("steps", nargs="+", help="transitions to request in order (labels, as ros2 lifecycle set), or 'get'")
+    parser.add_argument(
+        "--timeout", type=float, default=30.0, help="seconds to wait for each service and step"
+    )
+    parser.add_argument(
+        "--await-subscriber",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="before the first transition, wait up to SECONDS for a subscriber of the node's "
+        "transition_event (a recorder), so the recording shows every transition",
+    )
+    parser.add_argument(
+        "--await-commander",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="with 'activate' among the steps, wait up to SECONDS before the first of them until the "
+        "driver has vetted its command_source (the controller) as a publisher of its commands, "
+        "so that activate follows configure at once and the loop is closed from the first tick",
+    )
+    parser.add_argument(
+        "steps", nargs="+", help="transitions to request in order (labels, as ros2 lifecycle set), or 'get'"
+    )
     opts = parser.parse_args(argv)
     rclpy.init(args=["sea_lifecycle", *ros_args])
     node = rclpy.create_node("sea_lifecycle_client")
@@ -224,11 +253,21 @@ def main(argv: list[str] | None = None) -> int:
     status = 0
     try:
         if opts.await_subscriber > 0 and not client.await_subscriber(opts.await_subscriber):
-            print(f"sea_lifecycle: no subscriber of {opts.node}/transition_event after {opts.await_subscriber:g} s; "
-                  "going on (the recording may miss these transitions)", file=sys.stderr)
-        if "activate" in opts.steps and opts.await_commander > 0 and not client.await_commander(opts.await_commander):
-            print(f"sea_lifecycle: {opts.node} saw no publisher of its command_source after {opts.await_commander:g} s; "
-                  "activating anyway (zero torque until commands arrive)", file=sys.stderr)
+            print(
+                f"sea_lifecycle: no subscriber of {opts.node}/transition_event after {opts.await_subscriber:g} s; "
+                "going on (the recording may miss these transitions)",
+                file=sys.stderr,
+            )
+        if (
+            "activate" in opts.steps
+            and opts.await_commander > 0
+            and not client.await_commander(opts.await_commander)
+        ):
+            print(
+                f"sea_lifecycle: {opts.node} saw no publisher of its command_source after {opts.await_commander:g} s; "
+                "activating anyway (zero torque until commands arrive)",
+                file=sys.stderr,
+            )
         for step in opts.steps:
             if step == "get":
                 print(client.get(opts.timeout))

@@ -21,15 +21,25 @@ import sea_msgs_py as contract
 from sea_control.core.errors import ConfigError
 from sea_control.core.params import unset_value
 
-__all__ = ["declare", "declare_config", "declare_free_form", "check_overrides", "joint_names", "config_values", "nested_by_prefix",
-           "descriptor"]
+__all__ = [
+    "declare",
+    "declare_config",
+    "declare_free_form",
+    "check_overrides",
+    "joint_names",
+    "config_values",
+    "nested_by_prefix",
+    "descriptor",
+]
 
 # Parameters every rclpy node may be given without declaring them itself.
 _ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
 _ROS_PREFIXES = ("qos_overrides.",)
 
 
-def descriptor(description: str, lo: float | None = None, hi: float | None = None, kind: type = float) -> ParameterDescriptor:
+def descriptor(
+    description: str, lo: float | None = None, hi: float | None = None, kind: type = float
+) -> ParameterDescriptor:
     """A ParameterDescriptor with a description and, for numbers, an inclusive range."""
     d = ParameterDescriptor(description=description)
     if kind is float and lo is not None and hi is not None and math.isfinite(lo) and math.isfinite(hi):
@@ -70,7 +80,9 @@ def declare_config(node: Node, cls: type, prefix: str, defaults: Any = None) -> 
             continue
         meta = f.metadata
         if "description" not in meta:
-            raise TypeError(f"{cls.__name__}.{f.name} has no param() metadata: declare it with param(default, description)")
+            raise TypeError(
+                f"{cls.__name__}.{f.name} has no param() metadata: declare it with param(default, description)"
+            )
         kind = bool if isinstance(default, bool) else type(default)
         desc = descriptor(meta["description"], meta.get("min"), meta.get("max"), kind)
         full = f"{prefix}.{f.name}" if prefix else f.name
@@ -79,7 +91,9 @@ def declare_config(node: Node, cls: type, prefix: str, defaults: Any = None) -> 
     return names
 
 
-def config_values(node: Node, prefix: str, names: list[str], overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def config_values(
+    node: Node, prefix: str, names: list[str], overrides: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
     """Current values of ``<prefix>.<name>`` as a plain dict, with ``overrides`` (bare names) on top."""
     out = {n: node.get_parameter(f"{prefix}.{n}" if prefix else n).value for n in names}
     out.update(overrides or {})
@@ -104,9 +118,15 @@ def nested_by_prefix(node: Node, prefix: str) -> dict[str, Any] | None:
 def joint_names(node: Node) -> tuple[str, str]:
     """The node's ``(actuator, load)`` joint names from its ``joint_prefix`` parameter (declared as read at start)."""
     if not node.has_parameter("joint_prefix"):
-        node.declare_parameter("joint_prefix", "", ParameterDescriptor(
-            description="Prefix of the joint names (e.g. 'left_': left_actuator, left_load), so several SEAs share a "
-                        "graph; the same on the three nodes of one SEA; read at start", read_only=True))
+        node.declare_parameter(
+            "joint_prefix",
+            "",
+            ParameterDescriptor(
+                description="Prefix of the joint names (e.g. 'left_': left_actuator, left_load), so several SEAs share a "
+                "graph; the same on the three nodes of one SEA; read at start",
+                read_only=True,
+            ),
+        )
     prefix = str(node.get_parameter("joint_prefix").value)
     try:
         return contract.joint_names(prefix)
@@ -132,12 +152,20 @@ def check_overrides(node: Node) -> None:
     Raises :class:`ConfigError` naming the first unknown key, with the closest declared names.
     """
     declared = set(node._parameters)  # noqa: SLF001 -- as above
-    unknown = sorted(k for k in _overrides(node) if k not in declared and k not in _ROS_PARAMETERS
-                     and not k.startswith(_ROS_PREFIXES))
+    unknown = sorted(
+        k
+        for k in _overrides(node)
+        if k not in declared and k not in _ROS_PARAMETERS and not k.startswith(_ROS_PREFIXES)
+    )
     if unknown:
+
         def hint(key: str) -> str:
             close = difflib.get_close_matches(key, sorted(declared), n=2, cutoff=0.6)
             return f"{key!r} (did you mean {' or '.join(repr(c) for c in close)}?)" if close else repr(key)
+
         names = ", ".join(hint(k) for k in unknown)
-        raise ConfigError(unknown[0], f"{node.get_name()} has no parameter {names}; "
-                                      f"'ros2 param list {node.get_fully_qualified_name()}' shows the declared ones")
+        raise ConfigError(
+            unknown[0],
+            f"{node.get_name()} has no parameter {names}; "
+            f"'ros2 param list {node.get_fully_qualified_name()}' shows the declared ones",
+        )

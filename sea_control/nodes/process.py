@@ -32,7 +32,15 @@ from sea_control.core.errors import ConfigError
 
 from .params import check_overrides
 
-__all__ = ["stop_on_signals", "make_executor", "spin_until", "realtime", "normal_scheduling", "build_node", "run_node"]
+__all__ = [
+    "stop_on_signals",
+    "make_executor",
+    "spin_until",
+    "realtime",
+    "normal_scheduling",
+    "build_node",
+    "run_node",
+]
 
 N = TypeVar("N", bound=Node)
 
@@ -91,7 +99,9 @@ def realtime(node: Node, priority: int, cpu: int = -1) -> str:
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
             notes.append(f"SCHED_FIFO {priority}")
         except (OSError, AttributeError) as err:
-            node.get_logger().warning(f"SCHED_FIFO {priority} refused ({err}); running with normal scheduling")
+            node.get_logger().warning(
+                f"SCHED_FIFO {priority} refused ({err}); running with normal scheduling"
+            )
             notes.append(f"SCHED_FIFO refused: {err}")
     if cpu >= 0:
         try:
@@ -122,8 +132,12 @@ def normal_scheduling() -> int:
     return demoted
 
 
-def build_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
-               errors: tuple[type[Exception], ...] = ()) -> N:
+def build_node(
+    factory: Callable[[], N],
+    name: str,
+    args: list[str] | None = None,
+    errors: tuple[type[Exception], ...] = (),
+) -> N:
     """``rclpy.init`` without rclpy's signal handlers, then the node, its parameter names checked.
 
     Call it inside :func:`stop_on_signals`, so a signal during the (slow) start-up ends
@@ -142,9 +156,15 @@ def build_node(factory: Callable[[], N], name: str, args: list[str] | None = Non
         raise SystemExit(2) from None
 
 
-def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None, *,
-             priority: str = "realtime.priority", cpu: str | None = "realtime.cpu",
-             on_stop: Callable[[N], None] | None = None) -> None:
+def run_node(
+    factory: Callable[[], N],
+    name: str,
+    args: list[str] | None = None,
+    *,
+    priority: str = "realtime.priority",
+    cpu: str | None = "realtime.cpu",
+    on_stop: Callable[[N], None] | None = None,
+) -> None:
     """Create a node, put the executor thread under the ``priority``/``cpu`` parameters, spin until SIGINT/SIGTERM.
 
     ``on_stop(node)`` runs after spinning, before the node is destroyed (the
@@ -167,7 +187,11 @@ def run_node(factory: Callable[[], N], name: str, args: list[str] | None = None,
         node = build_node(executor_then_node, name, args)
         executor = executors[0]
         try:
-            realtime(node, int(node.get_parameter(priority).value), int(node.get_parameter(cpu).value) if cpu else -1)
+            realtime(
+                node,
+                int(node.get_parameter(priority).value),
+                int(node.get_parameter(cpu).value) if cpu else -1,
+            )
             spin_until(node, executor, stopping)
         finally:  # whatever ended the spinning (a signal, or an exception out of the executor)
             try:

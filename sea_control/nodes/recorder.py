@@ -78,7 +78,14 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 import sea_msgs_py as contract
-from sea_control.recording import SEA_METADATA, RecordingError, RecordingWriter, StampGaps, header_stamp_ns, message_definition
+from sea_control.recording import (
+    SEA_METADATA,
+    RecordingError,
+    RecordingWriter,
+    StampGaps,
+    header_stamp_ns,
+    message_definition,
+)
 from sea_control.recording.rosbag2 import qos_profile
 
 from .diagnostics import key_values, publish_statuses
@@ -93,10 +100,17 @@ _ROSOUT = "/rosout"
 
 def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
     """An rclpy QoS profile in rosbag2's version 9 layout (:func:`~sea_control.recording.rosbag2.qos_profile`)."""
-    return qos_profile(qos.history.name.lower(), int(qos.depth), qos.reliability.name.lower(), qos.durability.name.lower(),
-                       deadline_ns=qos.deadline.nanoseconds, lifespan_ns=qos.lifespan.nanoseconds,
-                       liveliness=qos.liveliness.name.lower(), liveliness_lease_ns=qos.liveliness_lease_duration.nanoseconds,
-                       avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions))
+    return qos_profile(
+        qos.history.name.lower(),
+        int(qos.depth),
+        qos.reliability.name.lower(),
+        qos.durability.name.lower(),
+        deadline_ns=qos.deadline.nanoseconds,
+        lifespan_ns=qos.lifespan.nanoseconds,
+        liveliness=qos.liveliness.name.lower(),
+        liveliness_lease_ns=qos.liveliness_lease_duration.nanoseconds,
+        avoid_ros_namespace_conventions=bool(qos.avoid_ros_namespace_conventions),
+    )
 
 
 def message_class(type_name: str) -> type:
@@ -140,17 +154,56 @@ class SeaRecorder(Node):
         default_out = time.strftime("sea_%Y%m%d_%H%M%S.mcap", time.gmtime())
         d = ParameterDescriptor
         self.declare_parameter("output", default_out, d(description="MCAP file to write", read_only=True))
-        self.declare_parameter("topics", [""], d(description="Topics to record; empty: everything under namespace plus /diagnostics", read_only=True))
-        self.declare_parameter("namespace", contract.NAMESPACE, d(description="Namespace recorded when topics is empty", read_only=True))
-        self.declare_parameter("expected_rates", [f"{contract.JOINT_STATES}=1000"], d(description="topic=Hz of stamped periodic topics whose gaps are counted", read_only=True))
-        self.declare_parameter("compression", "zstd", d(description="Chunk compression: zstd, lz4 or none", read_only=True))
-        self.declare_parameter("chunk_size", 256 * 1024, d(description="Uncompressed chunk size [bytes]; the most a SIGKILL can lose", read_only=True))
-        self.declare_parameter("split_size", 0, d(description="Start a new file after this many bytes (0: never)", read_only=True))
-        self.declare_parameter("split_duration", 0.0, d(description="Start a new file after this many seconds (0: never)", read_only=True))
-        self.declare_parameter("queue_depth", 1000, d(description="Queue depth of each subscription", read_only=True))
-        self.declare_parameter("poll_period", 0.005, d(description="How often queued messages are taken [s]", read_only=True))
-        self.declare_parameter("discovery_period", 0.5, d(description="How often new topics are looked for [s]", read_only=True))
-        self.declare_parameter("diagnostics_period", 1.0, d(description="Period of the recorder's /diagnostics status [s]", read_only=True))
+        self.declare_parameter(
+            "topics",
+            [""],
+            d(
+                description="Topics to record; empty: everything under namespace plus /diagnostics",
+                read_only=True,
+            ),
+        )
+        self.declare_parameter(
+            "namespace",
+            contract.NAMESPACE,
+            d(description="Namespace recorded when topics is empty", read_only=True),
+        )
+        self.declare_parameter(
+            "expected_rates",
+            [f"{contract.JOINT_STATES}=1000"],
+            d(description="topic=Hz of stamped periodic topics whose gaps are counted", read_only=True),
+        )
+        self.declare_parameter(
+            "compression", "zstd", d(description="Chunk compression: zstd, lz4 or none", read_only=True)
+        )
+        self.declare_parameter(
+            "chunk_size",
+            256 * 1024,
+            d(description="Uncompressed chunk size [bytes]; the most a SIGKILL can lose", read_only=True),
+        )
+        self.declare_parameter(
+            "split_size",
+            0,
+            d(description="Start a new file after this many bytes (0: never)", read_only=True),
+        )
+        self.declare_parameter(
+            "split_duration",
+            0.0,
+            d(description="Start a new file after this many seconds (0: never)", read_only=True),
+        )
+        self.declare_parameter(
+            "queue_depth", 1000, d(description="Queue depth of each subscription", read_only=True)
+        )
+        self.declare_parameter(
+            "poll_period", 0.005, d(description="How often queued messages are taken [s]", read_only=True)
+        )
+        self.declare_parameter(
+            "discovery_period", 0.5, d(description="How often new topics are looked for [s]", read_only=True)
+        )
+        self.declare_parameter(
+            "diagnostics_period",
+            1.0,
+            d(description="Period of the recorder's /diagnostics status [s]", read_only=True),
+        )
         check_overrides(self)  # a typo in a parameter name is an error, before any file is touched
         p = self.get_parameter
         self.output = str(p("output").value)
@@ -165,10 +218,16 @@ class SeaRecorder(Node):
         self.counts: dict[str, TopicCount] = {}
         self._subs: dict[str, Any] = {}
         self.writer = RecordingWriter(
-            self.output, compression=str(p("compression").value), chunk_size=int(p("chunk_size").value),
-            split_size=int(p("split_size").value), split_duration_ns=int(float(p("split_duration").value) * 1e9),
-            metadata={SEA_METADATA: {"source": "sea_recorder", "namespace": self._namespace}})
-        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+            self.output,
+            compression=str(p("compression").value),
+            chunk_size=int(p("chunk_size").value),
+            split_size=int(p("split_size").value),
+            split_duration_ns=int(float(p("split_duration").value) * 1e9),
+            metadata={SEA_METADATA: {"source": "sea_recorder", "namespace": self._namespace}},
+        )
+        self._diag_pub = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
+        )
         self._unregistered: dict[str, str] = {}  # subscribed at start, no channel yet: topic -> type
         for topic, (type_name, qos) in self._suite_topics().items():
             self._subscribe(topic, type_name, qos)
@@ -209,24 +268,33 @@ class SeaRecorder(Node):
 
     def _suite_topics(self) -> dict[str, tuple[str, QoSProfile]]:
         """The contract's topics of the recorded namespace: ``{topic: (type, subscription QoS)}``."""
+
         def qos(reliable: bool, latched: bool = False) -> QoSProfile:
-            return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-                              reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
+            return QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=self._depth,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            )
 
         ns = self._namespace
         joint_state = "sensor_msgs/msg/JointState"
-        topics = {contract.qualified(contract.JOINT_STATES, ns): (joint_state, qos(False)),
-                  contract.qualified(contract.MOTOR_COMMAND, ns): (joint_state, qos(False)),
-                  contract.qualified(contract.TORQUE_SETPOINT, ns): ("std_msgs/msg/Float64", qos(False)),
-                  contract.qualified(contract.CONTROLLER_STATE, ns): (joint_state, qos(False)),
-                  contract.qualified(contract.PASSIVITY_STATE, ns): (joint_state, qos(False)),
-                  # rcl_lifecycle publishes transition_event reliable and volatile
-                  contract.qualified("~/transition_event", ns, contract.DRIVER_NODE): ("lifecycle_msgs/msg/TransitionEvent", qos(True)),
-                  contract.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", qos(True)),
-                  # rcl's rosout publishers are transient local (depth 1000, lifespan 10 s): a recorder that
-                  # matches late still gets the last 10 s of every node's log
-                  _ROSOUT: ("rcl_interfaces/msg/Log", qos(True, latched=True))}
+        topics = {
+            contract.qualified(contract.JOINT_STATES, ns): (joint_state, qos(False)),
+            contract.qualified(contract.MOTOR_COMMAND, ns): (joint_state, qos(False)),
+            contract.qualified(contract.TORQUE_SETPOINT, ns): ("std_msgs/msg/Float64", qos(False)),
+            contract.qualified(contract.CONTROLLER_STATE, ns): (joint_state, qos(False)),
+            contract.qualified(contract.PASSIVITY_STATE, ns): (joint_state, qos(False)),
+            # rcl_lifecycle publishes transition_event reliable and volatile
+            contract.qualified("~/transition_event", ns, contract.DRIVER_NODE): (
+                "lifecycle_msgs/msg/TransitionEvent",
+                qos(True),
+            ),
+            contract.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", qos(True)),
+            # rcl's rosout publishers are transient local (depth 1000, lifespan 10 s): a recorder that
+            # matches late still gets the last 10 s of every node's log
+            _ROSOUT: ("rcl_interfaces/msg/Log", qos(True, latched=True)),
+        }
         return {t: v for t, v in topics.items() if self._wanted(t)}
 
     def _discover(self) -> None:
@@ -247,9 +315,12 @@ class SeaRecorder(Node):
                 return  # only subscribers so far; the next discovery pass looks again
             reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
             latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self._depth,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST,
+                depth=self._depth,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+            )
         try:
             msg_type = message_class(type_name)
             message_definition(type_name)  # the schema must exist before the first message does
@@ -267,10 +338,13 @@ class SeaRecorder(Node):
         rate = self._rates.get(topic)
         count = TopicCount(gaps=StampGaps(int(round(1e9 / rate))) if rate else None)
         self.counts[topic] = count
-        self._subs[topic] = self.create_subscription(msg_type, topic, self._callback(topic, count), qos, raw=True,
-                                                     callback_group=self._direct)
+        self._subs[topic] = self.create_subscription(
+            msg_type, topic, self._callback(topic, count), qos, raw=True, callback_group=self._direct
+        )
         reliable = qos.reliability == ReliabilityPolicy.RELIABLE
-        self.get_logger().info(f"recording {topic} ({type_name}, {'reliable' if reliable else 'best effort'})")
+        self.get_logger().info(
+            f"recording {topic} ({type_name}, {'reliable' if reliable else 'best effort'})"
+        )
 
     def _note_matches(self) -> None:
         """Log when a topic subscribed at start first matches a publisher: from then on its messages are
@@ -349,8 +423,13 @@ class SeaRecorder(Node):
 
     def _publish_diagnostics(self) -> None:
         self._demoted_threads += normal_scheduling()  # a reception thread Fast DDS started since
-        values: dict[str, Any] = {"demoted_threads": self._demoted_threads, "file": self.output, "bytes": self.writer.bytes_written if not self.failed else 0,
-                                  "topics": len(self.counts), "messages": sum(c.received for c in self.counts.values())}
+        values: dict[str, Any] = {
+            "demoted_threads": self._demoted_threads,
+            "file": self.output,
+            "bytes": self.writer.bytes_written if not self.failed else 0,
+            "topics": len(self.counts),
+            "messages": sum(c.received for c in self.counts.values()),
+        }
         lost = 0
         for topic, summary in self.report().items():
             for key, v in summary.items():
@@ -359,10 +438,15 @@ class SeaRecorder(Node):
         if self.failed:
             level, message = DiagnosticStatus.ERROR, f"recording stopped: {self.failed}"
         elif lost:
-            level, message = DiagnosticStatus.WARN, f"recording; {lost} samples missing from periodic topics (lost, or never published: see the driver's skipped_ticks)"
+            level, message = (
+                DiagnosticStatus.WARN,
+                f"recording; {lost} samples missing from periodic topics (lost, or never published: see the driver's skipped_ticks)",
+            )
         else:
             level, message = DiagnosticStatus.OK, f"recording {len(self.counts)} topics"
-        st = DiagnosticStatus(name="sea_recorder", level=level, message=message, hardware_id="", values=key_values(**values))
+        st = DiagnosticStatus(
+            name="sea_recorder", level=level, message=message, hardware_id="", values=key_values(**values)
+        )
         publish_statuses(self, self._diag_pub, st)
 
     def spin(self, stopping: threading.Event) -> None:
@@ -424,6 +508,7 @@ def main(args: list[str] | None = None) -> None:
     node.destroy_node()
     rclpy.try_shutdown()
     raise SystemExit(status)
+
 
 if __name__ == "__main__":
     main()

@@ -80,9 +80,12 @@ def offered_qos(text: str) -> QoSProfile:
     reliable = all(p["reliability"] == "reliable" for p in profiles)
     latched = all(p["durability"] == "transient_local" for p in profiles)
     depth = max(100, *(int(p["depth"]) for p in profiles))  # room for a catch-up burst
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 def _input_paths(value: Any) -> list[str]:
@@ -100,18 +103,41 @@ class SeaReplay(Node):
         super().__init__("sea_replay")
         d = ParameterDescriptor
         # dynamic_typing: a string or a string array, so -p input:=run.mcap and input:=[a.mcap, b.mcap] both work
-        self.declare_parameter("input", [""], d(description="Recording: a file, a bag directory or a list of files in order",
-                                                read_only=True, dynamic_typing=True))
+        self.declare_parameter(
+            "input",
+            [""],
+            d(
+                description="Recording: a file, a bag directory or a list of files in order",
+                read_only=True,
+                dynamic_typing=True,
+            ),
+        )
         self.declare_parameter("rate", 1.0, d(description="Playback speed factor", read_only=True))
-        self.declare_parameter("start_offset", 0.0, d(description="Skip this many seconds at the start [s]", read_only=True))
+        self.declare_parameter(
+            "start_offset", 0.0, d(description="Skip this many seconds at the start [s]", read_only=True)
+        )
         self.declare_parameter("loop", False, d(description="Start again at the end", read_only=True))
-        self.declare_parameter("topics", [""], d(description="Replay only these topics (empty: all)", read_only=True))
+        self.declare_parameter(
+            "topics", [""], d(description="Replay only these topics (empty: all)", read_only=True)
+        )
         self.declare_parameter("remap", [""], d(description="from=to topic renames", read_only=True))
-        self.declare_parameter("clock", False, d(description="Publish /clock with the recorded time", read_only=True))
-        self.declare_parameter("clock_period", 0.01, d(description="Minimum period of /clock messages [s]", read_only=True))
-        self.declare_parameter("wait_for_subscribers", 0, d(description="Wait until every topic has this many subscribers", read_only=True))
-        self.declare_parameter("wait_timeout", 30.0, d(description="Longest wait for subscribers [s]", read_only=True))
-        self.declare_parameter("start_paused", False, d(description="Start only when ~/resume is called", read_only=True))
+        self.declare_parameter(
+            "clock", False, d(description="Publish /clock with the recorded time", read_only=True)
+        )
+        self.declare_parameter(
+            "clock_period", 0.01, d(description="Minimum period of /clock messages [s]", read_only=True)
+        )
+        self.declare_parameter(
+            "wait_for_subscribers",
+            0,
+            d(description="Wait until every topic has this many subscribers", read_only=True),
+        )
+        self.declare_parameter(
+            "wait_timeout", 30.0, d(description="Longest wait for subscribers [s]", read_only=True)
+        )
+        self.declare_parameter(
+            "start_paused", False, d(description="Start only when ~/resume is called", read_only=True)
+        )
         check_overrides(self)  # a typo in a parameter name is an error, before any file is touched
         p = self.get_parameter
         paths = [Path(x) for x in _input_paths(p("input").value)]
@@ -150,7 +176,9 @@ class SeaReplay(Node):
             try:
                 msg_type = message_class(type_name)
             except (ImportError, AttributeError, ValueError) as err:
-                self.get_logger().warning(f"not replaying {topic}: no message class for {type_name!r} ({err})")
+                self.get_logger().warning(
+                    f"not replaying {topic}: no message class for {type_name!r} ({err})"
+                )
                 continue
             qos = offered_qos(self.recording.channel_metadata.get(topic, {}).get("offered_qos_profiles", ""))
             self.topic_publishers[topic] = self.create_publisher(msg_type, self.remap.get(topic, topic), qos)

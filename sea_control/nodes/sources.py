@@ -64,13 +64,17 @@ class SourceGuard:
     guard only reports.
     """
 
-    def __init__(self, node: Node, topic: str, accepted: str, subscription: Subscription | None = None) -> None:
+    def __init__(
+        self, node: Node, topic: str, accepted: str, subscription: Subscription | None = None
+    ) -> None:
         self._node = node
         self._subscription = subscription
         self.topic = node.resolve_topic_name(topic)
         self.accepted = accepted
         self.publishers: list[str] = []  # fully qualified node names of the publishers, as last read
-        self.strangers: list[str] = []  # named strangers, and endpoints unnamed for longer than IDENTIFY_GRACE
+        self.strangers: list[
+            str
+        ] = []  # named strangers, and endpoints unnamed for longer than IDENTIFY_GRACE
         self.unidentified = 0  # endpoints unnamed for less than IDENTIFY_GRACE
         self.last_stranger = ""
         self.trusted = False
@@ -99,7 +103,9 @@ class SourceGuard:
         elif self._unnamed_since is None:
             self._unnamed_since = now
         overdue = self._unnamed_since is not None and now - self._unnamed_since > IDENTIFY_GRACE
-        named_strangers = [n for n, i in zip(names, infos) if i.node_name not in (self.accepted, UNKNOWN_NODE)]
+        named_strangers = [
+            n for n, i in zip(names, infos) if i.node_name not in (self.accepted, UNKNOWN_NODE)
+        ]
         self.publishers = names
         self.strangers = named_strangers + (unnamed if overdue else [])
         self.unidentified = 0 if overdue else len(unnamed)
@@ -120,7 +126,9 @@ class SourceGuard:
         subscription); the matched-writer count is read now, so a writer matched since
         that refresh is refused at its first sample (one that left is no risk).
         """
-        return self.trusted and (self._subscription is None or self._subscription.get_publisher_count() <= self._vetted)
+        return self.trusted and (
+            self._subscription is None or self._subscription.get_publisher_count() <= self._vetted
+        )
 
     def describe(self) -> str:
         """One line for diagnostics: the strangers and the accepted node, or '' when trusted."""

@@ -61,4 +61,9 @@ class Histogram:
     def summary_us(self) -> dict[str, float]:
         """``{"p50": .., "p99": .., "max": .., "mean": ..}`` in microseconds."""
         mean = self.sum_ns / self.n / 1e3 if self.n else float("nan")
-        return {"p50": self.percentile(50) / 1e3, "p99": self.percentile(99) / 1e3, "max": self.max_ns / 1e3, "mean": mean}
+        return {
+            "p50": self.percentile(50) / 1e3,
+            "p99": self.percentile(99) / 1e3,
+            "max": self.max_ns / 1e3,
+            "mean": mean,
+        }

@@ -10,8 +10,19 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Mapping
 
-__all__ = ["PROFILE_ENV", "RANGE_ENV", "INTERFACE_ENV", "LOCALHOST_PROFILE", "MULTIHOST_PROFILE", "ROLES",
-           "params_file", "fastdds_profile", "discovery_range", "roles", "flag"]
+__all__ = [
+    "PROFILE_ENV",
+    "RANGE_ENV",
+    "INTERFACE_ENV",
+    "LOCALHOST_PROFILE",
+    "MULTIHOST_PROFILE",
+    "ROLES",
+    "params_file",
+    "fastdds_profile",
+    "discovery_range",
+    "roles",
+    "flag",
+]
 
 PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 """The variable Fast DDS 2.14 (Jazzy) reads its XML profiles from."""
@@ -33,7 +44,9 @@ def params_file(value: str, config_dir: Path) -> Path:
     if shipped.is_file():
         return shipped.resolve()
     names = sorted(p.name for p in config_dir.glob("*.yaml"))
-    raise FileNotFoundError(f"no params file {value!r}: not a file, and not one of {config_dir}: {', '.join(names)}")
+    raise FileNotFoundError(
+        f"no params file {value!r}: not a file, and not one of {config_dir}: {', '.join(names)}"
+    )
 
 
 def fastdds_profile(value: str, environ: Mapping[str, str], config_dir: Path) -> str | None:
@@ -50,11 +63,15 @@ def fastdds_profile(value: str, environ: Mapping[str, str], config_dir: Path) ->
         return str((config_dir / LOCALHOST_PROFILE).resolve())
     if value == "multihost":
         if not environ.get(INTERFACE_ENV):
-            raise ValueError(f"the multihost Fast DDS profile needs ${INTERFACE_ENV}, this host's address on the control network")
+            raise ValueError(
+                f"the multihost Fast DDS profile needs ${INTERFACE_ENV}, this host's address on the control network"
+            )
         return str((config_dir / MULTIHOST_PROFILE).resolve())
     path = Path(value).expanduser()
     if not path.is_file():
-        raise FileNotFoundError(f"no Fast DDS profile {value!r} (use '' to keep ${PROFILE_ENV}, 'localhost', 'multihost', or a path)")
+        raise FileNotFoundError(
+            f"no Fast DDS profile {value!r} (use '' to keep ${PROFILE_ENV}, 'localhost', 'multihost', or a path)"
+        )
     return str(path.resolve())
 
 
@@ -72,8 +89,10 @@ def roles(value: str) -> tuple[str, ...]:
     named = [part.strip() for part in value.split(",") if part.strip()]
     unknown = [name for name in named if name not in ROLES]
     if unknown or not named:
-        raise ValueError(f"roles {value!r}: {'unknown ' + ', '.join(map(repr, unknown)) if unknown else 'none named'} "
-                         f"(roles: {', '.join(ROLES)})")
+        raise ValueError(
+            f"roles {value!r}: {'unknown ' + ', '.join(map(repr, unknown)) if unknown else 'none named'} "
+            f"(roles: {', '.join(ROLES)})"
+        )
     return tuple(role for role in ROLES if role in named)
 
 

@@ -79,7 +79,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
-from sea_control.core.controllers import CONTROLLER_CONFIGS, SubstitutionDetector, TorqueController, make_controller
+from sea_control.core.controllers import (
+    CONTROLLER_CONFIGS,
+    SubstitutionDetector,
+    TorqueController,
+    make_controller,
+)
 from sea_control.core.errors import ConfigError
 from sea_control.core.setpoint import SlewLimiter
 
@@ -105,28 +110,119 @@ class SeaTorqueController(Node):
     """Torque controller node: joint_states + torque_setpoint -> motor_command."""
 
     def __init__(self) -> None:
-        super().__init__(contract.TORQUE_CONTROLLER_NODE, namespace=contract.NAMESPACE)  # -r __ns:=/x still wins
+        super().__init__(
+            contract.TORQUE_CONTROLLER_NODE, namespace=contract.NAMESPACE
+        )  # -r __ns:=/x still wins
         names = ", ".join(CONTROLLER_CONFIGS)
-        declare(self, "controller", "mrac", ParameterDescriptor(description=f"Torque controller: one of {names}; switching while running is bumpless"))
-        declare(self, "realtime.priority", 0, descriptor("SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start", 0, 99, int))
-        declare(self, "realtime.cpu", -1, descriptor("CPU to pin the executor thread to (-1: off; refused -> warning); read at start", -1, 1023, int))
-        declare(self, "dt", 1e-3, ParameterDescriptor(description="Control period the controllers are discretised with [s] (the driver's tick)", read_only=True))
-        declare(self, "state_timeout", 0.02, descriptor("A gap between states longer than this [s] (set it to the driver's watchdog_timeout) re-aligns the controller to the measured state and the applied torque", 1e-4, 10.0))
-        declare(self, "setpoint_timeout", 0.1, descriptor("A setpoint older than this [s] is replaced by 0 (zero interaction torque); 0 disables", 0.0, 3600.0))
+        declare(
+            self,
+            "controller",
+            "mrac",
+            ParameterDescriptor(
+                description=f"Torque controller: one of {names}; switching while running is bumpless"
+            ),
+        )
+        declare(
+            self,
+            "realtime.priority",
+            0,
+            descriptor(
+                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start",
+                0,
+                99,
+                int,
+            ),
+        )
+        declare(
+            self,
+            "realtime.cpu",
+            -1,
+            descriptor(
+                "CPU to pin the executor thread to (-1: off; refused -> warning); read at start",
+                -1,
+                1023,
+                int,
+            ),
+        )
+        declare(
+            self,
+            "dt",
+            1e-3,
+            ParameterDescriptor(
+                description="Control period the controllers are discretised with [s] (the driver's tick)",
+                read_only=True,
+            ),
+        )
+        declare(
+            self,
+            "state_timeout",
+            0.02,
+            descriptor(
+                "A gap between states longer than this [s] (set it to the driver's watchdog_timeout) re-aligns the controller to the measured state and the applied torque",
+                1e-4,
+                10.0,
+            ),
+        )
+        declare(
+            self,
+            "setpoint_timeout",
+            0.1,
+            descriptor(
+                "A setpoint older than this [s] is replaced by 0 (zero interaction torque); 0 disables",
+                0.0,
+                3600.0,
+            ),
+        )
         declare(self, "setpoint_limit", 40.0, descriptor("Clamp on |tau_L,d| [N or N m] (counted)", 0.0, 1e6))
-        declare(self, "setpoint_rate_limit", 500.0, descriptor(
-            "Slew limit on tau_L,d [N/s or N m/s]: a setpoint step is ramped at this rate (docs/controller_safety.md sizes it)", 1.0, 1e9))
-        declare(self, "state_source", contract.DRIVER_NODE, ParameterDescriptor(
-            description="Node name whose joint_states are accepted; while any other node publishes joint_states, no sample is used (no command: the driver's watchdog zeroes the torque)"))
-        declare(self, "setpoint_source", contract.IMPEDANCE_NODE, ParameterDescriptor(
-            description="Node name whose torque_setpoint is accepted (e.g. the -n name of ros2 topic pub); while any other node publishes on it, tau_L,d = 0"))
-        declare(self, "internals_decimation", 10, descriptor("Publish controller_state every n-th sample", 1, 100000, int))
+        declare(
+            self,
+            "setpoint_rate_limit",
+            500.0,
+            descriptor(
+                "Slew limit on tau_L,d [N/s or N m/s]: a setpoint step is ramped at this rate (docs/controller_safety.md sizes it)",
+                1.0,
+                1e9,
+            ),
+        )
+        declare(
+            self,
+            "state_source",
+            contract.DRIVER_NODE,
+            ParameterDescriptor(
+                description="Node name whose joint_states are accepted; while any other node publishes joint_states, no sample is used (no command: the driver's watchdog zeroes the torque)"
+            ),
+        )
+        declare(
+            self,
+            "setpoint_source",
+            contract.IMPEDANCE_NODE,
+            ParameterDescriptor(
+                description="Node name whose torque_setpoint is accepted (e.g. the -n name of ros2 topic pub); while any other node publishes on it, tau_L,d = 0"
+            ),
+        )
+        declare(
+            self,
+            "internals_decimation",
+            10,
+            descriptor("Publish controller_state every n-th sample", 1, 100000, int),
+        )
         self._fields = {name: declare_config(self, cls, name) for name, cls in CONTROLLER_CONFIGS.items()}
         self._joints = joint_names(self)
         self._dt = float(self.get_parameter("dt").value)
         self._dt_ns = int(round(self._dt * 1e9))
         self._slew = SlewLimiter(float(self.get_parameter("setpoint_rate_limit").value))
-        self._cache({n: self.get_parameter(n).value for n in ("state_timeout", "setpoint_timeout", "setpoint_limit", "setpoint_rate_limit", "internals_decimation")})
+        self._cache(
+            {
+                n: self.get_parameter(n).value
+                for n in (
+                    "state_timeout",
+                    "setpoint_timeout",
+                    "setpoint_limit",
+                    "setpoint_rate_limit",
+                    "internals_decimation",
+                )
+            }
+        )
         name = self.get_parameter("controller").value
         self._controller: TorqueController = make_controller(name, self._gains(name), self._dt)
         self._name = name
@@ -138,11 +234,26 @@ class SeaTorqueController(Node):
         # Per-hop trace of each answered state (docs/performance.md): stamp -> this callback (the
         # driver's exchange and publish, DDS, the executor, deserialisation), the law, the publish.
         self._hops = {name: Histogram(bin_ns=1_000) for name in ("state_delivery", "step", "command_publish")}
-        self._count = {"states": 0, "commands": 0, "invalid_states": 0, "invalid_setpoints": 0,
-                       "clamped_setpoints": 0, "state_gaps": 0, "missed_states": 0, "stale_setpoint_samples": 0,
-                       "switches": 0, "rejected_changes": 0, "held_samples": 0, "rate_limited_samples": 0,
-                       "dropped_states": 0, "dropped_setpoints": 0, "out_of_order_states": 0,
-                       "setpoints": 0, "setpoint_misses": 0, "stalls": 0}
+        self._count = {
+            "states": 0,
+            "commands": 0,
+            "invalid_states": 0,
+            "invalid_setpoints": 0,
+            "clamped_setpoints": 0,
+            "state_gaps": 0,
+            "missed_states": 0,
+            "stale_setpoint_samples": 0,
+            "switches": 0,
+            "rejected_changes": 0,
+            "held_samples": 0,
+            "rate_limited_samples": 0,
+            "dropped_states": 0,
+            "dropped_setpoints": 0,
+            "out_of_order_states": 0,
+            "setpoints": 0,
+            "setpoint_misses": 0,
+            "stalls": 0,
+        }
         self._longest_missed_run = 0  # ticks, since the last report
         self._applied = SubstitutionDetector()
         self._held_stamp_ns = -(1 << 62)  # stamp of the last held sample
@@ -151,17 +262,33 @@ class SeaTorqueController(Node):
         self._internals_msg: JointState | None = None
         self._last_state_arrival: float | None = None
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
-        self._announcer = GraphAnnouncer(self)  # names this node again to a host rediscovered after a partition
-        self._cmd_pub = self._announcer.watch(self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS))
-        self._internals_pub = self.create_publisher(JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self._announcer = GraphAnnouncer(
+            self
+        )  # names this node again to a host rediscovered after a partition
+        self._cmd_pub = self._announcer.watch(
+            self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
+        )
+        self._internals_pub = self.create_publisher(
+            JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS
+        )
+        self._diag_pub = self.create_publisher(
+            DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
+        )
         # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
         self._state_wire = contract.StateWire(self._joints)
         self._command_wire = contract.CommandWire(self._joints[0])
-        states = self.create_subscription(JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True)
-        setpoints = self.create_subscription(Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS, raw=True)
-        self._state_guard = SourceGuard(self, contract.JOINT_STATES, self.get_parameter("state_source").value, states)
-        self._setpoint_guard = SourceGuard(self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value, setpoints)
+        states = self.create_subscription(
+            JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True
+        )
+        setpoints = self.create_subscription(
+            Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS, raw=True
+        )
+        self._state_guard = SourceGuard(
+            self, contract.JOINT_STATES, self.get_parameter("state_source").value, states
+        )
+        self._setpoint_guard = SourceGuard(
+            self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value, setpoints
+        )
         self.create_timer(0.5, self._publish_diagnostics)
         self.create_timer(SOURCE_CHECK_PERIOD, self._refresh_sources)
         self.add_on_set_parameters_callback(self._on_parameters)
@@ -204,7 +331,10 @@ class SeaTorqueController(Node):
         where = ""
         try:
             if new_name not in CONTROLLER_CONFIGS:
-                raise ConfigError("controller", f"unknown controller {new_name!r} (choose from {', '.join(CONTROLLER_CONFIGS)})")
+                raise ConfigError(
+                    "controller",
+                    f"unknown controller {new_name!r} (choose from {', '.join(CONTROLLER_CONFIGS)})",
+                )
             for prefix, fields in changes.items():  # every touched config is validated, running or not
                 if prefix == self._name == new_name:
                     continue  # validated by reconfigure below
@@ -269,7 +399,11 @@ class SeaTorqueController(Node):
         self._setpoint_fresh = False
         timeout = self._setpoint_timeout
         arrival = self._setpoint_arrival
-        stale = arrival is None or (timeout > 0.0 and time.monotonic() - arrival > timeout) or not self._setpoint_guard.accept()
+        stale = (
+            arrival is None
+            or (timeout > 0.0 and time.monotonic() - arrival > timeout)
+            or not self._setpoint_guard.accept()
+        )
         self._setpoint_stale = stale
         if stale:
             self._count["stale_setpoint_samples"] += 1
@@ -326,7 +460,9 @@ class SeaTorqueController(Node):
             if missed >= STALL_TICKS:
                 self._count["stalls"] += 1
             for _ in range(missed):
-                controller.step(state, self._slew.update(target, self._dt), adapt=False)  # a repeated measurement: no adaptation
+                controller.step(
+                    state, self._slew.update(target, self._dt), adapt=False
+                )  # a repeated measurement: no adaptation
         tau_ld = self._slew.update(target, self._dt)
         if self._slew.limited:
             self._count["rate_limited_samples"] += 1
@@ -347,7 +483,9 @@ class SeaTorqueController(Node):
         if self._count["states"] % self._decimation == 0:
             leading = (tau_ld, state.tau_l, state.tau_a, elapsed * 1e-9 if elapsed else self._dt)
             values = {**dict(zip(contract.CONTROLLER_STATE_LEADING, leading)), **controller.telemetry()}
-            self._internals_msg = contract.internals_to_msg(values, contract.ns_to_stamp(stamp_ns), self._internals_msg)
+            self._internals_msg = contract.internals_to_msg(
+                values, contract.ns_to_stamp(stamp_ns), self._internals_msg
+            )
             self._internals_pub.publish(self._internals_msg)
 
     # ------------------------------------------------------------------ diagnostics
@@ -361,29 +499,58 @@ class SeaTorqueController(Node):
         if age > STATES_STALE_AFTER:
             since = f"for {age:.1f} s" if math.isfinite(age) else "yet"
             errors.append(f"no joint_states from {self._state_guard.accepted} {since}: no commands sent")
-        for guard, dropped in ((self._state_guard, "dropped_states"), (self._setpoint_guard, "dropped_setpoints")):
+        for guard, dropped in (
+            (self._state_guard, "dropped_states"),
+            (self._setpoint_guard, "dropped_setpoints"),
+        ):
             entry = guard.report(c[dropped] - self._reported.get(dropped, 0))
             self._reported[dropped] = c[dropped]
             if entry:
                 (errors if entry[0] else warnings).append(entry[1])
         if c["out_of_order_states"] > self._reported.get("out_of_order_states", 0):
-            warnings.append(f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})")
+            warnings.append(
+                f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})"
+            )
         self._reported["out_of_order_states"] = c["out_of_order_states"]
         if c["invalid_states"]:
-            warnings.append(f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})")
+            warnings.append(
+                f"{c['invalid_states']} invalid states rejected (last: {self._last_reason['state']})"
+            )
         if c["invalid_setpoints"] or c["clamped_setpoints"]:
-            warnings.append(f"{c['invalid_setpoints']} invalid / {c['clamped_setpoints']} clamped setpoints (last: {self._last_reason['setpoint']})")
+            warnings.append(
+                f"{c['invalid_setpoints']} invalid / {c['clamped_setpoints']} clamped setpoints (last: {self._last_reason['setpoint']})"
+            )
         if self._setpoint_stale:
             warnings.append("setpoint stale or missing: using 0")
-        if self._last_stamp_ns is not None and self._last_stamp_ns - self._held_stamp_ns < 100_000_000:  # within 0.1 s
+        if (
+            self._last_stamp_ns is not None and self._last_stamp_ns - self._held_stamp_ns < 100_000_000
+        ):  # within 0.1 s
             warnings.append("held: the driver applies its own torque (inactive, e-stop, watchdog or limit)")
-        level = DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
+        level = (
+            DiagnosticStatus.ERROR if errors else DiagnosticStatus.WARN if warnings else DiagnosticStatus.OK
+        )
         message = "; ".join(errors + warnings) or f"{self._name} running"
-        st = status("sea_torque_controller", level, message, controller=self._name, graph_announcements=self._announcer.announcements, setpoint=self._setpoint,
-                    setpoint_stale=self._setpoint_stale, last_rejected_change=self._last_reason["parameter"],
-                    last_command=self._controller.last_command, state_age_s=age, longest_missed_run=self._longest_missed_run,
-                    state_publishers=" ".join(self._state_guard.publishers), setpoint_publishers=" ".join(self._setpoint_guard.publishers), **c,
-                    **{k: v for name, h in self._hops.items() for k, v in prefixed(f"{name}_us", h.summary_us()).items()})
+        st = status(
+            "sea_torque_controller",
+            level,
+            message,
+            controller=self._name,
+            graph_announcements=self._announcer.announcements,
+            setpoint=self._setpoint,
+            setpoint_stale=self._setpoint_stale,
+            last_rejected_change=self._last_reason["parameter"],
+            last_command=self._controller.last_command,
+            state_age_s=age,
+            longest_missed_run=self._longest_missed_run,
+            state_publishers=" ".join(self._state_guard.publishers),
+            setpoint_publishers=" ".join(self._setpoint_guard.publishers),
+            **c,
+            **{
+                k: v
+                for name, h in self._hops.items()
+                for k, v in prefixed(f"{name}_us", h.summary_us()).items()
+            },
+        )
         publish_statuses(self, self._diag_pub, st)
         self._longest_missed_run = 0
 

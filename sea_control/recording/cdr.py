@@ -22,8 +22,14 @@ from __future__ import annotations
 
 import struct
 
-__all__ = ["UnsupportedEncoding", "joint_state", "float64", "encode_joint_state", "encode_float64",
-           "encode_diagnostic_array"]
+__all__ = [
+    "UnsupportedEncoding",
+    "joint_state",
+    "float64",
+    "encode_joint_state",
+    "encode_float64",
+    "encode_diagnostic_array",
+]
 
 _LE = b"\x00\x01"
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # plain CDR, little endian, no options
@@ -43,7 +49,9 @@ def _check(data: bytes) -> None:
         raise UnsupportedEncoding(f"encapsulation {data[:2].hex()} is not little-endian CDR (0001)")
 
 
-def joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+def joint_state(
+    data: bytes,
+) -> tuple[int, list[str], tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
     """``sensor_msgs/msg/JointState`` CDR -> ``(stamp_ns, name, position, velocity, effort)``."""
     _check(data)
     sec, nanosec = _STAMP.unpack_from(data, 4)
@@ -57,7 +65,7 @@ def joint_state(data: bytes) -> tuple[int, list[str], tuple[float, ...], tuple[f
     for _ in range(count):
         pos += -(pos - 4) % 4
         (n,) = _U32.unpack_from(data, pos)
-        names.append(data[pos + 4: pos + 3 + n].decode())
+        names.append(data[pos + 4 : pos + 3 + n].decode())
         pos += 4 + n
     arrays = []
     for _ in range(3):
@@ -128,9 +136,14 @@ class _Writer:
         return b"".join(self.parts)
 
 
-def encode_joint_state(stamp_ns: int, name: list[str] | tuple[str, ...], position: list[float] | tuple[float, ...] = (),
-                       velocity: list[float] | tuple[float, ...] = (), effort: list[float] | tuple[float, ...] = (),
-                       frame_id: str = "") -> bytes:
+def encode_joint_state(
+    stamp_ns: int,
+    name: list[str] | tuple[str, ...],
+    position: list[float] | tuple[float, ...] = (),
+    velocity: list[float] | tuple[float, ...] = (),
+    effort: list[float] | tuple[float, ...] = (),
+    frame_id: str = "",
+) -> bytes:
     """``sensor_msgs/msg/JointState`` -> exact CDR (zero padding, no trailing bytes)."""
     w = _Writer()
     w.header(stamp_ns, frame_id)
@@ -148,8 +161,9 @@ def encode_float64(value: float) -> bytes:
     return _ENCAPSULATION + _F64.pack(value)
 
 
-def encode_diagnostic_array(stamp_ns: int, statuses: list[tuple[int, str, str, str, list[tuple[str, str]]]],
-                            frame_id: str = "") -> bytes:
+def encode_diagnostic_array(
+    stamp_ns: int, statuses: list[tuple[int, str, str, str, list[tuple[str, str]]]], frame_id: str = ""
+) -> bytes:
     """``diagnostic_msgs/msg/DiagnosticArray`` -> exact CDR; a status is ``(level, name, message, hardware_id, values)``."""
     w = _Writer()
     w.header(stamp_ns, frame_id)

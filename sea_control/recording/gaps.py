@@ -66,5 +66,10 @@ class StampGaps:
         return max(0, self.expected - self.received)
 
     def summary(self) -> dict[str, int]:
-        return {"received": self.received, "expected": self.expected, "lost": self.lost, "gaps": self.gaps,
-                "out_of_order": self.out_of_order}
+        return {
+            "received": self.received,
+            "expected": self.expected,
+            "lost": self.lost,
+            "gaps": self.gaps,
+            "out_of_order": self.out_of_order,
+        }

@@ -57,22 +57,37 @@ def bag_files(directory: Path) -> list[Path]:
         except (yaml.YAMLError, KeyError, TypeError) as err:
             raise NotMcap(f"{meta}: not rosbag2 bag metadata ({type(err).__name__}: {err})") from None
         if storage != "mcap":
-            raise NotMcap(f"{directory}: storage {storage!r} is not supported (only MCAP bags: "
-                          f"ros2 bag record -s mcap, the default since Iron)")
+            raise NotMcap(
+                f"{directory}: storage {storage!r} is not supported (only MCAP bags: "
+                f"ros2 bag record -s mcap, the default since Iron)"
+            )
         if info.get("compression_mode"):
-            raise NotMcap(f"{directory}: compression_mode {info['compression_mode']!r} (whole-file compression) "
-                          "is not supported; decompress the files or record with chunk compression")
+            raise NotMcap(
+                f"{directory}: compression_mode {info['compression_mode']!r} (whole-file compression) "
+                "is not supported; decompress the files or record with chunk compression"
+            )
         files = [directory / PurePath(n).name for n in names]  # older rosbag2 wrote "bag/bag_0.mcap"
         missing = [str(p) for p in files if not p.is_file()]
         if missing:
             raise FileNotFoundError(f"{meta} lists files that are not there: {', '.join(missing)}")
         return files
-    files = sorted(directory.glob("*.mcap"), key=lambda p: (int(m.group(1)) if (m := _SPLIT_INDEX.search(p.name)) else -1, p.name))
+    files = sorted(
+        directory.glob("*.mcap"),
+        key=lambda p: (int(m.group(1)) if (m := _SPLIT_INDEX.search(p.name)) else -1, p.name),
+    )
     if not files:
         raise NotMcap(f"{directory}: a directory without metadata.yaml or *.mcap files")
     return files
 
-_CUT = (McapError, struct.error, EOFError, zlib.error, ValueError, RuntimeError)  # what a cut-off record raises
+
+_CUT = (
+    McapError,
+    struct.error,
+    EOFError,
+    zlib.error,
+    ValueError,
+    RuntimeError,
+)  # what a cut-off record raises
 
 
 @dataclass(frozen=True)
@@ -129,8 +144,9 @@ class Recording:
             _check_mcap(p)
         return cls(out)
 
-    def messages(self, topics: Iterable[str] | None = None,
-                 decode: bool | Collection[str] = True) -> Iterator[RecordedMessage]:
+    def messages(
+        self, topics: Iterable[str] | None = None, decode: bool | Collection[str] = True
+    ) -> Iterator[RecordedMessage]:
         """Every message (of ``topics``, if given) in file order.
 
         ``decode``: ``True`` decodes every message, ``False`` none (``message`` is
@@ -159,7 +175,9 @@ class Recording:
             self._decoders[m.type] = fn
         return fn(m.data)
 
-    def _read_file(self, path: Path, wanted: set[str] | None, decode: bool | Collection[str]) -> Iterator[RecordedMessage]:
+    def _read_file(
+        self, path: Path, wanted: set[str] | None, decode: bool | Collection[str]
+    ) -> Iterator[RecordedMessage]:
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
         decoders: dict[int, Callable[[bytes], Any] | None] = {}
@@ -174,7 +192,9 @@ class Recording:
                     self.bytes_read = before
                     return
                 except _CUT as err:
-                    self.truncated.append(f"{path}: stopped at byte {f.tell()}: {type(err).__name__} {err}".strip())
+                    self.truncated.append(
+                        f"{path}: stopped at byte {f.tell()}: {type(err).__name__} {err}".strip()
+                    )
                     self.bytes_read = before
                     return
                 if isinstance(record, Message):
@@ -185,22 +205,27 @@ class Recording:
                     if decode is True or (decode is not False and channel.topic in decode):
                         if record.channel_id not in decoders:
                             schema = schemas.get(channel.schema_id)
-                            decoders[record.channel_id] = factory.decoder_for(channel.message_encoding, schema)
+                            decoders[record.channel_id] = factory.decoder_for(
+                                channel.message_encoding, schema
+                            )
                         fn = decoders[record.channel_id]
                         msg = fn(record.data) if fn is not None else None
                     type_name = schemas[channel.schema_id].name if channel.schema_id in schemas else ""
                     self.bytes_read = before + f.tell()
-                    yield RecordedMessage(channel.topic, type_name, record.log_time, record.publish_time, msg, record.data)
+                    yield RecordedMessage(
+                        channel.topic, type_name, record.log_time, record.publish_time, msg, record.data
+                    )
                 elif isinstance(record, Schema):
                     schemas[record.id] = record
                     self._schema_text[record.name] = record.data
                 elif isinstance(record, Channel):
                     channels[record.id] = record
-                    self.topics[record.topic] = schemas[record.schema_id].name if record.schema_id in schemas else ""
+                    self.topics[record.topic] = (
+                        schemas[record.schema_id].name if record.schema_id in schemas else ""
+                    )
                     self.channel_metadata[record.topic] = dict(record.metadata)
                 elif isinstance(record, Metadata):
                     self.metadata.setdefault(record.name, {}).update(record.metadata)
-
 
     def scan_channels(self) -> dict[str, str]:
         """Fill :attr:`topics` and :attr:`channel_metadata` without decoding: from the summary of
@@ -224,7 +249,8 @@ class Recording:
         return dict(self.topics)
 
 
-def read_messages(paths: str | Path | Iterable[str | Path], topics: Iterable[str] | None = None,
-                  decode: bool = True) -> Iterator[RecordedMessage]:
+def read_messages(
+    paths: str | Path | Iterable[str | Path], topics: Iterable[str] | None = None, decode: bool = True
+) -> Iterator[RecordedMessage]:
     """Shorthand for ``Recording.open(paths).messages(topics, decode)``."""
     return Recording.open(paths).messages(topics, decode)

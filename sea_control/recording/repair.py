@@ -32,8 +32,13 @@ def repair(source: str | Path, target: str | Path, compression: str = "zstd") ->
     try:
         for topic, type_name in topics.items():
             channel = rec.channel_metadata.get(topic, {})
-            writer.add_topic(topic, type_name, parse_qos_yaml(channel.get("offered_qos_profiles", "")),
-                             definition=rec.schema_text(type_name), description_hash=channel.get("topic_type_hash", ""))
+            writer.add_topic(
+                topic,
+                type_name,
+                parse_qos_yaml(channel.get("offered_qos_profiles", "")),
+                definition=rec.schema_text(type_name),
+                description_hash=channel.get("topic_type_hash", ""),
+            )
         for m in rec.messages(decode=False):
             writer.write(m.topic, m.data, m.log_time, m.publish_time)
     finally:

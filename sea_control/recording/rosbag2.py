@@ -29,8 +29,22 @@ from typing import Any, Mapping, Sequence
 
 import yaml
 
-__all__ = ["PROFILE", "SCHEMA_ENCODING", "MESSAGE_ENCODING", "METADATA_NAME", "BAG_VERSION", "TopicInfo",
-           "FileInfo", "duration", "default_qos", "qos_profile", "qos_yaml", "parse_qos_yaml", "bag_metadata", "bag_metadata_yaml"]
+__all__ = [
+    "PROFILE",
+    "SCHEMA_ENCODING",
+    "MESSAGE_ENCODING",
+    "METADATA_NAME",
+    "BAG_VERSION",
+    "TopicInfo",
+    "FileInfo",
+    "duration",
+    "default_qos",
+    "qos_profile",
+    "qos_yaml",
+    "parse_qos_yaml",
+    "bag_metadata",
+    "bag_metadata_yaml",
+]
 
 PROFILE = "ros2"
 SCHEMA_ENCODING = "ros2msg"
@@ -43,8 +57,20 @@ _INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
 _POLICIES = {
     "history": {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"},
     "reliability": {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available"},
-    "durability": {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available"},
-    "liveliness": {0: "system_default", 1: "automatic", 3: "manual_by_topic", 4: "unknown", 5: "best_available"},
+    "durability": {
+        0: "system_default",
+        1: "transient_local",
+        2: "volatile",
+        3: "unknown",
+        4: "best_available",
+    },
+    "liveliness": {
+        0: "system_default",
+        1: "automatic",
+        3: "manual_by_topic",
+        4: "unknown",
+        5: "best_available",
+    },
 }
 _DURATIONS = ("deadline", "lifespan", "liveliness_lease_duration")
 
@@ -77,18 +103,40 @@ def duration(ns: int) -> dict[str, int]:
     return {"sec": int(ns) // 1_000_000_000, "nsec": int(ns) % 1_000_000_000}
 
 
-def qos_profile(history: str, depth: int, reliability: str, durability: str, *, deadline_ns: int = 0,
-                lifespan_ns: int = 0, liveliness: str = "automatic", liveliness_lease_ns: int = 0,
-                avoid_ros_namespace_conventions: bool = False) -> dict[str, Any]:
+def qos_profile(
+    history: str,
+    depth: int,
+    reliability: str,
+    durability: str,
+    *,
+    deadline_ns: int = 0,
+    lifespan_ns: int = 0,
+    liveliness: str = "automatic",
+    liveliness_lease_ns: int = 0,
+    avoid_ros_namespace_conventions: bool = False,
+) -> dict[str, Any]:
     """One QoS profile in the version 9 layout (policy names as rmw spells them, durations in ns)."""
-    for key, value in (("history", history), ("reliability", reliability), ("durability", durability),
-                       ("liveliness", liveliness)):
+    for key, value in (
+        ("history", history),
+        ("reliability", reliability),
+        ("durability", durability),
+        ("liveliness", liveliness),
+    ):
         if value not in _POLICIES[key].values():
-            raise ValueError(f"{key}: {value!r} is not one of {', '.join(sorted(set(_POLICIES[key].values())))}")
-    return {"history": history, "depth": int(depth), "reliability": reliability, "durability": durability,
-            "deadline": duration(deadline_ns), "lifespan": duration(lifespan_ns), "liveliness": liveliness,
-            "liveliness_lease_duration": duration(liveliness_lease_ns),
-            "avoid_ros_namespace_conventions": bool(avoid_ros_namespace_conventions)}
+            raise ValueError(
+                f"{key}: {value!r} is not one of {', '.join(sorted(set(_POLICIES[key].values())))}"
+            )
+    return {
+        "history": history,
+        "depth": int(depth),
+        "reliability": reliability,
+        "durability": durability,
+        "deadline": duration(deadline_ns),
+        "lifespan": duration(lifespan_ns),
+        "liveliness": liveliness,
+        "liveliness_lease_duration": duration(liveliness_lease_ns),
+        "avoid_ros_namespace_conventions": bool(avoid_ros_namespace_conventions),
+    }
 
 
 def default_qos(reliable: bool = True, depth: int = 10) -> dict[str, Any]:
@@ -123,17 +171,30 @@ def parse_qos_yaml(text: str) -> list[dict[str, Any]]:
                 value = p[key]
                 names[key] = table[value] if isinstance(value, int) else str(value)
             ns = {k: int(p[k]["sec"]) * 1_000_000_000 + int(p[k]["nsec"]) for k in _DURATIONS}
-            out.append(qos_profile(names["history"], int(p["depth"]), names["reliability"], names["durability"],
-                                   deadline_ns=ns["deadline"], lifespan_ns=ns["lifespan"], liveliness=names["liveliness"],
-                                   liveliness_lease_ns=ns["liveliness_lease_duration"],
-                                   avoid_ros_namespace_conventions=bool(p["avoid_ros_namespace_conventions"])))
+            out.append(
+                qos_profile(
+                    names["history"],
+                    int(p["depth"]),
+                    names["reliability"],
+                    names["durability"],
+                    deadline_ns=ns["deadline"],
+                    lifespan_ns=ns["lifespan"],
+                    liveliness=names["liveliness"],
+                    liveliness_lease_ns=ns["liveliness_lease_duration"],
+                    avoid_ros_namespace_conventions=bool(p["avoid_ros_namespace_conventions"]),
+                )
+            )
         except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"offered_qos_profiles[{i}]: {type(err).__name__} {err}") from None
     return out
 
 
-def bag_metadata(topics: Sequence[TopicInfo], files: Sequence[FileInfo], ros_distro: str = "jazzy",
-                 custom_data: Mapping[str, str] | None = None) -> dict[str, Any]:
+def bag_metadata(
+    topics: Sequence[TopicInfo],
+    files: Sequence[FileInfo],
+    ros_distro: str = "jazzy",
+    custom_data: Mapping[str, str] | None = None,
+) -> dict[str, Any]:
     """``BagMetadata`` as rosbag2 Jazzy's ``YAML::convert<BagMetadata>::encode`` lays it out (version 9).
 
     ``files`` are all the bag's files so far and ``topics`` carry the counts over all of them, as
@@ -149,24 +210,40 @@ def bag_metadata(topics: Sequence[TopicInfo], files: Sequence[FileInfo], ros_dis
         "starting_time": {"nanoseconds_since_epoch": start},
         "message_count": count,
         "topics_with_message_count": [
-            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": MESSAGE_ENCODING,
-                                "offered_qos_profiles": [dict(p) for p in t.offered_qos_profiles],
-                                "type_description_hash": t.type_description_hash},
-             "message_count": t.message_count}
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type,
+                    "serialization_format": MESSAGE_ENCODING,
+                    "offered_qos_profiles": [dict(p) for p in t.offered_qos_profiles],
+                    "type_description_hash": t.type_description_hash,
+                },
+                "message_count": t.message_count,
+            }
             for t in topics
         ],
         "compression_format": "",
         "compression_mode": "",
         "relative_file_paths": [f.path for f in files],
-        "files": [{"path": f.path, "starting_time": {"nanoseconds_since_epoch": f.start_ns},
-                   "duration": {"nanoseconds": max(0, f.end_ns - f.start_ns)}, "message_count": f.message_count}
-                  for f in files],
+        "files": [
+            {
+                "path": f.path,
+                "starting_time": {"nanoseconds_since_epoch": f.start_ns},
+                "duration": {"nanoseconds": max(0, f.end_ns - f.start_ns)},
+                "message_count": f.message_count,
+            }
+            for f in files
+        ],
         "custom_data": dict(custom_data or {}),
         "ros_distro": ros_distro,
     }
 
 
-def bag_metadata_yaml(topics: Sequence[TopicInfo], files: Sequence[FileInfo], ros_distro: str = "jazzy",
-                      custom_data: Mapping[str, str] | None = None) -> str:
+def bag_metadata_yaml(
+    topics: Sequence[TopicInfo],
+    files: Sequence[FileInfo],
+    ros_distro: str = "jazzy",
+    custom_data: Mapping[str, str] | None = None,
+) -> str:
     """``serialized_metadata`` of the ``rosbag2`` metadata record (:func:`bag_metadata` as YAML)."""
     return yaml.safe_dump(bag_metadata(topics, files, ros_distro, custom_data), sort_keys=False)

@@ -18,11 +18,35 @@ import re
 import sys
 from pathlib import Path
 
-__all__ = ["DefinitionNotFound", "SEPARATOR", "interface_file", "message_definition", "type_hash", "normalise_type"]
+__all__ = [
+    "DefinitionNotFound",
+    "SEPARATOR",
+    "interface_file",
+    "message_definition",
+    "type_hash",
+    "normalise_type",
+]
 
 SEPARATOR = "=" * 80 + "\n"
-_PRIMITIVES = frozenset({"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-                         "int32", "uint32", "int64", "uint64", "string", "wstring"})
+_PRIMITIVES = frozenset(
+    {
+        "bool",
+        "byte",
+        "char",
+        "float32",
+        "float64",
+        "int8",
+        "uint8",
+        "int16",
+        "uint16",
+        "int32",
+        "uint32",
+        "int64",
+        "uint64",
+        "string",
+        "wstring",
+    }
+)
 # Field types as rosbag2 finds them: first token of a line, optionally followed by [..].
 _FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
 _TYPE_NAME = re.compile(r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:msg/)?([a-zA-Z][a-zA-Z0-9_]*)$")

@@ -69,15 +69,24 @@ def sim_metadata(result: SimResult, internals_decimation: int) -> dict[str, str]
         "controller": sc.controller_name,
         "internals_decimation": str(internals_decimation),
         "plant": json.dumps(dataclasses.asdict(sc.plant)),
-        "impedance": json.dumps({k: v for k, v in dataclasses.asdict(sc.impedance).items()
-                                 if isinstance(v, (int, float, bool))}) if sc.impedance else "",
+        "impedance": json.dumps(
+            {k: v for k, v in dataclasses.asdict(sc.impedance).items() if isinstance(v, (int, float, bool))}
+        )
+        if sc.impedance
+        else "",
         "paper": json.dumps(sc.paper, default=str),
     }
 
 
-def write_sim_recording(result: SimResult, path: str | Path, *, start_ns: int = 1_700_000_000_000_000_000,
-                        internals_decimation: int = 1, compression: str = "zstd",
-                        progress: Callable[[float], None] | None = None) -> list[Path]:
+def write_sim_recording(
+    result: SimResult,
+    path: str | Path,
+    *,
+    start_ns: int = 1_700_000_000_000_000_000,
+    internals_decimation: int = 1,
+    compression: str = "zstd",
+    progress: Callable[[float], None] | None = None,
+) -> list[Path]:
     """Write ``result`` as a recording of the live suite; returns the file(s) written."""
     s = result.signals
     n = len(s["t"])
@@ -112,18 +121,43 @@ def write_sim_recording(result: SimResult, path: str | Path, *, start_ns: int = 
         for k in range(n):
             stamp_ns = start_ns + int(round(cols[0][k] * 1e9))
             # joint_states layout of sea_msgs_py.state_to_msg: [θA, θL], [θ̇A, θ̇L], [τA, τL]
-            writer.write(js_topic, js_encode(stamp_ns, state_names, (cols[1][k], cols[3][k]), (cols[2][k], cols[4][k]),
-                                             (cols[5][k], cols[6][k])), stamp_ns, stamp_ns)
+            writer.write(
+                js_topic,
+                js_encode(
+                    stamp_ns,
+                    state_names,
+                    (cols[1][k], cols[3][k]),
+                    (cols[2][k], cols[4][k]),
+                    (cols[5][k], cols[6][k]),
+                ),
+                stamp_ns,
+                stamp_ns,
+            )
             writer.write(sp_topic, f64_encode(tau_ld[k]), stamp_ns + 10_000, stamp_ns + 10_000)
-            writer.write(cmd_topic, js_encode(stamp_ns, command_names, effort=(command[k],)), stamp_ns + 20_000, stamp_ns + 20_000)
+            writer.write(
+                cmd_topic,
+                js_encode(stamp_ns, command_names, effort=(command[k],)),
+                stamp_ns + 20_000,
+                stamp_ns + 20_000,
+            )
             if k % internals_decimation == 0:
                 if imp:
-                    writer.write(ps_topic, js_encode(stamp_ns, imp_names, [c[k] for c in imp_cols]),
-                                 stamp_ns + 15_000, stamp_ns + 15_000)
-                writer.write(cs_topic, js_encode(stamp_ns, ctrl_names, [c[k] for c in ctrl_cols]),
-                             stamp_ns + 25_000, stamp_ns + 25_000)
+                    writer.write(
+                        ps_topic,
+                        js_encode(stamp_ns, imp_names, [c[k] for c in imp_cols]),
+                        stamp_ns + 15_000,
+                        stamp_ns + 15_000,
+                    )
+                writer.write(
+                    cs_topic,
+                    js_encode(stamp_ns, ctrl_names, [c[k] for c in ctrl_cols]),
+                    stamp_ns + 25_000,
+                    stamp_ns + 25_000,
+                )
             if k % diag_every == diag_every - 1:
-                writer.write(contract.DIAGNOSTICS, _diagnostics(stamp_ns, k + 1), stamp_ns + 30_000, stamp_ns + 30_000)
+                writer.write(
+                    contract.DIAGNOSTICS, _diagnostics(stamp_ns, k + 1), stamp_ns + 30_000, stamp_ns + 30_000
+                )
             if progress is not None and k % report == 0:
                 progress(k / n)
     finally:

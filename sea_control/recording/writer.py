@@ -59,7 +59,9 @@ class _DirectFile:
             try:
                 n = os.write(self._fd, view)
             except OSError as err:
-                raise RecordingError(err.errno, f"cannot write recording {self.path}: {err.strerror}") from None
+                raise RecordingError(
+                    err.errno, f"cannot write recording {self.path}: {err.strerror}"
+                ) from None
             view = view[n:]
             self._pos += n
         return len(data)
@@ -114,9 +116,16 @@ class RecordingWriter:
         Extra metadata records ``{name: {key: value}}`` written at the start of every file.
     """
 
-    def __init__(self, path: str | Path, *, compression: str = "zstd", chunk_size: int = 256 * 1024,
-                 split_size: int = 0, split_duration_ns: int = 0,
-                 metadata: Mapping[str, Mapping[str, str]] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        compression: str = "zstd",
+        chunk_size: int = 256 * 1024,
+        split_size: int = 0,
+        split_duration_ns: int = 0,
+        metadata: Mapping[str, Mapping[str, str]] | None = None,
+    ) -> None:
         if compression not in _COMPRESSION:
             raise ValueError(f"compression must be one of {', '.join(_COMPRESSION)}, got {compression!r}")
         self._base = Path(path)
@@ -138,8 +147,13 @@ class RecordingWriter:
         path = split_path(self._base, index)
         stream = _DirectFile(path)
         # mcap's hint names file types only; it uses write() and tell(), which _DirectFile has.
-        writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression,  # type: ignore[arg-type]
-                        index_types=IndexType.ALL, use_chunking=True)
+        writer = Writer(
+            stream,  # type: ignore[arg-type]
+            chunk_size=self._chunk_size,
+            compression=self._compression,  # type: ignore[arg-type]
+            index_types=IndexType.ALL,
+            use_chunking=True,
+        )
         self._file = _File(path, stream, writer)
         self.paths.append(path)
         self._schemas = {}
@@ -158,9 +172,13 @@ class RecordingWriter:
             text = self._definitions.get(type_name) or message_definition(type_name)
             schema_id = f.writer.register_schema(type_name, rosbag2.SCHEMA_ENCODING, text.encode())
             self._schemas[type_name] = schema_id
-        meta = {"offered_qos_profiles": rosbag2.qos_yaml(topic.info.offered_qos_profiles),
-                "topic_type_hash": topic.info.type_description_hash}
-        topic.channel_id = f.writer.register_channel(topic.info.name, rosbag2.MESSAGE_ENCODING, schema_id, meta)
+        meta = {
+            "offered_qos_profiles": rosbag2.qos_yaml(topic.info.offered_qos_profiles),
+            "topic_type_hash": topic.info.type_description_hash,
+        }
+        topic.channel_id = f.writer.register_channel(
+            topic.info.name, rosbag2.MESSAGE_ENCODING, schema_id, meta
+        )
 
     def _finish_file(self) -> None:
         f = self._file
@@ -169,9 +187,16 @@ class RecordingWriter:
         self._file = None
         try:
             # As rosbag2 does: every file so far, and the counts over all of them.
-            topics = [rosbag2.TopicInfo(t.info.name, t.info.type, t.info.offered_qos_profiles,
-                                        t.info.type_description_hash, t.total)
-                      for t in self._topics.values()]
+            topics = [
+                rosbag2.TopicInfo(
+                    t.info.name,
+                    t.info.type,
+                    t.info.offered_qos_profiles,
+                    t.info.type_description_hash,
+                    t.total,
+                )
+                for t in self._topics.values()
+            ]
             start = max(f.start_ns, 0)
             self._done.append(rosbag2.FileInfo(f.path.name, start, max(f.end_ns, start), f.count))
             text = rosbag2.bag_metadata_yaml(topics, self._done)
@@ -181,8 +206,15 @@ class RecordingWriter:
             f.stream.close()
 
     # ------------------------------------------------------------------ API
-    def add_topic(self, name: str, type_name: str, offered_qos_profiles: Sequence[Mapping[str, Any]] = (), *,
-                  definition: str | None = None, description_hash: str | None = None) -> None:
+    def add_topic(
+        self,
+        name: str,
+        type_name: str,
+        offered_qos_profiles: Sequence[Mapping[str, Any]] = (),
+        *,
+        definition: str | None = None,
+        description_hash: str | None = None,
+    ) -> None:
         """Declare a topic (``type_name`` like ``sensor_msgs/msg/JointState``); idempotent.
 
         ``offered_qos_profiles`` are the publishers' QoS in the layout of :func:`.rosbag2.qos_profile`.

@@ -29,6 +29,7 @@ def test_the_layouts_are_well_formed():
 
     def leaves(node):
         return [node] if isinstance(node, str) else [*leaves(node["first"]), *leaves(node["second"])]
+
     assert sorted(leaves(fox["layout"])) == sorted(fox["configById"])
     root = ET.fromstring(plotjuggler_layout())
     curves = [c.get("name") for c in root.iter("curve")]
@@ -45,7 +46,9 @@ def recording(tmp_path_factory):
     write_sim_recording(simulate_scenario(sc), path)
     last = {}
     with open(path, "rb") as f:
-        for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        for _, channel, _, msg in make_reader(
+            f, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             last[channel.topic] = msg
     return last
 

@@ -4,7 +4,14 @@ import numpy as np
 import pytest
 from scipy import signal as sps
 
-from sea_control.analysis.metrics import bound_fraction, frequency_response, normalised_error, rendered_stiffness, table2_row, windowed_l2
+from sea_control.analysis.metrics import (
+    bound_fraction,
+    frequency_response,
+    normalised_error,
+    rendered_stiffness,
+    table2_row,
+    windowed_l2,
+)
 
 
 def test_windowed_l2_of_a_constant():

@@ -21,7 +21,10 @@ def test_every_fig9_panel_names_trials_of_the_table2_file():
 
 
 def _short(path: str, seconds: float) -> dict:
-    return {k.split("/")[-1]: simulate(dataclasses.replace(sc, duration=seconds)) for k, sc in load_scenarios(scenario_dir() / path).items()}
+    return {
+        k.split("/")[-1]: simulate(dataclasses.replace(sc, duration=seconds))
+        for k, sc in load_scenarios(scenario_dir() / path).items()
+    }
 
 
 def test_fig5_fig9_and_the_energy_panels_are_drawn(tmp_path):

@@ -75,7 +75,12 @@ def _run_with_change(name, change, steps=3000, at=1500):
 
 @pytest.mark.parametrize(
     "name, change",
-    [("mrac", {"omega_n": 40.0, "gamma": 2e4}), ("mrac", {"robust": "e_mod", "leakage_e": 0.1, "command_delay": 3}), ("dob", {"kp": 300.0, "k_hat": 1500.0}), ("pi", {"kp_velocity": 300.0})],
+    [
+        ("mrac", {"omega_n": 40.0, "gamma": 2e4}),
+        ("mrac", {"robust": "e_mod", "leakage_e": 0.1, "command_delay": 3}),
+        ("dob", {"kp": 300.0, "k_hat": 1500.0}),
+        ("pi", {"kp_velocity": 300.0}),
+    ],
 )
 def test_valid_reconfigure_is_bumpless(name, change):
     u, c = _run_with_change(name, change)
@@ -136,7 +141,9 @@ def test_mrac_p_solves_the_lyapunov_equation():
 
 def test_dob_estimates_the_load_disturbance_and_rejects_it():
     """A load held at θL = 2 mm pushes with Kθ_L; the DOB's d̂ converges to it and τL to the setpoint 0."""
-    sc = scenario_from_mapping({"duration": 2.0, "controller": {"type": "dob"}, "load": {"type": "fixed", "position": 0.002}})
+    sc = scenario_from_mapping(
+        {"duration": 2.0, "controller": {"type": "dob"}, "load": {"type": "fixed", "position": 0.002}}
+    )
     r = simulate(sc)
     assert r["ctrl.disturbance"][-1] == pytest.approx(1075.0 * 0.002, rel=0.02)
     assert abs(r["tau_l"][-1]) < 0.05
@@ -164,7 +171,9 @@ def test_mrac_estimates_stay_in_their_physical_ranges_under_unmodelled_dynamics(
     from sea_control.core.plant import PlantParams, SeaPlant
 
     plant = SeaPlant(PlantParams(), make_load(None))
-    c = make_controller("mrac", {"gamma": 1e6, "k_min": 500.0, "k_max": 2000.0, "b_min": -20.0, "b_max": 40.0})
+    c = make_controller(
+        "mrac", {"gamma": 1e6, "k_min": 500.0, "k_max": 2000.0, "b_min": -20.0, "b_max": 40.0}
+    )
     rng = np.random.default_rng(3)
     queue = [0.0, 0.0, 0.0]
     ks, bs = [], []

@@ -50,7 +50,7 @@ def run(name: str, hold: bool, delay: int = 0) -> tuple[np.ndarray, list[np.ndar
 def test_resume_after_a_zero_torque_hold_is_bumpless(name: str) -> None:
     log, _ = run(name, hold=True)
     assert log[HOLD.start - 1, 1] == pytest.approx(SETPOINT, rel=0.01), "tracking before the hold"
-    after = log[HOLD.stop: HOLD.stop + 100]
+    after = log[HOLD.stop : HOLD.stop + 100]
     assert np.abs(after[:, 0]).max() < 3 * SETPOINT, "the first 100 ms after resuming must not step"
     assert abs(log[HOLD.stop, 0]) < 0.5 * SETPOINT, "the first applied command continues from zero"
 
@@ -59,7 +59,7 @@ def test_resume_after_a_zero_torque_hold_is_bumpless(name: str) -> None:
 def test_without_hold_the_integrators_wind_up(name: str) -> None:
     """What the hold prevents: the wound-up command applies as a step to the torque limit."""
     log, _ = run(name, hold=False)
-    assert np.abs(log[HOLD.stop: HOLD.stop + 100, 0]).max() >= 0.99 * TABLE1.torque_limit
+    assert np.abs(log[HOLD.stop : HOLD.stop + 100, 0]).max() >= 0.99 * TABLE1.torque_limit
 
 
 def test_mrac_keeps_its_estimates_through_a_hold() -> None:
@@ -90,5 +90,5 @@ def test_a_delayed_loop_leaves_the_hold_and_tracks_again(name: str, delay: int) 
     """With commands applied 1-3 ticks late, the first delayed command ends the hold."""
     log, _ = run(name, hold=True, delay=delay)
     # MRAC's own transient from rest reaches 35 N at 3 ticks; without the hold, 84 N and more.
-    assert np.abs(log[HOLD.stop: HOLD.stop + 100, 0]).max() < 0.5 * TABLE1.torque_limit
+    assert np.abs(log[HOLD.stop : HOLD.stop + 100, 0]).max() < 0.5 * TABLE1.torque_limit
     assert log[-1, 1] == pytest.approx(SETPOINT, rel=0.1), "tracking 1 s after resuming"

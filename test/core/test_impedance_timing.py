@@ -84,7 +84,9 @@ def test_conservative_integral_bounds_an_unseen_interval_from_below() -> None:
 
 
 def test_elapsed_time_comes_from_the_sample_stamps() -> None:
-    law = ImpedanceController(ImpedanceConfig(e_initial=0.1, degraded_interval=0.0035, degraded_hold=0.5), 1e-3)  # E_P > E_U: f = 0
+    law = ImpedanceController(
+        ImpedanceConfig(e_initial=0.1, degraded_interval=0.0035, degraded_hold=0.5), 1e-3
+    )  # E_P > E_U: f = 0
     for t in (0.0, 0.001, 0.002, 0.003):
         law.step(SeaState(t, 0.0, 0.0, -0.001, 0.0, 0.0, 0.0))
     assert law.degraded_intervals == 0 and law.f < 1.0

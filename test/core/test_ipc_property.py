@@ -34,8 +34,15 @@ sines = st.lists(
     e_initial=st.floats(-0.01, 0.1),
 )
 def test_energy_never_below_bound(motion, k_d, k_star, b_d, b_star, e_lower, width, e_initial):
-    cfg = ImpedanceConfig(stiffness=k_d, damping=b_d, stiffness_star=k_star, damping_star=b_star,
-                          e_lower=e_lower, e_upper=e_lower + width, e_initial=e_initial)
+    cfg = ImpedanceConfig(
+        stiffness=k_d,
+        damping=b_d,
+        stiffness_star=k_star,
+        damping_star=b_star,
+        e_lower=e_lower,
+        e_upper=e_lower + width,
+        e_initial=e_initial,
+    )
     imp = ImpedanceController(cfg, DT)
     t = np.arange(0, 4.0, DT)
     x = sum(a * np.sin(2 * np.pi * f * t + p) for a, f, p in motion)

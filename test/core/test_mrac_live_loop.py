@@ -19,7 +19,9 @@ def _adapted(robust: str):
     c = make_controller("mrac", {"robust": robust, "command_delay": 1, "leakage": 0.0})
     for k in range(500):
         t = k * 1e-3
-        c.step(_state(0.004 * math.sin(12.0 * t), 0.05 * math.cos(12.0 * t)), 10.0 * math.sin(4 * math.pi * t))
+        c.step(
+            _state(0.004 * math.sin(12.0 * t), 0.05 * math.cos(12.0 * t)), 10.0 * math.sin(4 * math.pi * t)
+        )
     assert c.phi != list(c._phi0)
     return c
 
@@ -91,7 +93,9 @@ def test_catch_up_matches_the_paper_law_adapting_once() -> None:
 def test_delay_aligned_history_restarts_after_catch_up_steps() -> None:
     """robust: the errors that answer missed ticks answer a held command, so the d+1 real samples after
     a catch-up do not adapt (their regressor w[k−d−1] would be a repeat's), the (d+2)-th does."""
-    c = make_controller("mrac", {"robust": "sigma", "command_delay": 2, "leakage": 0.0, "dead_zone_sigmas": 0.0})
+    c = make_controller(
+        "mrac", {"robust": "sigma", "command_delay": 2, "leakage": 0.0, "dead_zone_sigmas": 0.0}
+    )
     s = _state(0.004, 0.05)
     for _ in range(10):
         c.step(s, 5.0)

@@ -15,9 +15,18 @@ from sea_control.core.types import SeaState
 K = 1075.0
 CAN_TWIN = {"resolution_a": 7.6e-6, "resolution_deflection": 1e-6, "resolution_velocity": 4.9e-4}
 NOISE = {"noise_a": 1e-6, "noise_l": 1e-6, "noise_velocity": 1e-3, "seed": 1}
-MOVING = {"type": "motion", "motion": {"type": "offset_cosine", "amplitude": 0.00425, "frequency": 0.5, "offset": -0.00425}}
+MOVING = {
+    "type": "motion",
+    "motion": {"type": "offset_cosine", "amplitude": 0.00425, "frequency": 0.5, "offset": -0.00425},
+}
 IPC = {"stiffness": 2 * K, "stiffness_star": 0.1 * K, "e_lower": 0.001, "e_upper": 0.05, "ipc_enabled": True}
-BOUNDS = {"j_hat": (0.05, 5.0), "b_hat": (-50.0, 200.0), "k_hat": (100.0, 10000.0), "mu1_hat": (0.0, 50.0), "mu2_hat": (0.0, 50.0)}
+BOUNDS = {
+    "j_hat": (0.05, 5.0),
+    "b_hat": (-50.0, 200.0),
+    "k_hat": (100.0, 10000.0),
+    "mu1_hat": (0.0, 50.0),
+    "mu2_hat": (0.0, 50.0),
+}
 
 
 def _state(th_a, om_a, th_l=0.0):
@@ -57,8 +66,11 @@ def test_none_ignores_the_robust_fields():
 def test_dead_zone_stops_adaptation_on_errors_the_sensors_cannot_resolve():
     c = make_controller("mrac", {"robust": "sigma", "command_delay": 0, "leakage": 0.0})
     p = c.config.lyapunov_p()
-    s0 = c.config.dead_zone_sigmas * (1 / c.config.j_hat0) * math.hypot(
-        p[1, 0] * c.config.sensor_position_rms, p[1, 1] * c.config.sensor_velocity_rms)
+    s0 = (
+        c.config.dead_zone_sigmas
+        * (1 / c.config.j_hat0)
+        * math.hypot(p[1, 0] * c.config.sensor_position_rms, p[1, 1] * c.config.sensor_velocity_rms)
+    )
     assert c._s0 == pytest.approx(s0)
     phi0 = list(c.phi)
     v_small = 0.9 * s0 / ((1 / c.config.j_hat0) * p[1, 1])  # s just inside the dead zone
@@ -94,8 +106,16 @@ def test_bad_robust_mode_is_refused_naming_the_field():
 
 def test_robust_fields_are_declared_parameters():
     fields = {f.name: f for f in dataclasses.fields(MracConfig)}
-    for name in ("robust", "command_delay", "leakage", "leakage_e", "dead_zone_sigmas", "sensor_position_rms",
-                 "sensor_velocity_rms", "torque_resolution"):
+    for name in (
+        "robust",
+        "command_delay",
+        "leakage",
+        "leakage_e",
+        "dead_zone_sigmas",
+        "sensor_position_rms",
+        "sensor_velocity_rms",
+        "torque_resolution",
+    ):
         assert fields[name].metadata["description"]
     assert fields["robust"].default == "sigma" and isinstance(fields["command_delay"].default, int)
 
@@ -112,14 +132,29 @@ def test_switching_the_law_live_keeps_estimates():
 
 def _live_loop_run(robust, sensors, delay, duration, **gains):
     plant = {"inertia": 0.5, "damping": 10.0, "stiffness": K, "torque_limit": 100.0, **sensors}
-    return simulate(scenario_from_mapping({
-        "duration": duration, "command_delay": delay, "plant": plant, "load": MOVING, "impedance": IPC,
-        "controller": {"type": "mrac", "robust": robust, **gains}}))
+    return simulate(
+        scenario_from_mapping(
+            {
+                "duration": duration,
+                "command_delay": delay,
+                "plant": plant,
+                "load": MOVING,
+                "impedance": IPC,
+                "controller": {"type": "mrac", "robust": robust, **gains},
+            }
+        )
+    )
 
 
 def _on_bound(r):
-    return any(np.any(np.isclose(r[f"ctrl.{k}"], lo, rtol=0, atol=1e-9) | np.isclose(r[f"ctrl.{k}"], hi, rtol=0, atol=1e-9))
-               for k, (lo, hi) in BOUNDS.items() if k in ("j_hat", "b_hat", "k_hat"))
+    return any(
+        np.any(
+            np.isclose(r[f"ctrl.{k}"], lo, rtol=0, atol=1e-9)
+            | np.isclose(r[f"ctrl.{k}"], hi, rtol=0, atol=1e-9)
+        )
+        for k, (lo, hi) in BOUNDS.items()
+        if k in ("j_hat", "b_hat", "k_hat")
+    )
 
 
 def test_paper_law_drifts_to_a_bound_on_the_live_loop_the_robust_law_does_not():
@@ -142,10 +177,26 @@ def test_velocity_noise_does_not_bias_the_damping_estimate():
     """1 mm/s velocity noise, no delay: Eq. (17) walks B̂ down; with the dead zone sized from that noise it does not."""
     sp = {"type": "sine", "amplitude": 10.0, "frequency": 0.5}
     plant = {"inertia": 0.5, "damping": 10.0, "stiffness": K, **NOISE}
-    runs = {robust: simulate(scenario_from_mapping({
-        "duration": 20.0, "command_delay": 0, "plant": plant, "setpoint": sp,
-        "controller": {"type": "mrac", "robust": robust, "command_delay": 0,
-                       "sensor_position_rms": 1e-6, "sensor_velocity_rms": 1e-3}})) for robust in ("none", "sigma")}
+    runs = {
+        robust: simulate(
+            scenario_from_mapping(
+                {
+                    "duration": 20.0,
+                    "command_delay": 0,
+                    "plant": plant,
+                    "setpoint": sp,
+                    "controller": {
+                        "type": "mrac",
+                        "robust": robust,
+                        "command_delay": 0,
+                        "sensor_position_rms": 1e-6,
+                        "sensor_velocity_rms": 1e-3,
+                    },
+                }
+            )
+        )
+        for robust in ("none", "sigma")
+    }
     drift = {k: r["ctrl.b_hat"][-1] - 10.0 for k, r in runs.items()}
     assert drift["none"] < -3.0, drift  # walks down steadily
     assert abs(drift["sigma"]) < 0.5, drift
@@ -161,18 +212,26 @@ def _shipped_mrac(**changes):
     return {"type": "mrac", **raw["/**/sea_torque_controller"]["ros__parameters"]["mrac"], **changes}
 
 
-@pytest.mark.parametrize("normalize_torque, bursts", [(10.0, False), (0.0, True)], ids=["normalised", "plain-gradient"])
-def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp_with_normalised_adaptation(normalize_torque, bursts):
+@pytest.mark.parametrize(
+    "normalize_torque, bursts", [(10.0, False), (0.0, True)], ids=["normalised", "plain-gradient"]
+)
+def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp_with_normalised_adaptation(
+    normalize_torque, bursts
+):
     """±40 N steps (setpoint_limit) ramped at 500 N/s on the fixed load, 1 tick of delay: with the
     shipped normalisation the command stays within 5 % of the step; with the plain gradient the
     adaptation speed grows with |w|² (16x from 10 N to 40 N) and the estimates burst (command at
     the 60 N clamp, estimates on their bounds) - Ioannou & Sun 1996, Sec. 8.5.3."""
-    sc = scenario_from_mapping({
-        "duration": 8.0, "command_delay": 1, "setpoint_rate_limit": 500.0,
-        "plant": {"inertia": 0.5, "damping": 10.0, "stiffness": K, "torque_limit": 60.0},
-        "setpoint": {"type": "square", "amplitude": 40.0, "frequency": 0.25},
-        "controller": _shipped_mrac(normalize_torque=normalize_torque),
-    })
+    sc = scenario_from_mapping(
+        {
+            "duration": 8.0,
+            "command_delay": 1,
+            "setpoint_rate_limit": 500.0,
+            "plant": {"inertia": 0.5, "damping": 10.0, "stiffness": K, "torque_limit": 60.0},
+            "setpoint": {"type": "square", "amplitude": 40.0, "frequency": 0.25},
+            "controller": _shipped_mrac(normalize_torque=normalize_torque),
+        }
+    )
     r = simulate(sc)
     peak = float(np.abs(r["command"]).max())
     if bursts:
@@ -182,4 +241,3 @@ def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp_with_normalised_ad
         for name, (lo, hi) in BOUNDS.items():  # B̂ moves (to ~3 N s/m here), no estimate reaches a bound
             assert lo < r[f"ctrl.{name}"].min() or name.startswith("mu"), name
             assert r[f"ctrl.{name}"].max() < hi, name
-

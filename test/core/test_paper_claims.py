@@ -48,7 +48,6 @@ def fig8(request):
     return ex.run_fig8(SC / "fig8_dob_vs_mrac.yaml", mrac={"robust": request.param})
 
 
-
 def test_fig8_mrac_bounded_and_converging_for_every_ratio(fig8):
     for ratio in ("1.0", "1.5", "2.0", "2.5"):
         t = fig8["trials"][f"mrac_k{ratio}"]
@@ -74,7 +73,13 @@ def test_dob_loses_stability_at_a_critical_ratio_where_mrac_does_not():
     assert crit["sigma_before"] <= 0.0 < crit["sigma"]
     base = next(iter(load_scenarios(path).values()))
     for law in LAWS:
-        mrac = simulate(replace(base, controller_name="mrac", controller_params={"k_hat0": crit["first_unstable"] * K, "robust": law}))
+        mrac = simulate(
+            replace(
+                base,
+                controller_name="mrac",
+                controller_params={"k_hat0": crit["first_unstable"] * K, "robust": law},
+            )
+        )
         assert not ex.is_unstable(mrac)
         w = ex.model_error_windows(mrac)
         assert w[-1] < w[0]
@@ -87,12 +92,25 @@ def test_dob_critical_ratio_falls_with_command_delay():
     assert sigma[1] < 0.0 < sigma[3]  # 2.55 is stable at 1 tick, unstable at 3
 
 
-LOAD = {"type": "motion", "motion": {"type": "offset_cosine", "amplitude": 0.00425, "frequency": 0.5, "offset": -0.00425}}
+LOAD = {
+    "type": "motion",
+    "motion": {"type": "offset_cosine", "amplitude": 0.00425, "frequency": 0.5, "offset": -0.00425},
+}
 
 
 def _impedance_run(ctrl: str, stiffness: float, ipc: bool, duration: float = 20.0):
-    imp = {"stiffness": stiffness, "stiffness_star": 0.1 * K, "e_lower": 0.001, "e_upper": 0.05, "ipc_enabled": ipc}
-    return simulate(scenario_from_mapping({"duration": duration, "controller": {"type": ctrl}, "load": LOAD, "impedance": imp}))
+    imp = {
+        "stiffness": stiffness,
+        "stiffness_star": 0.1 * K,
+        "e_lower": 0.001,
+        "e_upper": 0.05,
+        "ipc_enabled": ipc,
+    }
+    return simulate(
+        scenario_from_mapping(
+            {"duration": duration, "controller": {"type": ctrl}, "load": LOAD, "impedance": imp}
+        )
+    )
 
 
 def test_rendering_above_k_without_ipc_is_not_passive():
@@ -130,7 +148,10 @@ def table2():
     for name in ("baseline", "e_u_0.01", "e_u_0.1"):
         runs[name] = simulate(replace(all_sc[f"table2/{name}"], duration=40.0))
     mean_path = np.mean([r["theta_l"] for r in runs.values()], axis=0)
-    return {n: table2_row(r["theta_l"], r["tau_l"], r["imp.energy"], r["imp.f"], mean_path, 2 * K, K) for n, r in runs.items()}
+    return {
+        n: table2_row(r["theta_l"], r["tau_l"], r["imp.energy"], r["imp.f"], mean_path, 2 * K, K)
+        for n, r in runs.items()
+    }
 
 
 def test_table2_lower_e_upper_is_more_aggressive(table2):
@@ -160,8 +181,11 @@ def test_bad_impedance_settings_are_refused():
 @pytest.fixture(scope="module")
 def fig10():
     runs = load_scenarios(SC / "fig10_multisine.yaml")
-    return {name.split("/")[-1]: simulate(replace(sc, duration=20.0))
-            for name, sc in runs.items() if name.endswith(("no_ipc_0.5k", "no_ipc_1.5k", "ipc_ep0_0"))}
+    return {
+        name.split("/")[-1]: simulate(replace(sc, duration=20.0))
+        for name, sc in runs.items()
+        if name.endswith(("no_ipc_0.5k", "no_ipc_1.5k", "ipc_ep0_0"))
+    }
 
 
 def _magnitude_over_k(r, freqs):

@@ -87,7 +87,13 @@ def test_human_load_is_pushed_by_the_spring():
 
 @pytest.mark.parametrize(
     "field, value",
-    [("inertia", -0.5), ("stiffness", 0.0), ("mu_pos", -1.0), ("torque_limit", 0.0), ("resolution_a", float("nan"))],
+    [
+        ("inertia", -0.5),
+        ("stiffness", 0.0),
+        ("mu_pos", -1.0),
+        ("torque_limit", 0.0),
+        ("resolution_a", float("nan")),
+    ],
 )
 def test_bad_plant_parameters_name_the_field(field, value):
     with pytest.raises(ConfigError) as err:

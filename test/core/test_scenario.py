@@ -20,8 +20,14 @@ setpoint: {type: sine, amplitude: 5.0, frequency: 1.0}
 
 def test_shipped_scenarios_load():
     names = {p.name for p in scenario_dir().glob("*.yaml")}
-    assert {"fig7_mrac_adaptation.yaml", "fig8_dob_vs_mrac.yaml", "table2_ipc_settings.yaml",
-            "fig5_rotary_knee.yaml", "fig10_multisine.yaml", "robustness_mrac.yaml"} <= names
+    assert {
+        "fig7_mrac_adaptation.yaml",
+        "fig8_dob_vs_mrac.yaml",
+        "table2_ipc_settings.yaml",
+        "fig5_rotary_knee.yaml",
+        "fig10_multisine.yaml",
+        "robustness_mrac.yaml",
+    } <= names
     total = sum(len(load_scenarios(p)) for p in scenario_dir().glob("*.yaml"))
     assert total == 1 + 8 + 9 + 2 + 8 + 28
     delays = {sc.command_delay for sc in load_scenarios(scenario_dir() / "robustness_mrac.yaml").values()}
@@ -53,7 +59,9 @@ def test_bad_scenarios_name_field_and_file(tmp_path, text, field):
 
 
 def _sea(*args):
-    return subprocess.run([sys.executable, "-m", "sea_control.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "sea_control.cli", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_sea_sim_prints_a_summary(tmp_path):
@@ -74,7 +82,11 @@ def test_sea_sim_json_reports_the_adaptation(tmp_path):
     row = json.loads(out.stdout)[0]
     assert len(row["model_error_windows"]) == 2
     assert set(row["estimates"]) == {"j_hat", "b_hat", "k_hat", "mu1_hat", "mu2_hat"}
-    assert row["estimates"]["k_hat"]["min"] <= row["estimates"]["k_hat"]["final"] <= row["estimates"]["k_hat"]["max"]
+    assert (
+        row["estimates"]["k_hat"]["min"]
+        <= row["estimates"]["k_hat"]["final"]
+        <= row["estimates"]["k_hat"]["max"]
+    )
     assert 0.0 <= row["bound_fraction"] <= 1.0
 
 
@@ -97,7 +109,7 @@ def test_command_delay_applies_each_command_that_many_ticks_later(tmp_path, dela
     path.write_text(GOOD.replace("duration: 4.0", f"duration: 0.05\ncommand_delay: {delay}"))
     r = simulate(next(iter(load_scenarios(path).values())))
     # tau_a of sample k is the torque applied over the tick before it: the command of tick k-1-delay.
-    assert np.array_equal(r["tau_a"][1 + delay:], r["command"][: len(r["command"]) - 1 - delay])
+    assert np.array_equal(r["tau_a"][1 + delay :], r["command"][: len(r["command"]) - 1 - delay])
     assert np.all(r["tau_a"][: 1 + delay] == 0.0)
 
 

@@ -29,7 +29,9 @@ def test_ramps_at_the_rate_over_the_elapsed_time_and_reaches_the_target() -> Non
         s.update(math.nan, 1e-3)
 
 
-def peak_command(name: str, gains: dict, rate: float | None, start: float, end: float, delay: int) -> tuple[float, int]:
+def peak_command(
+    name: str, gains: dict, rate: float | None, start: float, end: float, delay: int
+) -> tuple[float, int]:
     """Largest |command| and ticks beyond the clamp after a setpoint step, command applied ``delay`` ticks late."""
     plant = SeaPlant(PlantParams(torque_limit=1e9), FixedLoad(), 1e-3, 4)
     plant.reset()

@@ -31,7 +31,9 @@ from sea_control.hardware.cia406 import Cia406Config
 WITH_SPEED = Cia406Config(node_id=2, counts_per_revolution=131072.0, signed=True, velocity_lsb=1e-3)
 
 
-@pytest.mark.parametrize(("dlc", "nominal", "worst"), [(0, 47, 55), (2, 63, 75), (4, 79, 95), (6, 95, 115), (8, 111, 135)])
+@pytest.mark.parametrize(
+    ("dlc", "nominal", "worst"), [(0, 47, 55), (2, 63, 75), (4, 79, 95), (6, 95, 115), (8, 111, 135)]
+)
 def test_frame_bits(dlc: int, nominal: int, worst: int) -> None:
     assert frame_bits(dlc, stuffing=False) == nominal
     assert frame_bits(dlc) == worst

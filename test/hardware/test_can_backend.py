@@ -61,7 +61,12 @@ CASES = {
     "linear-load-position": dict(
         params=PlantParams(inertia=2.0, damping=300.0, stiffness=20000.0, torque_limit=18.0 / LEAD),
         load=MotionLoad({"type": "sine", "amplitude": 0.05, "frequency": 0.3}),
-        config=dict(encoder=LINEAR_ENCODER, encoder_measures="load_position", transmission=LEAD, encoder_max_step=0.001),
+        config=dict(
+            encoder=LINEAR_ENCODER,
+            encoder_measures="load_position",
+            transmission=LEAD,
+            encoder_max_step=0.001,
+        ),
         amplitude=10.0,
     ),
 }
@@ -75,7 +80,9 @@ def both_backends(rig, spec: dict, n: int, hz: float) -> tuple[list[float], list
     sample k after the torque of tick k-1; enable() latched the fixed-point zero first.
     """
     cfg = rig.config
-    taus = [on_mit_grid(spec["amplitude"] * math.sin(2 * math.pi * hz * k * cfg.period), cfg) for k in range(n)]
+    taus = [
+        on_mit_grid(spec["amplitude"] * math.sin(2 * math.pi * hz * k * cfg.period), cfg) for k in range(n)
+    ]
     sim = PlantBackend(SeaPlant(spec["params"], spec["load"], cfg.period))
     with rig.backend as can_path, sim:
         can_path.enable()
@@ -88,7 +95,9 @@ def both_backends(rig, spec: dict, n: int, hz: float) -> tuple[list[float], list
 
 @pytest.mark.parametrize("synchronous", [True, False], ids=["sync-twin", "threaded-twin"])
 @pytest.mark.parametrize("case", list(CASES))
-def test_round_trip_tracks_the_plant_like_the_plant_backend(make_rig: RigFactory, case: str, synchronous: bool) -> None:
+def test_round_trip_tracks_the_plant_like_the_plant_backend(
+    make_rig: RigFactory, case: str, synchronous: bool
+) -> None:
     """Same torques, same plant: CAN samples equal PlantBackend's within the wire quantisation.
 
     The CAN sample of tick k is taken at the SYNC, before tick k's torque acts,
@@ -135,7 +144,9 @@ def test_fixed_point_grid_of_the_torque_is_12_bits() -> None:
 
 
 @pytest.mark.parametrize("synchronous", [True, False], ids=["sync-twin", "threaded-twin"])
-def test_lifecycle_enables_only_in_between_and_leaves_the_drive_off(make_rig: RigFactory, synchronous: bool) -> None:
+def test_lifecycle_enables_only_in_between_and_leaves_the_drive_off(
+    make_rig: RigFactory, synchronous: bool
+) -> None:
     rig = make_rig(synchronous=synchronous)
     backend, twin = rig.backend, rig.twin
     assert backend.lifecycle is Lifecycle.CLOSED
@@ -278,7 +289,9 @@ def test_set_zero_frame_zeroes_the_reported_position(make_rig: RigFactory) -> No
         assert twin.settle()
         assert twin.zero_offset == pytest.approx(before) and abs(twin.motor_position) < 1e-12
         sample = backend.exchange(2.0)
-        assert sample.theta_a == pytest.approx(twin.plant.x[0] - before, abs=rig.config.limits.step("position"))
+        assert sample.theta_a == pytest.approx(
+            twin.plant.x[0] - before, abs=rig.config.limits.step("position")
+        )
         assert backend.health()["late.drive"] >= 1, "the set-zero reply nobody waited for"
 
 
@@ -290,9 +303,15 @@ def test_config_is_validated_with_the_field_name() -> None:
     with pytest.raises(ConfigError, match="encoder_measures"):
         CanBackendConfig(stiffness=1.0, encoder_measures="angle")
     with pytest.raises(ConfigError, match=r"can\.encoder\.node_id"):
-        CanBackendConfig.from_mapping({"stiffness": 1.0, "encoder": {"node_id": 0, "counts_per_revolution": 4096}})
+        CanBackendConfig.from_mapping(
+            {"stiffness": 1.0, "encoder": {"node_id": 0, "counts_per_revolution": 4096}}
+        )
     cfg = CanBackendConfig.from_mapping(
-        {"stiffness": 400, "channel": uuid.uuid4().hex, "encoder": {"node_id": 5, "counts_per_metre": 1e5, "signed": True}}
+        {
+            "stiffness": 400,
+            "channel": uuid.uuid4().hex,
+            "encoder": {"node_id": 5, "counts_per_metre": 1e5, "signed": True},
+        }
     )
     assert cfg.tpdo_id == 0x185 and cfg.stiffness == 400.0
 
@@ -352,8 +371,15 @@ def test_lifecycle_calls_from_another_thread_while_the_loop_ticks(make_rig: RigF
     thread = threading.Thread(target=loop)
     thread.start()
     try:
-        for step in (backend.enable, backend.health, backend.disable, backend.enable, backend.emergency_stop,
-                     backend.enable, backend.disable):
+        for step in (
+            backend.enable,
+            backend.health,
+            backend.disable,
+            backend.enable,
+            backend.emergency_stop,
+            backend.enable,
+            backend.disable,
+        ):
             since = ticks  # each call lands between loop ticks, at least 10 apart (not a fixed sleep)
             wait_until(lambda since=since: ticks >= since + 10 or bool(errors), 5.0, "10 loop ticks")
             step()
@@ -369,14 +395,52 @@ def test_lifecycle_calls_from_another_thread_while_the_loop_ticks(make_rig: RigF
 
 
 HEALTH_KEYS = {
-    "backend", "drive", "interface", "channel", "bitrate", "lifecycle", "status", "ticks", "frames_sent", "frames_received",
-    "lost.drive", "lost.encoder", "consecutive_lost.drive", "consecutive_lost.encoder", "late.drive", "late.encoder",
-    "latency_max_us.drive", "latency_max_us.encoder", "malformed.wrong_length", "malformed.unknown_id",
-    "malformed.out_of_range", "malformed.bad_frame", "clamped.torque", "saturated.velocity", "saturated.torque",
-    "rejected.non_finite", "encoder.jumps", "encoder.stuck_ticks", "encoder.nmt_state", "error_frames", "bus_state",
-    "bus_off_events", "recovery_attempts", "recoveries", "send_errors", "emergency_stops", "faults", "last_fault",
-    "budget.frames_per_tick", "budget.bits_per_tick", "budget.bits_per_tick_nominal", "budget.bus_time_us",
-    "budget.load_percent", "load.frames_last_tick", "load.bits_last_tick", "load.percent_last_tick",
+    "backend",
+    "drive",
+    "interface",
+    "channel",
+    "bitrate",
+    "lifecycle",
+    "status",
+    "ticks",
+    "frames_sent",
+    "frames_received",
+    "lost.drive",
+    "lost.encoder",
+    "consecutive_lost.drive",
+    "consecutive_lost.encoder",
+    "late.drive",
+    "late.encoder",
+    "latency_max_us.drive",
+    "latency_max_us.encoder",
+    "malformed.wrong_length",
+    "malformed.unknown_id",
+    "malformed.out_of_range",
+    "malformed.bad_frame",
+    "clamped.torque",
+    "saturated.velocity",
+    "saturated.torque",
+    "rejected.non_finite",
+    "encoder.jumps",
+    "encoder.stuck_ticks",
+    "encoder.nmt_state",
+    "error_frames",
+    "bus_state",
+    "bus_off_events",
+    "recovery_attempts",
+    "recoveries",
+    "send_errors",
+    "emergency_stops",
+    "faults",
+    "last_fault",
+    "budget.frames_per_tick",
+    "budget.bits_per_tick",
+    "budget.bits_per_tick_nominal",
+    "budget.bus_time_us",
+    "budget.load_percent",
+    "load.frames_last_tick",
+    "load.bits_last_tick",
+    "load.percent_last_tick",
 }
 
 
@@ -396,11 +460,15 @@ def test_a_synchronous_twin_needs_the_virtual_interface() -> None:
     cfg = CanBackendConfig(stiffness=1.0, interface="socketcan", channel="can0")
     with pytest.raises(ConfigError, match="synchronous: needs the 'virtual' interface"):
         SeaTwin(SeaPlant(PARAMS), cfg)
-    SeaTwin(SeaPlant(PARAMS), cfg, synchronous=False)  # a threaded twin could sit on any bus; never started here
+    SeaTwin(
+        SeaPlant(PARAMS), cfg, synchronous=False
+    )  # a threaded twin could sit on any bus; never started here
 
 
 @pytest.mark.parametrize("feedback", [True, False], ids=["error-feedback", "truncation"])
-def test_the_torque_on_the_wire_averages_to_the_command_with_error_feedback(make_rig: RigFactory, feedback: bool) -> None:
+def test_the_torque_on_the_wire_averages_to_the_command_with_error_feedback(
+    make_rig: RigFactory, feedback: bool
+) -> None:
     """A torque between two 12-bit codes: with error feedback the drive's codes average to it;
     plain truncation (the reference encoder) is half a code low on average."""
     rig = make_rig(torque_error_feedback=feedback)
@@ -436,7 +504,9 @@ def test_a_zero_command_sends_the_code_nearest_zero_whatever_the_residual(make_r
 
 
 @pytest.mark.parametrize("midpoint", [True, False], ids=["read-at-code-middle", "reference-decode"])
-def test_drive_readings_are_unbiased_when_read_at_the_middle_of_their_code(make_rig: RigFactory, midpoint: bool) -> None:
+def test_drive_readings_are_unbiased_when_read_at_the_middle_of_their_code(
+    make_rig: RigFactory, midpoint: bool
+) -> None:
     """The firmware truncates position and velocity (float_to_uint), so the reference decode reads
     half a code low on average; reading at the code's middle removes that bias."""
     spec = CASES["rotary-deflection"]

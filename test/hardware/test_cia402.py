@@ -30,8 +30,12 @@ from sea_control.hardware.lockstep import twin_config
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 from sea_control.hardware.twin_cia402 import EMCY_INJECTED_FAULT
 
-LINEAR = {"drive": "cia402", "transmission": 0.02, "encoder_measures": "deflection",
-          "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True}}
+LINEAR = {
+    "drive": "cia402",
+    "transmission": 0.02,
+    "encoder_measures": "deflection",
+    "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True},
+}
 PARAMS = PlantParams(inertia=0.5, damping=10.0, stiffness=1075.0, torque_limit=100.0)
 
 
@@ -42,7 +46,12 @@ def _config(**cia402: Any) -> CanBackendConfig:
 class Rig:
     """The CiA 402 backend against the twin on a virtual bus; closed and stopped at the end."""
 
-    def __init__(self, config: CanBackendConfig, faults: TwinFaults | None = None, twin_config: CanBackendConfig | None = None) -> None:
+    def __init__(
+        self,
+        config: CanBackendConfig,
+        faults: TwinFaults | None = None,
+        twin_config: CanBackendConfig | None = None,
+    ) -> None:
         self.plant = SeaPlant(PARAMS, None, 1e-3)
         self.twin = SeaTwin(self.plant, twin_config or config, faults).start()
         self.backend = CanBackend(config)
@@ -77,7 +86,11 @@ def test_a_statusword_that_is_no_state_is_malformed() -> None:
 def test_pdo_payloads_round_trip_and_saturate() -> None:
     assert decode_rpdo1(encode_rpdo1(0x000F, -1234)) == (0x000F, -1234)
     assert decode_rpdo1(encode_rpdo1(0x000F, 10**6)) == (0x000F, 32767)
-    assert decode_tpdo1(encode_tpdo1(0x0237, 2**31 + 5, 17)) == (0x0237, -(2**31) + 5, 17)  # the counter wraps
+    assert decode_tpdo1(encode_tpdo1(0x0237, 2**31 + 5, 17)) == (
+        0x0237,
+        -(2**31) + 5,
+        17,
+    )  # the counter wraps
     with pytest.raises(MalformedFrameError):
         decode_tpdo1(bytes(7))
 
@@ -107,13 +120,18 @@ def test_configure_writes_mode_heartbeat_and_mapping_by_sdo(rig: Rig) -> None:
     assert rig.drive.nmt_state.name == "OPERATIONAL" and rig.drive.state is State402.SWITCH_ON_DISABLED
 
 
-@pytest.mark.parametrize(("cia402", "match"), [
-    ({"rated_torque_mnm": 500}, "6076h motor rated torque"),
-    ({"counts_per_revolution": 4096}, "608Fh position encoder resolution"),
-])
+@pytest.mark.parametrize(
+    ("cia402", "match"),
+    [
+        ({"rated_torque_mnm": 500}, "6076h motor rated torque"),
+        ({"counts_per_revolution": 4096}, "608Fh position encoder resolution"),
+    ],
+)
 def test_configure_refuses_scalings_the_drive_does_not_have(cia402: dict[str, int], match: str) -> None:
     drive = _config()
-    told = replace(drive, cia402=replace(drive.cia402, **cia402))  # what the driver was told, on the twin's channel
+    told = replace(
+        drive, cia402=replace(drive.cia402, **cia402)
+    )  # what the driver was told, on the twin's channel
     r = Rig(told, twin_config=drive)
     try:
         with pytest.raises(BackendError, match=match):

@@ -77,7 +77,12 @@ def test_cob_ids_reject_invalid_nodes(node_id: int) -> None:
 def test_nmt_frames(command: NmtCommand, node_id: int, expected: str) -> None:
     assert nmt_frame(command, node_id) == bytes.fromhex(expected)
     msg = nmt_message(command, node_id)
-    assert (msg.arbitration_id, bytes(msg.data), msg.dlc, msg.is_extended_id) == (0, bytes.fromhex(expected), 2, False)
+    assert (msg.arbitration_id, bytes(msg.data), msg.dlc, msg.is_extended_id) == (
+        0,
+        bytes.fromhex(expected),
+        2,
+        False,
+    )
 
 
 def test_nmt_rejects_invalid_node() -> None:
@@ -131,7 +136,9 @@ def test_speed_follows_position_as_int16() -> None:
     assert sample.position == pytest.approx(math.pi / 2)
     assert sample.raw_velocity == -2
     assert sample.velocity == pytest.approx(-2 * RPM)
-    edges = [decode_tpdo(bytes.fromhex(f"00 00 00 00 {v}"), ROTARY_SPEED).raw_velocity for v in ("00 80", "FF 7F")]
+    edges = [
+        decode_tpdo(bytes.fromhex(f"00 00 00 00 {v}"), ROTARY_SPEED).raw_velocity for v in ("00 80", "FF 7F")
+    ]
     assert edges == [-32768, 32767]
 
 
@@ -290,7 +297,12 @@ def test_property_linear_round_trip_within_half_a_count(
     position: float, velocity: float, direction: int, offset: int
 ) -> None:
     config = Cia406Config(
-        node_id=1, counts_per_metre=1e6, signed=True, direction=direction, offset_counts=offset, velocity_lsb=0.1
+        node_id=1,
+        counts_per_metre=1e6,
+        signed=True,
+        direction=direction,
+        offset_counts=offset,
+        velocity_lsb=0.1,
     )
     sample = decode_tpdo(encode_tpdo(position, config, velocity=velocity), config)
     assert abs(sample.position - position) <= 0.5e-6 * (1 + 1e-9)

@@ -15,7 +15,14 @@ from sea_control.hardware.errors import BackendError
 from sea_control.hardware.lockstep import twin_config
 from sea_control.hardware.twin import SeaTwin
 
-ROTARY = {"encoder": {"node_id": 2, "counts_per_revolution": 131072.0, "offset_counts": 65536, "measuring_range": 131072}}
+ROTARY = {
+    "encoder": {
+        "node_id": 2,
+        "counts_per_revolution": 131072.0,
+        "offset_counts": 65536,
+        "measuring_range": 131072,
+    }
+}
 PARAMS = PlantParams(inertia=0.05, damping=0.1, stiffness=100.0, torque_limit=10.0)
 
 
@@ -50,11 +57,19 @@ def test_configure_passes_and_sets_a_non_synchronous_tpdo_to_synchronous(pair) -
     assert twin.encoder_sdo.sdo[0x1800][2].raw == 1
 
 
-@pytest.mark.parametrize(("told", "match"), [
-    ({"counts_per_revolution": 65536.0}, "6001h measuring units per revolution 131072"),
-    ({"signed": True, "measuring_range": None}, "TPDO1 maps"),  # same length, another object: only SDO tells
-])
-def test_configure_refuses_an_encoder_that_is_not_what_the_config_says(pair, told: dict[str, Any], match: str) -> None:
+@pytest.mark.parametrize(
+    ("told", "match"),
+    [
+        ({"counts_per_revolution": 65536.0}, "6001h measuring units per revolution 131072"),
+        (
+            {"signed": True, "measuring_range": None},
+            "TPDO1 maps",
+        ),  # same length, another object: only SDO tells
+    ],
+)
+def test_configure_refuses_an_encoder_that_is_not_what_the_config_says(
+    pair, told: dict[str, Any], match: str
+) -> None:
     twin, backend = _pair(told)
     pair.append((twin, backend))
     with pytest.raises(BackendError, match=match):

@@ -28,7 +28,9 @@ def test_the_drive_zeroes_its_torque_when_the_driver_frames_stop_mid_run(make_ri
     assert rig.twin.counts["can_timeouts"] == 1
     # Not before its timeout (the last frame left within the last exchange, up to a tick before the cut).
     assert zero_after >= 0.025 - 0.005, f"zeroed {zero_after * 1e3:.1f} ms after the cut, before its timeout"
-    assert rig.twin.motor_mode, "the timeout zeroes the command; the drive stays in motor mode (as the firmware does)"
+    assert rig.twin.motor_mode, (
+        "the timeout zeroes the command; the drive stays in motor mode (as the firmware does)"
+    )
 
 
 def test_without_a_drive_timeout_the_torque_stays_on(make_rig: RigFactory) -> None:

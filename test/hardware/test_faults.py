@@ -67,7 +67,10 @@ def test_dropped_replies_are_held_and_counted(make_rig: RigFactory) -> None:
         health = backend.health()
         dropped = rig.twin.counts["dropped"]
         assert 10 < dropped < 50
-        assert dropped <= health["lost.drive"] <= dropped + SCHEDULING_SLACK and health["lost.encoder"] <= SCHEDULING_SLACK
+        assert (
+            dropped <= health["lost.drive"] <= dropped + SCHEDULING_SLACK
+            and health["lost.encoder"] <= SCHEDULING_SLACK
+        )
         held = [k for k in range(1, len(samples)) if samples[k].theta_a == samples[k - 1].theta_a]
         assert len(held) >= dropped, "a lost reply holds the actuator's last position"
         rig.twin.set_faults(TwinFaults())
@@ -76,10 +79,13 @@ def test_dropped_replies_are_held_and_counted(make_rig: RigFactory) -> None:
         assert backend.health()["consecutive_lost.drive"] == 0
 
 
-@pytest.mark.parametrize(("faults", "device"), [
-    (TwinFaults(silent_drive=True), "drive (MIT motor id 1)"),
-    (TwinFaults(silent_encoder=True), "encoder (CANopen node 2)"),
-])
+@pytest.mark.parametrize(
+    ("faults", "device"),
+    [
+        (TwinFaults(silent_drive=True), "drive (MIT motor id 1)"),
+        (TwinFaults(silent_encoder=True), "encoder (CANopen node 2)"),
+    ],
+)
 def test_a_silent_device_faults_after_n_ticks_and_the_drive_is_left_off(
     make_rig: RigFactory, faults: TwinFaults, device: str
 ) -> None:
@@ -121,7 +127,9 @@ def test_a_reply_delayed_within_the_timeout_is_absorbed_and_shows_as_latency(mak
 
 
 @pytest.mark.parametrize("synchronous", [True, False], ids=["sync-twin", "threaded-twin"])
-def test_a_reply_later_than_the_timeout_counts_late_and_faults(make_rig: RigFactory, synchronous: bool) -> None:
+def test_a_reply_later_than_the_timeout_counts_late_and_faults(
+    make_rig: RigFactory, synchronous: bool
+) -> None:
     """Ticks spaced by a period (20 ms) as in the driver's loop; replies come 8 ms late, timeout 2 ms.
 
     Each late reply arrives between two ticks and is drained as late; its tick held.
@@ -177,7 +185,9 @@ def test_foreign_and_malformed_frames_on_the_bus_are_counted_and_ignored(make_ri
         can.Message(arbitration_id=0x123, data=b"\x01\x02", is_extended_id=False),  # nobody's id
         can.Message(arbitration_id=0x1ABCDE, data=b"\x00", is_extended_id=True),  # extended id
         can.Message(arbitration_id=cfg.tpdo_id, is_remote_frame=True, dlc=4, is_extended_id=False),  # RTR
-        can.Message(arbitration_id=cfg.mit_reply_id, data=b"\x01\x02\x03", is_extended_id=False),  # short reply
+        can.Message(
+            arbitration_id=cfg.mit_reply_id, data=b"\x01\x02\x03", is_extended_id=False
+        ),  # short reply
         can.Message(arbitration_id=cfg.tpdo_id, data=(200000).to_bytes(4, "little"), is_extended_id=False),
     ]
     with rig.backend as backend, can.Bus(interface="virtual", channel=cfg.channel) as other:
@@ -287,7 +297,11 @@ def test_bus_off_with_the_fault_policy(make_rig: RigFactory) -> None:
 
 def test_bus_off_with_the_restart_policy_resumes_at_zero_torque_first(make_rig: RigFactory) -> None:
     rig = make_rig(
-        TwinFaults(bus_off_at=5, bus_off_s=0.03), **FAST, bus_off_policy="restart", max_restarts=2, restart_timeout_s=0.2
+        TwinFaults(bus_off_at=5, bus_off_s=0.03),
+        **FAST,
+        bus_off_policy="restart",
+        max_restarts=2,
+        restart_timeout_s=0.2,
     )
     with rig.backend as backend:
         backend.enable()
@@ -301,14 +315,20 @@ def test_bus_off_with_the_restart_policy_resumes_at_zero_torque_first(make_rig: 
         assert any(s.startswith("recovering") for s in statuses)
         assert health["recovery_attempts"] == 1 and health["recoveries"] == 1 and health["status"] == "ok"
         assert health["bus_state"] == "active" and health["faults"] == 0
-        assert rig.twin.command.torque == pytest.approx(0.0, abs=0.01), "the first frames after recovery: zero torque"
+        assert rig.twin.command.torque == pytest.approx(0.0, abs=0.01), (
+            "the first frames after recovery: zero torque"
+        )
         run(backend, [3.0] * 2)
         assert rig.twin.motor_mode and rig.twin.motor_torque == pytest.approx(3.0, abs=0.01)
 
 
 def test_bus_off_restart_gives_up_after_max_restarts(make_rig: RigFactory) -> None:
     rig = make_rig(
-        TwinFaults(bus_off_at=3, bus_off_s=0.3), **FAST, bus_off_policy="restart", max_restarts=2, restart_timeout_s=0.02
+        TwinFaults(bus_off_at=3, bus_off_s=0.3),
+        **FAST,
+        bus_off_policy="restart",
+        max_restarts=2,
+        restart_timeout_s=0.02,
     )
     backend = rig.backend
     backend.open()

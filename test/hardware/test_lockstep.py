@@ -18,8 +18,12 @@ from sea_control.hardware.lockstep import simulate_scenario, twin_backend, twin_
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "sea_linear_mrac_ipc.yaml"
 ROTARY = Path(__file__).resolve().parents[2] / "config" / "sea_rotary_knee.yaml"
-LINEAR = {"mit_model": "AK80-9", "transmission": 0.02, "encoder_measures": "deflection",
-          "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True}}
+LINEAR = {
+    "mit_model": "AK80-9",
+    "transmission": 0.02,
+    "encoder_measures": "deflection",
+    "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True},
+}
 
 
 def test_a_command_acts_on_the_sample_after_next_as_with_the_driver_delay_of_one_tick() -> None:
@@ -33,7 +37,9 @@ def test_a_command_acts_on_the_sample_after_next_as_with_the_driver_delay_of_one
         for k in range(10):
             readings.append(backend.exchange(u).theta_a)
             u = 50.0 if k == 5 else 0.0
-    moved = [k for k in range(1, 10) if abs(readings[k] - readings[k - 1]) > 2e-5]  # well above one 7.6 um code
+    moved = [
+        k for k in range(1, 10) if abs(readings[k] - readings[k - 1]) > 2e-5
+    ]  # well above one 7.6 um code
     assert moved and moved[0] == 7, readings
 
 
@@ -69,7 +75,9 @@ SWEEP = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "robustne
 
 
 @pytest.mark.parametrize(("resolution", "holds"), [(0.44, True), (0.0, False)])
-def test_the_torque_code_in_the_dead_zone_stops_b_hat_walking_on_the_fixed_load(resolution: float, holds: bool) -> None:
+def test_the_torque_code_in_the_dead_zone_stops_b_hat_walking_on_the_fixed_load(
+    resolution: float, holds: bool
+) -> None:
     """The sweep's fixed_twin_d1 (the live path, fixed load, 10 N sine), 30 s: with the 0.44 N MIT
     torque code in the dead zone (shipped) B̂ stays within 2 % of 10; without it, the quantisation
     error the loop correlates with the regressor walks B̂ to 5.7 within 30 s."""
@@ -96,9 +104,13 @@ def test_plant_scenarios_run_as_before() -> None:
 
 def test_a_twin_scenario_needs_a_command_delay_and_a_valid_can_block() -> None:
     with pytest.raises(ConfigError, match="command_delay"):
-        scenario_from_mapping({"duration": 1.0, "controller": {"type": "pi"}, "backend": "twin", "command_delay": 0})
+        scenario_from_mapping(
+            {"duration": 1.0, "controller": {"type": "pi"}, "backend": "twin", "command_delay": 0}
+        )
     with pytest.raises(ConfigError, match="backend"):
         scenario_from_mapping({"duration": 1.0, "controller": {"type": "pi"}, "backend": "hardware"})
-    sc = scenario_from_mapping({"duration": 0.01, "controller": {"type": "pi"}, "backend": "twin", "can": {"mit_modle": "AK80-9"}})
+    sc = scenario_from_mapping(
+        {"duration": 0.01, "controller": {"type": "pi"}, "backend": "twin", "can": {"mit_modle": "AK80-9"}}
+    )
     with pytest.raises(ConfigError, match="can.mit_modle"):
         simulate_scenario(sc)

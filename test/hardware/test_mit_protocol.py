@@ -62,7 +62,9 @@ def test_special_frames_are_the_published_bytes(special: MitSpecial, hex_bytes: 
     assert (msg.arbitration_id, bytes(msg.data), msg.dlc, msg.is_extended_id) == (7, special.value, 8, False)
 
 
-@pytest.mark.parametrize("hex_bytes", ["FF FF FF FF FF FF FF FF", "FF FF FF FF FF FF FF FB", "FF FF FF FF FF FF FC"])
+@pytest.mark.parametrize(
+    "hex_bytes", ["FF FF FF FF FF FF FF FF", "FF FF FF FF FF FF FF FB", "FF FF FF FF FF FF FC"]
+)
 def test_other_payloads_are_not_special(hex_bytes: str) -> None:
     assert special_kind(bytes.fromhex(hex_bytes)) is None
 
@@ -97,7 +99,8 @@ def test_zero_command_matches_a_captured_real_frame() -> None:
 def test_command_fields_land_in_their_nibbles() -> None:
     raws = {"position": 0x1234, "velocity": 0x567, "kp": 0x89A, "kd": 0xBCD, "torque": 0xEF0}
     values = {
-        name: centre_of(raw, *AK80_9.range_of(name), 16 if name == "position" else 12) for name, raw in raws.items()
+        name: centre_of(raw, *AK80_9.range_of(name), 16 if name == "position" else 12)
+        for name, raw in raws.items()
     }
     enc = encode_command(MitCommand(**values), AK80_9)
     assert enc.data == bytes.fromhex("12 34 56 78 9A BC DE F0")
@@ -200,7 +203,11 @@ def test_reply_encoding_clamps_and_counts() -> None:
 
 @pytest.mark.parametrize(
     "reply",
-    [MitReply(256, 0.0, 0.0, 0.0), MitReply(1, 0.0, 0.0, 0.0, temperature_raw=40), MitReply(1, 0, 0, 0, 300, 0)],
+    [
+        MitReply(256, 0.0, 0.0, 0.0),
+        MitReply(1, 0.0, 0.0, 0.0, temperature_raw=40),
+        MitReply(1, 0, 0, 0, 300, 0),
+    ],
 )
 def test_reply_encoding_rejects_bad_bytes(reply: MitReply) -> None:
     with pytest.raises(ValueError):
@@ -348,10 +355,14 @@ def test_property_command_round_trip_error_is_at_most_one_step(
     velocity=in_range(AK80_9, "velocity"),
     torque=st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6),
 )
-def test_property_reply_round_trip_clamps_then_quantises(position: float, velocity: float, torque: float) -> None:
+def test_property_reply_round_trip_clamps_then_quantises(
+    position: float, velocity: float, torque: float
+) -> None:
     enc = encode_reply(MitReply(4, position, velocity, torque), AK80_9)
-    outside = {name: not AK80_9.range_of(name)[0] <= v <= AK80_9.range_of(name)[1] for name, v in
-               (("position", position), ("torque", torque))}
+    outside = {
+        name: not AK80_9.range_of(name)[0] <= v <= AK80_9.range_of(name)[1]
+        for name, v in (("position", position), ("torque", torque))
+    }
     expected_clamped = tuple(name for name, out in outside.items() if out)
     assert enc.clamped == expected_clamped
     back = decode_reply(enc.data, AK80_9, expected_id=4)
@@ -382,7 +393,9 @@ def test_round_trip_through_a_virtual_bus(bus_pair: tuple[can.BusABC, can.BusABC
         assert_within_one_step(getattr(cmd, name), getattr(received, name), AK80_9.step(name))
 
     state = MitReply(motor_id, position=0.49, velocity=-0.9, torque=1.8)
-    motor.send(can.Message(arbitration_id=master_id, data=encode_reply(state, AK80_9).data, is_extended_id=False))
+    motor.send(
+        can.Message(arbitration_id=master_id, data=encode_reply(state, AK80_9).data, is_extended_id=False)
+    )
     answer = host.recv(timeout=1.0)
     assert answer is not None
     reply = reply_from_message(answer, AK80_9, expected_id=motor_id, master_id=master_id)

@@ -13,7 +13,9 @@ MS = 1_000_000
 
 
 def _supervisor() -> SafetySupervisor:
-    return SafetySupervisor(torque_limit=60.0, deflection_limit=0.05, velocity_limit=0.9, watchdog_ns=19 * MS, speed_edge=1.0)
+    return SafetySupervisor(
+        torque_limit=60.0, deflection_limit=0.05, velocity_limit=0.9, watchdog_ns=19 * MS, speed_edge=1.0
+    )
 
 
 def _state(deflection: float = 0.0, omega_a: float = 0.0, omega_l: float = 0.0) -> SeaState:
@@ -51,7 +53,9 @@ def test_new_commands_are_on_time_or_late_and_a_repeat_is_counted_as_such() -> N
     assert s.decide(True, (2.0, 10, 2, 0), MS, 12).outcome is Outcome.LATE  # answers an older state
 
 
-@pytest.mark.parametrize("asked, applied", [(75.0, 60.0), (-1e9, -60.0), (math.nan, 0.0), (math.inf, 60.0), (59.9, 59.9)])
+@pytest.mark.parametrize(
+    "asked, applied", [(75.0, 60.0), (-1e9, -60.0), (math.nan, 0.0), (math.inf, 60.0), (59.9, 59.9)]
+)
 def test_the_clamp_holds_whatever_the_controller_asks(asked: float, applied: float) -> None:
     d = _supervisor().decide(True, (asked, 1, 1, 0), MS, 1)
     assert d.torque == applied and d.clamped == (asked != 59.9)
@@ -63,11 +67,14 @@ def test_a_tightened_limit_applies_at_the_next_decision() -> None:
     assert s.decide(True, (30.0, 1, 1, 0), MS, 1).torque == 10.0
 
 
-@pytest.mark.parametrize("state, why", [
-    (_state(deflection=0.06), "spring deflection"),
-    (_state(omega_a=-0.95), "speed"),
-    (_state(omega_l=0.95), "speed"),
-])
+@pytest.mark.parametrize(
+    "state, why",
+    [
+        (_state(deflection=0.06), "spring deflection"),
+        (_state(omega_a=-0.95), "speed"),
+        (_state(omega_l=0.95), "speed"),
+    ],
+)
 def test_a_state_beyond_a_limit_latches_a_fault_once_until_cleared(state: SeaState, why: str) -> None:
     s = _supervisor()
     assert s.check(_state(deflection=0.04)) is None and not s.latched

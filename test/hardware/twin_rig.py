@@ -53,8 +53,12 @@ def build_rig(
     scheduling on a loaded test machine never looks like a lost reply (a
     timely answer does not wait for it).
     """
-    values: dict[str, Any] = {"stiffness": params.stiffness, "reply_timeout_s": 0.5, "open_timeout_s": 0.5,
-                              "drive_can_timeout_s": drive_can_timeout_s}
+    values: dict[str, Any] = {
+        "stiffness": params.stiffness,
+        "reply_timeout_s": 0.5,
+        "open_timeout_s": 0.5,
+        "drive_can_timeout_s": drive_can_timeout_s,
+    }
     values.update(config)
     cfg = CanBackendConfig(channel=f"test-{uuid.uuid4().hex}", **values)
     twin = SeaTwin(SeaPlant(params, load, cfg.period), cfg, faults, synchronous=synchronous)

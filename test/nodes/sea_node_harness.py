@@ -37,13 +37,29 @@ import sea_msgs_py as contract
 from ros_support import REPO, Proc, SpunNode, ros_environment, wait_for
 from sea_control.nodes.lifecycle_client import ATTEMPT_TIMEOUT, LifecycleClient
 
-__all__ = ["REPO", "CONFIG", "ros_environment", "wait_for", "Probe", "Recorder", "Commander", "fresh_diag", "NodeProcess", "Suite", "nested"]
+__all__ = [
+    "REPO",
+    "CONFIG",
+    "ros_environment",
+    "wait_for",
+    "Probe",
+    "Recorder",
+    "Commander",
+    "fresh_diag",
+    "NodeProcess",
+    "Suite",
+    "nested",
+]
 
 CONFIG = REPO / "config"
 READY_TIMEOUT = 90.0  # generous: the machine may be shared with other busy sessions
 SILENT_START_S = 30.0  # a node that printed nothing for this long is taken as hung (see Suite.wait_ready)
 MODULES = {"driver": "driver", "controller": "torque_controller", "impedance": "impedance"}
-NODE_NAMES = {"driver": contract.DRIVER_NODE, "controller": contract.TORQUE_CONTROLLER_NODE, "impedance": contract.IMPEDANCE_NODE}
+NODE_NAMES = {
+    "driver": contract.DRIVER_NODE,
+    "controller": contract.TORQUE_CONTROLLER_NODE,
+    "impedance": contract.IMPEDANCE_NODE,
+}
 
 
 def nested(flat: dict[str, Any]) -> dict[str, Any]:
@@ -87,8 +103,11 @@ class Recorder:
     def wait_count(self, n: int, after: float, timeout: float = 20.0) -> list[Any]:
         """Wait until ``n`` messages arrived after ``after``; return them (the failure says how many came)."""
         try:
-            return wait_for(lambda: (lambda ms: ms if len(ms) >= n else None)(self.since(after)), timeout,
-                            f"{n} messages on {self._topic}")
+            return wait_for(
+                lambda: (lambda ms: ms if len(ms) >= n else None)(self.since(after)),
+                timeout,
+                f"{n} messages on {self._topic}",
+            )
         except AssertionError as err:
             raise AssertionError(f"{err}; got {len(self.since(after))}") from None
 
@@ -103,16 +122,22 @@ class Probe(SpunNode):
         super().__init__("sea_test_probe", domain_id, contract.NAMESPACE)
         self.diagnostics: dict[str, Any] = {}
         self._lifecycle: dict[str, LifecycleClient] = {}
-        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics, contract.DIAGNOSTICS_QOS)
+        self.node.create_subscription(
+            DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics, contract.DIAGNOSTICS_QOS
+        )
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
             self.diagnostics[st.name] = (time.monotonic(), st)
 
     # --------------------------------------------------------------- topics
-    def record(self, topic: str, msg_type: type = JointState, qos: QoSProfile | int = 50, maxlen: int = 20000) -> Recorder:
+    def record(
+        self, topic: str, msg_type: type = JointState, qos: QoSProfile | int = 50, maxlen: int = 20000
+    ) -> Recorder:
         if isinstance(qos, int):
-            qos = QoSProfile(depth=qos, reliability=contract.STATE_QOS.reliability, history=contract.STATE_QOS.history)
+            qos = QoSProfile(
+                depth=qos, reliability=contract.STATE_QOS.reliability, history=contract.STATE_QOS.history
+            )
         return Recorder(self, topic, msg_type, qos, maxlen)
 
     def publisher(self, topic: str, msg_type: type, qos: QoSProfile):
@@ -123,9 +148,11 @@ class Probe(SpunNode):
 
     def diag(self, name: str, after: float = 0.0, timeout: float = 10.0) -> dict[str, str]:
         """Values (plus ``level`` and ``message``) of the newest status ``name`` received after ``after``."""
+
         def fresh() -> Any:
             item = self.diagnostics.get(name)
             return item if item and item[0] > after else None
+
         _, st = wait_for(fresh, timeout, f"diagnostics {name!r}")
         values = {kv.key: kv.value for kv in st.values}
         values["level"] = int.from_bytes(st.level, "little") if isinstance(st.level, bytes) else int(st.level)
@@ -199,6 +226,7 @@ def fresh_diag(probe, name: str, accept: Callable[[dict], bool], what: str, time
     def check() -> dict | None:
         seen.append(probe.diag(name, after=time.monotonic() - 0.01))
         return seen[-1] if accept(seen[-1]) else None
+
     try:
         return wait_for(check, timeout, what, period=0.1)
     except AssertionError as err:
@@ -237,7 +265,14 @@ class NodeProcess(Proc):
 
     def __init__(self, role: str, params_files: list[Path], env: dict[str, str], log_dir: Path) -> None:
         self.role = role
-        cmd = [sys.executable, "-m", f"sea_control.nodes.{MODULES[role]}", "--ros-args", "-r", f"__ns:={contract.NAMESPACE}"]
+        cmd = [
+            sys.executable,
+            "-m",
+            f"sea_control.nodes.{MODULES[role]}",
+            "--ros-args",
+            "-r",
+            f"__ns:={contract.NAMESPACE}",
+        ]
         for f in params_files:
             cmd += ["--params-file", str(f)]
         super().__init__(cmd, log_dir / f"{role}.log", env)
@@ -246,9 +281,17 @@ class NodeProcess(Proc):
 class Suite:
     """Some of the suite's nodes, started from a config file plus per-test overrides."""
 
-    def __init__(self, probe: Probe, env: dict[str, str], config: str, roles: Iterable[str] = ("driver", "controller", "impedance"),
-                 overrides: dict[str, dict[str, Any]] | None = None, activate: bool = True, log_dir: Path | None = None,
-                 extra_files: Iterable[str] = ()) -> None:
+    def __init__(
+        self,
+        probe: Probe,
+        env: dict[str, str],
+        config: str,
+        roles: Iterable[str] = ("driver", "controller", "impedance"),
+        overrides: dict[str, dict[str, Any]] | None = None,
+        activate: bool = True,
+        log_dir: Path | None = None,
+        extra_files: Iterable[str] = (),
+    ) -> None:
         self.probe = probe
         self.env = env
         # Logs and override files: under the test's tmp_path (pytest keeps the last three runs).
@@ -259,7 +302,10 @@ class Suite:
             overrides = {**(overrides or {})}
             overrides["driver"] = {"backend": backend, **overrides.get("driver", {})}
         if overrides:
-            extra = {f"/**/{NODE_NAMES[role]}": {"ros__parameters": nested(values)} for role, values in overrides.items()}
+            extra = {
+                f"/**/{NODE_NAMES[role]}": {"ros__parameters": nested(values)}
+                for role, values in overrides.items()
+            }
             path = self.tmp / "overrides.yaml"
             path.write_text(yaml.safe_dump(extra))
             self.files.append(path)
@@ -283,7 +329,8 @@ class Suite:
         ``run_suite.sh``'s autostart waits): then activate follows configure at once, with commands
         from the first tick and the load where configure left it (docs/controller_safety.md)."""
         assert self.probe.lifecycle_client().await_commander(READY_TIMEOUT), (
-            f"the driver did not vet the controller's publisher in {READY_TIMEOUT:g} s")
+            f"the driver did not vet the controller's publisher in {READY_TIMEOUT:g} s"
+        )
 
     def start(self, role: str) -> NodeProcess:
         proc = NodeProcess(role, self.files, self.env, self.tmp)
@@ -302,11 +349,22 @@ class Suite:
             if (name, contract.NAMESPACE) not in nodes:
                 return False
             if role == "driver":
-                services = {n for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)}
-                return f"{contract.NAMESPACE}/{name}/change_state" in services and self.probe.publisher_count(contract.JOINT_STATES) > 0
+                services = {
+                    n
+                    for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)
+                }
+                return (
+                    f"{contract.NAMESPACE}/{name}/change_state" in services
+                    and self.probe.publisher_count(contract.JOINT_STATES) > 0
+                )
             topic = contract.MOTOR_COMMAND if role == "controller" else contract.TORQUE_SETPOINT
-            services = {n for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)}
-            return self.probe.publisher_count(topic) > 0 and f"{contract.NAMESPACE}/{name}/set_parameters" in services
+            services = {
+                n for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)
+            }
+            return (
+                self.probe.publisher_count(topic) > 0
+                and f"{contract.NAMESPACE}/{name}/set_parameters" in services
+            )
 
         try:
             wait_for(ready, SILENT_START_S, f"{role} to appear in the ROS graph", period=0.05)
@@ -314,7 +372,12 @@ class Suite:
         except AssertionError:
             if proc.output().strip():  # it is starting, slowly: give it the rest of the time
                 try:
-                    wait_for(ready, READY_TIMEOUT - SILENT_START_S, f"{role} to appear in the ROS graph", period=0.05)
+                    wait_for(
+                        ready,
+                        READY_TIMEOUT - SILENT_START_S,
+                        f"{role} to appear in the ROS graph",
+                        period=0.05,
+                    )
                     return
                 except AssertionError as err:
                     raise AssertionError(f"{err}; its output:\n{proc.output()}") from None
@@ -322,14 +385,19 @@ class Suite:
         # driver started again right after one stopped; cause not found). Its stacks say where; then
         # one fresh start, reported.
         stacks = self._stacks(proc)
-        warnings.warn(f"{role} printed nothing in {SILENT_START_S:g} s and was started again; its stacks:\n{stacks}", stacklevel=1)
+        warnings.warn(
+            f"{role} printed nothing in {SILENT_START_S:g} s and was started again; its stacks:\n{stacks}",
+            stacklevel=1,
+        )
         proc.stop(signal.SIGKILL)
         proc = self.start(role)
         try:
             wait_for(ready, READY_TIMEOUT, f"{role} to appear in the ROS graph (second start)", period=0.05)
         except AssertionError as err:
-            raise AssertionError(f"{err}; the first start's stacks:\n{stacks}\nthe second's output:\n"
-                                 f"{proc.output() or '(nothing)'}") from None
+            raise AssertionError(
+                f"{err}; the first start's stacks:\n{stacks}\nthe second's output:\n"
+                f"{proc.output() or '(nothing)'}"
+            ) from None
 
     @staticmethod
     def _stacks(proc: NodeProcess) -> str:
@@ -337,7 +405,7 @@ class Suite:
         before = proc.output()
         proc.popen.send_signal(signal.SIGUSR1)
         time.sleep(1.0)
-        return proc.output()[len(before):] or "(none: it hangs before run_node, or in C with the GIL held)"
+        return proc.output()[len(before) :] or "(none: it hangs before run_node, or in C with the GIL held)"
 
     def restart(self, role: str) -> None:
         self.start(role)
@@ -352,6 +420,10 @@ class Suite:
         for role in sorted(self.processes, key=lambda r: r != "driver"):
             codes[role] = self.processes[role].stop(signal.SIGTERM, 10.0)
         pids = [p.popen.pid for p in self.processes.values()]
-        left = [pid for pid in pids if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE]
+        left = [
+            pid
+            for pid in pids
+            if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+        ]
         assert not left, f"processes left running: {left}"
         return codes

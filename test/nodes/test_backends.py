@@ -25,8 +25,15 @@ def driver_with(probe, ros_env, tmp_path):
     made: list[tuple[Suite, object, Commander]] = []
 
     def make(overrides: dict, activate: bool = True):
-        suite = Suite(probe, ros_env, "sea_linear_mrac_ipc.yaml", roles=("driver",), overrides={"driver": {**FIXED, **overrides}},
-                      activate=activate, log_dir=tmp_path)
+        suite = Suite(
+            probe,
+            ros_env,
+            "sea_linear_mrac_ipc.yaml",
+            roles=("driver",),
+            overrides={"driver": {**FIXED, **overrides}},
+            activate=activate,
+            log_dir=tmp_path,
+        )
         states = probe.record(contract.JOINT_STATES)
         commander = Commander(probe.node, states)
         made.append((suite, states, commander))
@@ -54,12 +61,25 @@ def test_sim_diagnostics_show_can_health_and_bus_budget(driver_with, probe) -> N
     _, states, commander = driver_with({})
     commander.tau = 1.5
     wait_applied(states, 1.5, "CAN twin to apply the command")
-    diag = fresh_diag(probe, BACKEND, lambda d: d["kind"] == "twin" and int(d["ticks"]) > 100, "CAN backend diagnostics")
+    diag = fresh_diag(
+        probe, BACKEND, lambda d: d["kind"] == "twin" and int(d["ticks"]) > 100, "CAN backend diagnostics"
+    )
     assert diag["level"] == 0, diag["message"]
     assert diag["backend"] == "can" and diag["interface"] == "virtual" and diag["lifecycle"] == "enabled"
     assert diag["status"] == "ok" and diag["bus_state"] == "active"
-    for key in ("frames_sent", "frames_received", "lost.drive", "lost.encoder", "late.drive", "malformed.wrong_length",
-                "clamped.torque", "error_frames", "bus_off_events", "faults", "latency_max_us.drive"):
+    for key in (
+        "frames_sent",
+        "frames_received",
+        "lost.drive",
+        "lost.encoder",
+        "late.drive",
+        "malformed.wrong_length",
+        "clamped.torque",
+        "error_frames",
+        "bus_off_events",
+        "faults",
+        "latency_max_us.drive",
+    ):
         assert key in diag, key
     assert int(diag["lost.drive"]) == int(diag["lost.encoder"]) == int(diag["faults"]) == 0
     # One MIT command + SYNC out, an MIT reply and a TPDO in: 4 frames per tick at 1 Mbit/s.
@@ -93,13 +113,17 @@ def test_twin_faults_take_the_error_path_and_recover(driver_with, probe) -> None
 
     # The bus-off faults the backend: zero torque and exit motor mode are sent, the driver
     # leaves active through the error path and stops publishing samples.
-    wait_for(lambda: probe.lifecycle_state() == "unconfigured", 25.0, "bus-off to take the error path", period=0.1)
+    wait_for(
+        lambda: probe.lifecycle_state() == "unconfigured", 25.0, "bus-off to take the error path", period=0.1
+    )
     diag = fresh_diag(probe, BACKEND, lambda d: d["level"] == 2, "bus-off in diagnostics")
     assert "BusOffError" in diag["message"] and "bus-off" in diag["message"], diag["message"]
     assert int(diag["faults"]) == 1 and int(diag["bus_off_events"]) == 1 and diag["lifecycle"] == "closed"
     safety = probe.diag(SAFETY, after=time.monotonic())
     assert "BusOffError" in safety["fault"] and safety["level"] == 2
-    quiet_from = time.time_ns()  # by stamp: a sample taken after the release was seen, however late it arrives
+    quiet_from = (
+        time.time_ns()
+    )  # by stamp: a sample taken after the release was seen, however late it arrives
     time.sleep(0.3)
     assert not states.stamped_after(quiet_from), "a faulted, released driver must not publish samples"
 
@@ -130,12 +154,17 @@ def test_the_suite_runs_a_cia402_drive_from_the_shipped_override(make_suite, pro
     SDO, activate walks its state machine, and the whole suite closes the loop through CST PDOs."""
     # A consumer time of 100 ms rather than the shipped 25: a host stall of the shared VM longer than
     # the consumer time faults the drive, by design, and would fail this test for the machine's sake.
-    make_suite("sea_linear_mrac_ipc.yaml", extra_files=("drives/cia402_cst.yaml",),
-               overrides={"driver": {"backend": "twin", "can.cia402.heartbeat_consumer_ms": 100}})
+    make_suite(
+        "sea_linear_mrac_ipc.yaml",
+        extra_files=("drives/cia402_cst.yaml",),
+        overrides={"driver": {"backend": "twin", "can.cia402.heartbeat_consumer_ms": 100}},
+    )
     states = probe.record(contract.JOINT_STATES)
     try:
         states.wait_count(1000, time.monotonic(), timeout=30.0)
-        hw = fresh_diag(probe, BACKEND, lambda v: v.get("drive.state") == "operation enabled", "the drive to be enabled")
+        hw = fresh_diag(
+            probe, BACKEND, lambda v: v.get("drive.state") == "operation enabled", "the drive to be enabled"
+        )
         assert hw["drive"] == "cia402" and hw["drive.nmt_state"] == "operational"
         assert int(hw["drive.heartbeats_sent"]) > 0 and int(hw["faults"]) == 0
         effort = [m.effort[0] for m in states.since(0.0)[-500:]]

@@ -20,8 +20,13 @@ def section(doc: dict, node: str) -> dict:
 
 
 def test_all_setups_are_shipped() -> None:
-    assert {"sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml",
-            "sea_table2_baseline.yaml", "sea_rotary_knee.yaml"} <= set(FILES)
+    assert {
+        "sea_linear_mrac_ipc.yaml",
+        "sea_linear_dob.yaml",
+        "sea_linear_pi.yaml",
+        "sea_table2_baseline.yaml",
+        "sea_rotary_knee.yaml",
+    } <= set(FILES)
 
 
 @pytest.mark.parametrize("name", FILES)
@@ -29,7 +34,12 @@ def test_params_file_builds_core_objects(name: str) -> None:
     doc = yaml.safe_load((CONFIG / name).read_text())
     driver = section(doc, "sea_driver")
     assert driver["backend"] in ("twin", "plant")  # both are the simulated twin (with or without the bus)
-    SeaPlant(PlantParams(**driver["plant"]), make_load(driver.get("load")), 1.0 / driver["rate_hz"], driver["substeps"])
+    SeaPlant(
+        PlantParams(**driver["plant"]),
+        make_load(driver.get("load")),
+        1.0 / driver["rate_hz"],
+        driver["substeps"],
+    )
     controller = section(doc, "sea_torque_controller")
     assert controller["controller"] in CONTROLLER_CONFIGS
     for kind in CONTROLLER_CONFIGS:

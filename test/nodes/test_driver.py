@@ -21,9 +21,18 @@ TORQUE_LIMIT = 60.0
 
 @pytest.fixture
 def driver(make_suite, probe):
-    suite = make_suite("sea_linear_mrac_ipc.yaml", roles=("driver",),
-                       overrides={"driver": {"watchdog_timeout": 0.5, "load.type": "fixed", "limits.torque": TORQUE_LIMIT,
-                                             "command_source": "sea_test_probe"}})
+    suite = make_suite(
+        "sea_linear_mrac_ipc.yaml",
+        roles=("driver",),
+        overrides={
+            "driver": {
+                "watchdog_timeout": 0.5,
+                "load.type": "fixed",
+                "limits.torque": TORQUE_LIMIT,
+                "command_source": "sea_test_probe",
+            }
+        },
+    )
     states = probe.record(contract.JOINT_STATES)
     commander = Commander(probe.node, states)
     yield suite, states, commander
@@ -60,7 +69,9 @@ def test_joint_states_layout_and_rate(driver, probe) -> None:
     # Samples are stamped on the driver's 1 ms ticks: every gap the probe sees is a whole number of
     # ticks (a loaded probe may drop samples), and the driver's own mean rate is 1 kHz.
     gaps = [(b - a) / 1e6 for a, b in zip(stamps, stamps[1:])]
-    assert sum(abs(g - round(g)) < 0.3 for g in gaps) >= 0.9 * len(gaps), sorted(gaps)[:: max(1, len(gaps) // 20)]
+    assert sum(abs(g - round(g)) < 0.3 for g in gaps) >= 0.9 * len(gaps), sorted(gaps)[
+        :: max(1, len(gaps) // 20)
+    ]
     # The loop keeps a 1 kHz clock: every period is a tick or a counted skip. (How many ticks a slow
     # or loaded host actually runs is the benchmark's business, not a test's.)
     loop = probe.diag("sea_driver: loop", after=time.monotonic())
@@ -85,7 +96,9 @@ def test_lifecycle_inactive_means_zero_torque(driver, probe) -> None:
     quiet_from = time.time_ns()  # by stamp: a sample taken after cleanup returned, however late it arrives
     time.sleep(0.4)
     late = [contract.stamp_to_ns(m.header.stamp) - quiet_from for m in states.stamped_after(quiet_from)]
-    assert not late, f"an unconfigured driver must not publish samples: {len(late)} stamped {late[:5]} ns after cleanup"
+    assert not late, (
+        f"an unconfigured driver must not publish samples: {len(late)} stamped {late[:5]} ns after cleanup"
+    )
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
     wait_applied(states, 2.0, "driver to resume after cleanup/configure/activate")
 
@@ -103,7 +116,11 @@ def test_invalid_backend_config_is_refused_and_recoverable(driver, probe) -> Non
     assert probe.lifecycle("configure") and probe.lifecycle("activate")
     assert probe.lifecycle_state() == "active"
     suite = driver[0]
-    wait_for(lambda: "'sim' is the old name of 'twin'" in suite.processes["driver"].output(), 10.0, "the deprecation warning")
+    wait_for(
+        lambda: "'sim' is the old name of 'twin'" in suite.processes["driver"].output(),
+        10.0,
+        "the deprecation warning",
+    )
 
 
 def test_estop_latches_zero_torque_until_cleared(driver, probe) -> None:
@@ -113,7 +130,9 @@ def test_estop_latches_zero_torque_until_cleared(driver, probe) -> None:
     response = probe.trigger(contract.ESTOP_SERVICE)
     assert response.success
     wait_applied(states, 0.0, "e-stop to zero the torque")
-    assert all(v == 0.0 for v in applied(states, time.monotonic(), 300)), "e-stop must hold zero while commands keep coming"
+    assert all(v == 0.0 for v in applied(states, time.monotonic(), 300)), (
+        "e-stop must hold zero while commands keep coming"
+    )
     safety = probe.diag("sea_driver: safety", after=time.monotonic())
     assert safety["estop"] == "True" and safety["level"] == 2
     assert probe.trigger(contract.CLEAR_ESTOP_SERVICE).success
@@ -144,12 +163,19 @@ def test_malformed_commands_are_rejected_counted_and_never_applied(driver, probe
     for msg in [*bad, future]:
         commander.publish(msg)
         time.sleep(0.03)
-    diag = wait_for(lambda: (lambda d: d if int(d["invalid"]) >= before + len(bad) and int(d["unmatched"]) >= 1 else None)(
-        probe.diag("sea_driver: commands", after=time.monotonic() - 0.01)), 10.0, "invalid and unmatched commands counted")
+    diag = wait_for(
+        lambda: (
+            lambda d: d if int(d["invalid"]) >= before + len(bad) and int(d["unmatched"]) >= 1 else None
+        )(probe.diag("sea_driver: commands", after=time.monotonic() - 0.01)),
+        10.0,
+        "invalid and unmatched commands counted",
+    )
     assert int(diag["invalid"]) == before + len(bad)
     assert diag["last_invalid_reason"] and diag["level"] == 1
     seen = [m.effort[0] for m in states.since(start)]
-    assert seen and all(v in (1.0, 0.0) for v in seen), "an invalid command reached the motor (1 N valid, 0 the watchdog)"
+    assert seen and all(v in (1.0, 0.0) for v in seen), (
+        "an invalid command reached the motor (1 N valid, 0 the watchdog)"
+    )
 
 
 def clear_fault_and_resume(probe, states, commander) -> None:
@@ -181,8 +207,13 @@ def test_torque_clamp_and_speed_fault(driver, probe) -> None:
     # 60 N steps the 0.5 kg actuator against the 1075 N/m spring: it passes limits.velocity
     # (0.9 m/s) within a few ms, long before the spring deflects 50 mm. (With the old 2 m/s
     # limit, above the 1 m/s the AK80-9 reply can report, this never tripped.)
-    safety = wait_for(lambda: (lambda d: d if d["fault"] else None)(probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)),
-                      10.0, "speed fault")
+    safety = wait_for(
+        lambda: (lambda d: d if d["fault"] else None)(
+            probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)
+        ),
+        10.0,
+        "speed fault",
+    )
     assert "speed" in safety["fault"] and safety["level"] == 2, safety
     seen = [m.effort[0] for m in states.since(start)]
     assert max(seen) == TORQUE_LIMIT, "the clamp must hold whatever the controller sends"
@@ -198,8 +229,13 @@ def test_deflection_fault_on_a_slow_ramp(driver, probe) -> None:
     for step in range(2, 59):
         commander.tau = float(step)
         time.sleep(0.02)
-    safety = wait_for(lambda: (lambda d: d if d["fault"] else None)(probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)),
-                      10.0, "deflection fault")
+    safety = wait_for(
+        lambda: (lambda d: d if d["fault"] else None)(
+            probe.diag("sea_driver: safety", after=time.monotonic() - 0.01)
+        ),
+        10.0,
+        "deflection fault",
+    )
     assert "deflection" in safety["fault"] and safety["level"] == 2, safety
     wait_applied(states, 0.0, "fault to zero the torque")
     clear_fault_and_resume(probe, states, commander)
@@ -221,7 +257,10 @@ def test_safety_bounds_tighten_live_and_refuse_to_loosen_while_configured(driver
     assert not result.successful, result.reason
     [result] = probe.set_params(contract.DRIVER_NODE, {"command_source": "someone_else"})
     assert not result.successful and "read at start" in result.reason, result.reason
-    assert probe.get_params(contract.DRIVER_NODE, ["limits.torque", "rate_hz"]) == {"limits.torque": 3.0, "rate_hz": 1000.0}
+    assert probe.get_params(contract.DRIVER_NODE, ["limits.torque", "rate_hz"]) == {
+        "limits.torque": 3.0,
+        "rate_hz": 1000.0,
+    }
     # Unconfigured, the same changes are taken and checked again at configure.
     commander.tau = None
     assert probe.lifecycle("deactivate") and probe.lifecycle("cleanup")

@@ -12,7 +12,9 @@ TICK = 1_000_000  # 1 kHz
 WINDOW = 21 * TICK  # watchdog_timeout 20 ms + one tick, as the driver sizes it
 
 
-def run(ticks: int, step_at: int, step_ns: int, times: StateTimes, wall0: int = 1_800_000_000 * 10**9) -> list[tuple[int, int]]:
+def run(
+    ticks: int, step_at: int, step_ns: int, times: StateTimes, wall0: int = 1_800_000_000 * 10**9
+) -> list[tuple[int, int]]:
     """Publish ``ticks`` states; the wall clock steps by ``step_ns`` at tick ``step_at``. Returns (stamp, mono) per tick."""
     out = []
     for k in range(ticks):
@@ -28,7 +30,9 @@ def test_a_backward_wall_clock_step_does_not_make_a_stale_command_fresh() -> Non
     ticks = run(100, step_at=95, step_ns=-10 * 10**9, times=times)
     stamp, mono = ticks[90]  # a command answering the state of tick 90, before the step
     now_stamp, now_mono = ticks[-1]
-    assert now_stamp - stamp < 0, "by the wall clock the command looks 10 s in the future: 'fresh' to a wall-clock watchdog"
+    assert now_stamp - stamp < 0, (
+        "by the wall clock the command looks 10 s in the future: 'fresh' to a wall-clock watchdog"
+    )
     assert now_mono - times.sampled_at(stamp) == 9 * TICK, "its true age, on the monotonic clock"
     late_stamp, _ = ticks[70]  # answering a state older than the window: forgotten, never applied
     assert times.sampled_at(late_stamp) is None

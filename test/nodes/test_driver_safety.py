@@ -37,16 +37,21 @@ def recorded(probe):
 
 def holds(states, value: float, what: str, timeout: float = 10.0) -> None:
     """Wait until the last 50 ms of samples (at least 5) all applied ``value``."""
+
     def check() -> bool:
         recent = [m.effort[0] for m in states.since(time.monotonic() - 0.05)]
         return len(recent) >= 5 and all(abs(v - value) < 1e-9 for v in recent)
+
     wait_for(check, timeout, what)
 
 
 def diag_when(probe, name: str, predicate, what: str, timeout: float = 10.0) -> dict[str, str]:
     """The first fresh ``/diagnostics`` status ``name`` whose values satisfy ``predicate``."""
-    return wait_for(lambda: (lambda d: d if predicate(d) else None)(probe.diag(name, after=time.monotonic() - 0.01)),
-                    timeout, what)
+    return wait_for(
+        lambda: (lambda d: d if predicate(d) else None)(probe.diag(name, after=time.monotonic() - 0.01)),
+        timeout,
+        what,
+    )
 
 
 def applied_besides(probe, states, commander, tau: float, crafted: float, stamp, counter: str) -> list[float]:
@@ -71,7 +76,15 @@ def change_state_by_id(probe, transition_id: int) -> bool:
 
 def driver_with_args(suite: Suite, *ros_args: str) -> Proc:
     """Start the driver of ``suite`` with extra ``--ros-args`` (as ``ros2 run ... --ros-args -r __node:=X`` would)."""
-    cmd = [sys.executable, "-m", "sea_control.nodes.driver", "--ros-args", "-r", f"__ns:={contract.NAMESPACE}", *ros_args]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sea_control.nodes.driver",
+        "--ros-args",
+        "-r",
+        f"__ns:={contract.NAMESPACE}",
+        *ros_args,
+    ]
     for f in suite.files:
         cmd += ["--params-file", str(f)]
     proc = Proc(cmd, suite.tmp / "driver.log", suite.env)
@@ -96,13 +109,28 @@ def test_unavailable_transition_is_refused_and_the_driver_stays_active(make_suit
 
 
 def run_sea_lifecycle(env: dict[str, str], *steps: str) -> tuple[int, str]:
-    proc = __import__("subprocess").run([sys.executable, "-m", "sea_control.nodes.lifecycle_client", "--node", DRIVER,
-                                         "--timeout", "20", *steps], env={**os.environ, **env},
-                                        capture_output=True, text=True, timeout=120)
+    proc = __import__("subprocess").run(
+        [
+            sys.executable,
+            "-m",
+            "sea_control.nodes.lifecycle_client",
+            "--node",
+            DRIVER,
+            "--timeout",
+            "20",
+            *steps,
+        ],
+        env={**os.environ, **env},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     return proc.returncode, proc.stdout + proc.stderr
 
 
-def test_sea_lifecycle_resolves_labels_so_shutdown_works_from_active(make_suite, probe, ros_env, recorded) -> None:
+def test_sea_lifecycle_resolves_labels_so_shutdown_works_from_active(
+    make_suite, probe, ros_env, recorded
+) -> None:
     suite = make_suite(roles=("driver",), overrides={"driver": HOLD})
     states, commander = recorded
     commander.tau = 2.0
@@ -131,7 +159,9 @@ driver.main()
 """
 
 
-def test_an_executor_failure_still_zeroes_the_torque_before_the_backend_is_released(make_suite, probe, recorded) -> None:
+def test_an_executor_failure_still_zeroes_the_torque_before_the_backend_is_released(
+    make_suite, probe, recorded
+) -> None:
     suite = make_suite(roles=(), overrides={"driver": HOLD})
     cmd = [sys.executable, "-c", _FAILING_EXECUTOR, "--ros-args", "-r", f"__ns:={contract.NAMESPACE}"]
     for f in suite.files:
@@ -155,12 +185,16 @@ def test_an_executor_failure_still_zeroes_the_torque_before_the_backend_is_relea
 # ---------------------------------------------------------------------------------------------- issue 10, item 1
 def test_shipped_config_runs_the_drive_timeout_and_an_unset_one_warns(make_suite, probe) -> None:
     suite = make_suite(roles=("driver",), overrides={"driver": HOLD})
-    backend = diag_when(probe, "sea_driver: backend", lambda d: "drive_can_timeout_s" in d, "backend diagnostics")
+    backend = diag_when(
+        probe, "sea_driver: backend", lambda d: "drive_can_timeout_s" in d, "backend diagnostics"
+    )
     assert float(backend["drive_can_timeout_s"]) == pytest.approx(0.025) and backend["level"] == 0, backend
     assert "drive CAN timeout 25 ms (run by the twin)" in suite.processes["driver"].output()
     suite.stop()
     unset = make_suite(roles=("driver",), overrides={"driver": {**HOLD, "can.drive_can_timeout_s": 0.0}})
-    backend = diag_when(probe, "sea_driver: backend", lambda d: d.get("drive_can_timeout_s") == "0", "backend diagnostics")
+    backend = diag_when(
+        probe, "sea_driver: backend", lambda d: d.get("drive_can_timeout_s") == "0", "backend diagnostics"
+    )
     assert backend["level"] == 1 and "not set" in backend["message"], backend
     assert "DRIVE CAN TIMEOUT NOT SET" in unset.processes["driver"].output()
 
@@ -191,8 +225,11 @@ def test_after_a_stall_the_loop_resumes_without_a_catch_up_burst(make_suite, pro
     os.kill(pid, signal.SIGSTOP)
     time.sleep(0.3)
     os.kill(pid, signal.SIGCONT)
-    after, skipped_after = wait_for(lambda: (lambda v: v if v[1] > skipped_before else None)(exchanges_minus_samples()),
-                                    10.0, "the stall to show as skipped ticks")
+    after, skipped_after = wait_for(
+        lambda: (lambda v: v if v[1] > skipped_before else None)(exchanges_minus_samples()),
+        10.0,
+        "the stall to show as skipped ticks",
+    )
     assert skipped_after - skipped_before >= 100, "SIGSTOP for 0.3 s must skip ticks"
     # A catch-up burst sends up to 200 exchanges without samples; a little slack for the report.
     assert after - before <= 3, f"{after - before} exchanges without a sample after the stall"
@@ -222,7 +259,12 @@ def test_a_second_commander_is_a_latched_fault_naming_it(make_suite, probe, ros_
         intruder.close()
     finally:
         stranger.close()
-    wait_for(lambda: probe.trigger(contract.CLEAR_ESTOP_SERVICE).success, 20.0, "fault to clear once the stranger left", period=0.2)
+    wait_for(
+        lambda: probe.trigger(contract.CLEAR_ESTOP_SERVICE).success,
+        20.0,
+        "fault to clear once the stranger left",
+        period=0.2,
+    )
     holds(states, 2.0, "the configured commander's command applied again")
     assert suite.processes["driver"].alive()
 
@@ -234,8 +276,11 @@ def test_an_older_command_never_replaces_a_newer_one(make_suite, probe, recorded
     def old_state():
         # A state ~0.1 s old, within the 0.5 s watchdog. The probe spins at normal priority: under a
         # CPU hog it can go 0.2 s without a state (CI run t5), so wait for one, bounded.
-        recent = wait_for(lambda: states.since(time.monotonic() - 0.2), 10.0, "a state received in the last 0.2 s")
+        recent = wait_for(
+            lambda: states.since(time.monotonic() - 0.2), 10.0, "a state received in the last 0.2 s"
+        )
         return recent[len(recent) // 2].header.stamp
+
     # Keep-last-1: an old command arriving in the tick of a periodic one is overwritten, so not all 20 count.
     seen = applied_besides(probe, states, commander, 2.0, 9.0, old_state, "out_of_order")
     assert seen and 9.0 not in seen, "an older command replaced a newer one"
@@ -249,13 +294,16 @@ def test_a_command_is_aged_by_the_state_it_answers_not_by_the_wall_clock(make_su
 
     def between_samples():
         return contract.ns_to_stamp(contract.stamp_to_ns(states.latest().header.stamp) + 300_000)
+
     seen = applied_besides(probe, states, commander, 1.0, 7.0, between_samples, "unmatched")
     assert seen and 7.0 not in seen, "a command answering no published state was applied"
 
 
 # ---------------------------------------------------------------------------------------------- issue 10, item 5
 def test_configure_refuses_a_velocity_limit_the_drive_cannot_report(make_suite, probe) -> None:
-    suite = make_suite(roles=("driver",), overrides={"driver": {**HOLD, "limits.velocity": 2.0}}, activate=False)
+    suite = make_suite(
+        roles=("driver",), overrides={"driver": {**HOLD, "limits.velocity": 2.0}}, activate=False
+    )
     assert not probe.lifecycle("configure")
     assert probe.lifecycle_state() == "unconfigured"
     out = suite.processes["driver"].output()
@@ -264,15 +312,23 @@ def test_configure_refuses_a_velocity_limit_the_drive_cannot_report(make_suite, 
 
 # ---------------------------------------------------------------------------------------------- issue 8, item 5
 @pytest.mark.parametrize("name", [contract.DRIVER_NODE, "sea_driver_left"])
-def test_a_process_wide_node_remap_does_not_rename_the_command_helper(make_suite, probe, recorded, name: str) -> None:
+def test_a_process_wide_node_remap_does_not_rename_the_command_helper(
+    make_suite, probe, recorded, name: str
+) -> None:
     suite = make_suite(roles=(), overrides={"driver": HOLD})
     # The suite's params files address /**/sea_driver: a driver renamed otherwise gets the test's values here.
-    driver_with_args(suite, "-r", f"__node:={name}", "-p", f"command_source:={PROBE}", "-p", "watchdog_timeout:=0.5")
+    driver_with_args(
+        suite, "-r", f"__node:={name}", "-p", f"command_source:={PROBE}", "-p", "watchdog_timeout:=0.5"
+    )
 
     def graph() -> list[str]:
         return [n for n, ns in probe.node.get_node_names_and_namespaces() if ns == contract.NAMESPACE]
 
-    wait_for(lambda: name in graph() and f"_{name}_commands" in graph(), 60.0, f"{name} and its helper in the graph")
+    wait_for(
+        lambda: name in graph() and f"_{name}_commands" in graph(),
+        60.0,
+        f"{name} and its helper in the graph",
+    )
     nodes = graph()
     assert nodes.count(name) == 1 and nodes.count(f"_{name}_commands") == 1, nodes
     for transition in (1, 3):  # configure, activate

@@ -70,9 +70,13 @@ def test_ipc_keeps_energy_above_bound_and_off_does_not(make_suite, probe) -> Non
         suite = make_suite("sea_table2_baseline.yaml")
         passivity = probe.record(contract.PASSIVITY_STATE)
         states = probe.record(contract.JOINT_STATES)
-        stale_before = int(probe.diag("sea_torque_controller", after=time.monotonic())["stale_setpoint_samples"])
+        stale_before = int(
+            probe.diag("sea_torque_controller", after=time.monotonic())["stale_setpoint_samples"]
+        )
         start = time.monotonic()
-        wait_for(lambda: len(passivity.since(start)) > 400, 20.0, "4 s of passivity_state")  # 2 load periods at 100 Hz
+        wait_for(
+            lambda: len(passivity.since(start)) > 400, 20.0, "4 s of passivity_state"
+        )  # 2 load periods at 100 Hz
         on = energies(passivity, start)
         lowest = min(e["energy"] for e in on)
         if lowest >= -E_LOWER:
@@ -100,13 +104,19 @@ def test_ipc_keeps_energy_above_bound_and_off_does_not(make_suite, probe) -> Non
     # E_P swings by ~60 mJ within each load period (spring energy) and drifts down by about
     # 2 mJ per period (measured): the active 2K rendering generates energy. Wait for the drift
     # to take E_P below -2 E_L; with the iPC on, E_P never gets there (checked above).
-    wait_for(lambda: min((e["energy"] for e in off()), default=0.0) < -2 * E_LOWER,
-             40.0, "E_P < -2 E_L: Z_d s = 2K > K without the iPC must lose passivity")
+    wait_for(
+        lambda: min((e["energy"] for e in off()), default=0.0) < -2 * E_LOWER,
+        40.0,
+        "E_P < -2 E_L: Z_d s = 2K > K without the iPC must lose passivity",
+    )
     assert all(e["f"] == 0.0 and e["stiffness_rendered"] == 2150.0 for e in off()), "iPC off renders Z_d"
     # The drift can cross the bound within a fraction of a second (when E_P sat near -E_L): fit
     # the rendered stiffness over a whole load period (2 s at 1 kHz) of Z_d, however long that takes.
-    window = wait_for(lambda: (lambda ms: ms if len(ms) >= LOAD_PERIOD_SAMPLES else None)(states.stamped_after(off_ns)),
-                      30.0, f"{LOAD_PERIOD_SAMPLES} joint_states with the iPC off")
+    window = wait_for(
+        lambda: (lambda ms: ms if len(ms) >= LOAD_PERIOD_SAMPLES else None)(states.stamped_after(off_ns)),
+        30.0,
+        f"{LOAD_PERIOD_SAMPLES} joint_states with the iPC off",
+    )
     assert rendered_stiffness(window) == pytest.approx(2 * K, rel=0.15)
     assert probe.diag("sea_driver: safety", after=time.monotonic())["level"] == 0
     [result] = probe.set_params(NODE, {"ipc_enabled": True})
@@ -130,7 +140,11 @@ def test_impedance_parameter_changes(baseline, probe) -> None:
     results = probe.set_params(NODE, {"stiffness_star": 300.0, "ipc_enabled": False, "stiffness": 900.0})
     assert all(r.successful for r in results), [r.reason for r in results]
     at = time.monotonic() + 0.05
-    wait_for(lambda: any(e["stiffness_rendered"] == 900.0 for e in energies(passivity, at)), 5.0, "rendered stiffness 900")
+    wait_for(
+        lambda: any(e["stiffness_rendered"] == 900.0 for e in energies(passivity, at)),
+        5.0,
+        "rendered stiffness 900",
+    )
     diag = probe.diag("sea_impedance", after=time.monotonic())
     # The out-of-range value is refused by rclpy's descriptor check before the node sees it.
     assert int(diag["rejected_changes"]) >= 2 and "signal" in diag["last_rejected_change"]

@@ -12,8 +12,18 @@ import ast
 
 import pytest
 
-from sea_control.nodes.suite_files import (INTERFACE_ENV, LOCALHOST_PROFILE, MULTIHOST_PROFILE, PROFILE_ENV, ROLES,
-                                           discovery_range, fastdds_profile, flag, params_file, roles)
+from sea_control.nodes.suite_files import (
+    INTERFACE_ENV,
+    LOCALHOST_PROFILE,
+    MULTIHOST_PROFILE,
+    PROFILE_ENV,
+    ROLES,
+    discovery_range,
+    fastdds_profile,
+    flag,
+    params_file,
+    roles,
+)
 from sea_node_harness import CONFIG, REPO
 
 LAUNCH = REPO / "launch" / "sea_suite.launch.py"
@@ -21,14 +31,29 @@ LAUNCH = REPO / "launch" / "sea_suite.launch.py"
 
 def _arguments() -> dict[str, tuple[str, str]]:
     tree = ast.parse(LAUNCH.read_text())
-    [table] = [n.value for n in tree.body if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "ARGUMENTS"]
+    [table] = [
+        n.value
+        for n in tree.body
+        if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "ARGUMENTS"
+    ]
     return ast.literal_eval(table)
 
 
 def test_launch_arguments_are_declared_documented_and_safe_by_default() -> None:
     args = _arguments()
-    assert {"config", "namespace", "autostart", "fastdds_profile", "roles", "backend", "record", "log_level"} <= set(args)
-    assert roles(args["roles"][0]) == ("driver", "controller", "impedance"), "by default one host runs the whole loop"
+    assert {
+        "config",
+        "namespace",
+        "autostart",
+        "fastdds_profile",
+        "roles",
+        "backend",
+        "record",
+        "log_level",
+    } <= set(args)
+    assert roles(args["roles"][0]) == ("driver", "controller", "impedance"), (
+        "by default one host runs the whole loop"
+    )
     assert args["autostart"][0] == "false", "the motor is enabled only by a deliberate activate"
     assert args["fastdds_profile"][0] == "", "the user's own Fast DDS profile is respected by default"
     doc = ast.get_docstring(ast.parse(LAUNCH.read_text()))
@@ -64,7 +89,9 @@ def test_flags_accept_true_false_and_refuse_anything_else() -> None:
 
 
 def test_the_multihost_profile_needs_this_hosts_address_and_the_subnet_discovery_range() -> None:
-    assert fastdds_profile("multihost", {INTERFACE_ENV: "192.168.10.2"}, CONFIG) == str((CONFIG / MULTIHOST_PROFILE).resolve())
+    assert fastdds_profile("multihost", {INTERFACE_ENV: "192.168.10.2"}, CONFIG) == str(
+        (CONFIG / MULTIHOST_PROFILE).resolve()
+    )
     with pytest.raises(ValueError, match=INTERFACE_ENV):
         fastdds_profile("multihost", {}, CONFIG)
     assert discovery_range("multihost") == "SUBNET"

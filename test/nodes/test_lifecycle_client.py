@@ -20,8 +20,22 @@ TARGET = f"{contract.NAMESPACE}/{contract.DRIVER_NODE}"
 
 
 def _sea_lifecycle(ros_env: dict[str, str], *steps: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "sea_control.nodes.lifecycle_client", "--node", TARGET, "--timeout", "30", *steps],
-                          env={**os.environ, **ros_env}, capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sea_control.nodes.lifecycle_client",
+            "--node",
+            TARGET,
+            "--timeout",
+            "30",
+            *steps,
+        ],
+        env={**os.environ, **ros_env},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_unavailable_transition_is_refused_and_the_driver_stays_active(make_suite, probe, ros_env) -> None:
@@ -56,9 +70,24 @@ def test_await_subscriber_lets_a_new_subscriber_see_the_first_transition(make_su
     from lifecycle_msgs.msg import TransitionEvent
 
     make_suite(roles=("driver",), activate=False)
-    cli = subprocess.Popen([sys.executable, "-m", "sea_control.nodes.lifecycle_client", "--node", TARGET, "--timeout", "30",
-                            "--await-subscriber", "30", "configure"], env={**os.environ, **ros_env},
-                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    cli = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sea_control.nodes.lifecycle_client",
+            "--node",
+            TARGET,
+            "--timeout",
+            "30",
+            "--await-subscriber",
+            "30",
+            "configure",
+        ],
+        env={**os.environ, **ros_env},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         time.sleep(1.0)  # the client is waiting; now a subscriber appears
         events = probe.record(f"{TARGET}/transition_event", TransitionEvent, 10)
@@ -68,14 +97,22 @@ def test_await_subscriber_lets_a_new_subscriber_see_the_first_transition(make_su
             cli.kill()
             cli.wait()
     assert cli.returncode == 0, out
-    got = wait_for(lambda: (lambda ms: ms if len(ms) >= 2 else None)(list(events.since(0.0))), 10.0, "both events of configure")
-    assert [m.goal_state.label for m in got[:2]] == ["configuring", "inactive"], [m.goal_state.label for m in got]
+    got = wait_for(
+        lambda: (lambda ms: ms if len(ms) >= 2 else None)(list(events.since(0.0))),
+        10.0,
+        "both events of configure",
+    )
+    assert [m.goal_state.label for m in got[:2]] == ["configuring", "inactive"], [
+        m.goal_state.label for m in got
+    ]
     diag = probe.diag("sea_driver: loop", after=time.monotonic())
     assert diag["node"] == TARGET and int(diag["transition_event_subscribers"]) >= 1
     events.close()
 
 
-def test_await_commander_activates_once_the_controller_is_vetted_and_warns_without_one(make_suite, probe, ros_env) -> None:
+def test_await_commander_activates_once_the_controller_is_vetted_and_warns_without_one(
+    make_suite, probe, ros_env
+) -> None:
     """``--await-commander`` (run_suite.sh's autostart): ``activate`` waits until the driver vets its
     ``command_source``. Without a controller it warns after the timeout and activates anyway (zero
     torque until commands arrive); with one, it activates without the warning."""

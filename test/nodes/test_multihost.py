@@ -84,10 +84,17 @@ class SplitSuite:
     def start(self, name: str) -> Proc:
         host: Host = self.net[name]
         n = self.starts[name] = self.starts.get(name, 0) + 1
-        env = {**self.env, "SEA_AUTOSTART": "1", "SEA_DDS_INTERFACE": host.address,
-               "SEA_RECORD_PATH": str(self.dir / f"{name}{n}.mcap")}
-        proc = Proc(host.command(["bash", str(SCRIPT), "--roles", self.ROLES[name], "--dds", "multihost", CONFIG]),
-                    self.dir / f"{name}{n}.log", env)
+        env = {
+            **self.env,
+            "SEA_AUTOSTART": "1",
+            "SEA_DDS_INTERFACE": host.address,
+            "SEA_RECORD_PATH": str(self.dir / f"{name}{n}.mcap"),
+        }
+        proc = Proc(
+            host.command(["bash", str(SCRIPT), "--roles", self.ROLES[name], "--dds", "multihost", CONFIG]),
+            self.dir / f"{name}{n}.log",
+            env,
+        )
         self.procs[name] = proc
         return proc
 
@@ -99,9 +106,18 @@ class SplitSuite:
         """
         rt, ws = self.procs["rt"], self.procs["ws"]
         try:
-            wait_for(lambda: "activate ok" in rt.output(), 60.0, "the driver on host rt to be activated", period=0.2)
-            wait_for(lambda: "publishing torque_setpoint" in ws.output(), 60.0,
-                     "the impedance on host ws to get joint_states from rt", period=0.2)
+            wait_for(
+                lambda: "activate ok" in rt.output(),
+                60.0,
+                "the driver on host rt to be activated",
+                period=0.2,
+            )
+            wait_for(
+                lambda: "publishing torque_setpoint" in ws.output(),
+                60.0,
+                "the impedance on host ws to get joint_states from rt",
+                period=0.2,
+            )
         except AssertionError as err:
             raise AssertionError(f"{err}\n{rt.output()}\n{ws.output()}") from None
 
@@ -129,8 +145,9 @@ def suite(tmp_path: Path, ros_env: dict[str, str]) -> Iterator[SplitSuite]:
             split.close()
 
 
-def _run(suite: SplitSuite, fault: Callable[[], tuple[int, int]], settle: float = 4.0,
-         after: float = 4.0) -> tuple[int, int]:
+def _run(
+    suite: SplitSuite, fault: Callable[[], tuple[int, int]], settle: float = 4.0, after: float = 4.0
+) -> tuple[int, int]:
     """Start both hosts, let control settle, run ``fault()``, let it recover, stop both.
 
     ``fault`` returns the wall-clock ns at which it was in effect and at which it was lifted, which
@@ -191,7 +208,8 @@ def _loop_went_on(side: Side, began: int, between: tuple[int, int]) -> None:
     before = _answered(side, (began - 3_000_000_000, began))
     during = _answered(side, between)
     assert during >= 0.7 and during >= before - 0.25, (
-        f"{during:.1%} of ticks answered through the fault against {before:.1%} before it")
+        f"{during:.1%} of ticks answered through the fault against {before:.1%} before it"
+    )
 
 
 def _counter(side: Side, status: str, key: str, between: tuple[int, int]) -> float:
@@ -202,7 +220,9 @@ def _counter(side: Side, status: str, key: str, between: tuple[int, int]) -> flo
     """
     reports = [(t, int(v[key])) for t, _, _, v in side.statuses(status) if key in v]
     t = np.array([r[0] for r in reports], dtype=float)
-    assert t.size and t[0] <= between[0] and t[-1] >= between[1], f"{status} reports of {key} do not span the window"
+    assert t.size and t[0] <= between[0] and t[-1] >= between[1], (
+        f"{status} reports of {key} do not span the window"
+    )
     ends = np.interp(np.array(between, dtype=float), t, np.array([r[1] for r in reports], dtype=float))
     return float(ends[1] - ends[0])
 
@@ -223,7 +243,9 @@ def _no_step(side: Side, around: tuple[int, int]) -> None:
     dt = np.diff(t[window]) * 1e-9
     steps = np.abs(np.diff(tau_ld[window]))
     # Decimated internals: allow the rate limit over the time between samples, plus rounding.
-    assert np.all(steps <= RATE_LIMIT * np.maximum(dt, 1e-3) * 1.5 + 1e-6), f"τL,d stepped by {steps.max():.2f} N"
+    assert np.all(steps <= RATE_LIMIT * np.maximum(dt, 1e-3) * 1.5 + 1e-6), (
+        f"τL,d stepped by {steps.max():.2f} N"
+    )
     tc, command = _commands(side)
     # Steps between commands of consecutive ticks only: after a stall of the machine that tripped
     # the driver's watchdog, the controller continues from the torque applied (zero), by design.
@@ -232,7 +254,8 @@ def _no_step(side: Side, around: tuple[int, int]) -> None:
     normal = steps_c[consecutive & (tc[1:] < around[0])]
     during = steps_c[consecutive & (tc[1:] > around[0]) & (tc[1:] < around[1] + 3_000_000_000)]
     assert during.max() <= max(3.0 * np.percentile(normal, 99.9), 2.0), (
-        f"command jumped by {during.max():.2f} N (normal running: p99.9 {np.percentile(normal, 99.9):.2f} N per tick)")
+        f"command jumped by {during.max():.2f} N (normal running: p99.9 {np.percentile(normal, 99.9):.2f} N per tick)"
+    )
 
 
 def _follows_the_impedance_again(side: Side, resumed: int) -> None:
@@ -245,9 +268,17 @@ def _follows_the_impedance_again(side: Side, resumed: int) -> None:
     assert later.sum() > 50, "too few controller samples after the setpoints resumed"
     newest = sp[np.clip(np.searchsorted(sp_t, t[later]) - 1, 0, None)]
     # The controller uses the setpoint that arrived before its sample, or the one before that.
-    assert np.median(np.abs(tau_ld[later] - newest)) < 0.05 + 0.02 * np.abs(sp).max(), "τL,d does not follow the setpoints"
-    reports = [(ts, message) for ts, _, message, _ in side.statuses("sea_torque_controller") if ts > resumed + 1_000_000_000]
-    assert reports and not any("setpoint stale" in m for _, m in reports), f"still stale after resuming: {reports[-1:]}"
+    assert np.median(np.abs(tau_ld[later] - newest)) < 0.05 + 0.02 * np.abs(sp).max(), (
+        "τL,d does not follow the setpoints"
+    )
+    reports = [
+        (ts, message)
+        for ts, _, message, _ in side.statuses("sea_torque_controller")
+        if ts > resumed + 1_000_000_000
+    ]
+    assert reports and not any("setpoint stale" in m for _, m in reports), (
+        f"still stale after resuming: {reports[-1:]}"
+    )
 
 
 def _first_after(times: np.ndarray, t: int) -> int:
@@ -257,7 +288,9 @@ def _first_after(times: np.ndarray, t: int) -> int:
 
 @pytest.mark.skipif(loss_unavailable() is not None, reason=loss_unavailable() or "")
 @pytest.mark.parametrize("probability", [0.01, 0.2])
-def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(suite: SplitSuite, probability: float) -> None:
+def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(
+    suite: SplitSuite, probability: float
+) -> None:
     ws, rt = suite.net["ws"], suite.net["rt"]
     dropped = {}
 
@@ -273,16 +306,21 @@ def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(suite: Spl
     near, far = suite.recording("rt"), suite.recording("ws")
     assert dropped["packets"] > 0
     published = _counter(far, "sea_impedance", "setpoints", window)
-    assert published > 0, f"the impedance on ws published no setpoints in the window: {_said(far, 'sea_impedance', window)}"
+    assert published > 0, (
+        f"the impedance on ws published no setpoints in the window: {_said(far, 'sea_impedance', window)}"
+    )
     fraction = 1.0 - _counter(near, "sea_torque_controller", "setpoints", window) / published
     # Each setpoint is one datagram: the loss seen is the probability, within a binomial 5 sigma and
     # one point of counter misalignment (each host's counters are interpolated between 2 Hz reports),
     # plus up to 5 points the host itself drops (a keep-last-1 reader overwritten on a busy host).
     sigma = math.sqrt(probability * (1 - probability) / published)
     assert probability - 5 * sigma - 0.01 <= fraction <= probability + 5 * sigma + 0.06, (
-        f"{fraction:.4f} of {published} setpoints lost at p={probability}")
+        f"{fraction:.4f} of {published} setpoints lost at p={probability}"
+    )
     misses = _counter(near, "sea_torque_controller", "setpoint_misses", window)
-    assert misses >= 0.5 * fraction * published, "the controller counts the samples that came without a setpoint"
+    assert misses >= 0.5 * fraction * published, (
+        "the controller counts the samples that came without a setpoint"
+    )
     # Control went on: the loop is local to rt, so the driver kept getting commands.
     _loop_went_on(near, window[0], window)
     # A stale setpoint needs setpoint_timeout (0.1 s, ~100 setpoints) lost in a row: random loss at
@@ -294,18 +332,23 @@ def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(suite: Spl
     # whole run: autostart configures and activates the driver once it has vetted the controller, so the loop is
     # closed from the first tick. (Before, the first second ran without a controller while the load
     # moved; E_P dipped to -2.4 mJ in 4 of 6 runs whatever the loss: docs/controller_safety.md.)
-    energy = [m.position[list(m.name).index("energy")] for _, m in far.topics[f"{NS}/{contract.PASSIVITY_STATE}"]]
+    energy = [
+        m.position[list(m.name).index("energy")] for _, m in far.topics[f"{NS}/{contract.PASSIVITY_STATE}"]
+    ]
     assert min(energy) >= -E_LOWER, f"E_P fell to {min(energy) * 1e3:.2f} mJ"
     # The remote recorder counts the joint_states it lost, and says so.
     recorder = far.statuses("sea_recorder")
     lost_states = max(int(v.get(f"{NS}/{contract.JOINT_STATES}.lost", 0)) for *_, v in recorder)
     assert lost_states > 0.5 * probability * 8000, f"the ws recorder counted {lost_states} lost joint_states"
-    assert any(level == 1 and "missing" in message for _, level, message, _ in recorder), "the recorder said nothing"
+    assert any(level == 1 and "missing" in message for _, level, message, _ in recorder), (
+        "the recorder said nothing"
+    )
 
 
 @pytest.mark.parametrize("seconds", [0.5, 5.0])
 def test_a_partition_zeroes_the_interaction_torque_in_time_and_control_resumes_without_a_step(
-        suite: SplitSuite, seconds: float) -> None:
+    suite: SplitSuite, seconds: float
+) -> None:
     ws = suite.net["ws"]
 
     def partition() -> tuple[int, int]:
@@ -323,44 +366,65 @@ def test_a_partition_zeroes_the_interaction_torque_in_time_and_control_resumes_w
     zero_by = began + int((SETPOINT_TIMEOUT + before / RATE_LIMIT + 0.05) * 1e9)
     cut = (t > zero_by) & (t < ended)
     assert np.all(tau_ld[cut] == 0.0), f"τL,d not 0 from {(zero_by - began) * 1e-9:.2f} s into the partition"
-    warned = [ts for ts, level, message, _ in near.statuses("sea_torque_controller")
-              if began < ts < ended + 500_000_000 and "setpoint stale" in message]
+    warned = [
+        ts
+        for ts, level, message, _ in near.statuses("sea_torque_controller")
+        if began < ts < ended + 500_000_000 and "setpoint stale" in message
+    ]
     assert warned, "the controller's diagnostics said nothing of the stale setpoint"
-    _loop_went_on(near, began, (began, ended + 2_000_000_000))  # the loop is local: the partition does not reach it
+    _loop_went_on(
+        near, began, (began, ended + 2_000_000_000)
+    )  # the loop is local: the partition does not reach it
     # ws: the impedance node reports that no states came (ERROR while it lasts, WARN for the gap after).
-    assert any(began < ts < ended + 1_500_000_000 and level >= 1 and "joint_states" in message
-               for ts, level, message, _ in far.statuses("sea_impedance")), "ws did not report the missing states"
+    assert any(
+        began < ts < ended + 1_500_000_000 and level >= 1 and "joint_states" in message
+        for ts, level, message, _ in far.statuses("sea_impedance")
+    ), "ws did not report the missing states"
     # Resumes by itself: setpoints reach the controller again, τL,d follows them, without a step.
     setpoints = near.times(f"{NS}/{contract.TORQUE_SETPOINT}")
     resumed = _first_after(setpoints, ended)
     assert resumed > 0, "no setpoint reached rt after the link came back"
     # A partition longer than the 3 s lease drops the remote participants: they are rediscovered.
-    assert (resumed - ended) * 1e-9 < 5.0, f"setpoints resumed {(resumed - ended) * 1e-9:.2f} s after the link came back"
+    assert (resumed - ended) * 1e-9 < 5.0, (
+        f"setpoints resumed {(resumed - ended) * 1e-9:.2f} s after the link came back"
+    )
     _follows_the_impedance_again(near, resumed)
     _no_step(near, (began, ended))
     ok_again = [ts for ts, level, _, _ in far.statuses("sea_impedance") if ts > resumed and level == 0]
     assert ok_again, "the impedance node did not report OK after the link came back"
 
 
-def test_a_restart_of_the_remote_hosts_nodes_is_rediscovered_without_restarting_the_driver(suite: SplitSuite) -> None:
+def test_a_restart_of_the_remote_hosts_nodes_is_rediscovered_without_restarting_the_driver(
+    suite: SplitSuite,
+) -> None:
     def restart() -> tuple[int, int]:
         began = time.time_ns()
         suite.stop("ws")
         time.sleep(1.0)
         suite.start("ws")
-        wait_for(lambda: "impedance ready" in suite.procs["ws"].output(), 60.0, "the impedance node on ws to start again",
-                 period=0.1)
+        wait_for(
+            lambda: "impedance ready" in suite.procs["ws"].output(),
+            60.0,
+            "the impedance node on ws to start again",
+            period=0.1,
+        )
         return began, time.time_ns()
 
     began, ended = _run(suite, restart, after=8.0)
     near = suite.recording("rt")
     setpoints = near.times(f"{NS}/{contract.TORQUE_SETPOINT}")
-    assert _first_after(setpoints, ended) > 0, "the restarted impedance node's setpoints did not reach the controller"
+    assert _first_after(setpoints, ended) > 0, (
+        "the restarted impedance node's setpoints did not reach the controller"
+    )
     _follows_the_impedance_again(near, _first_after(setpoints, ended))
     transitions = near.topics.get(f"{NS}/{contract.DRIVER_NODE}/transition_event", [])
-    assert transitions and all(t < began for t, _ in transitions), "the driver changed lifecycle state: it was restarted"
+    assert transitions and all(t < began for t, _ in transitions), (
+        "the driver changed lifecycle state: it was restarted"
+    )
     assert transitions[-1][1].goal_state.label == "active"
     _loop_went_on(near, began, (began, ended))
     _no_step(near, (began, ended))
     second = suite.recording("ws", 2)
-    assert second.topics.get(f"{NS}/{contract.JOINT_STATES}"), "the restarted recorder on ws records the driver's states"
+    assert second.topics.get(f"{NS}/{contract.JOINT_STATES}"), (
+        "the restarted recorder on ws records the driver's states"
+    )

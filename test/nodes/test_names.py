@@ -12,13 +12,31 @@ from ros_support import Proc
 from sea_node_harness import wait_for
 
 
-@pytest.mark.parametrize("module, name", [("driver", "sea_driver"), ("torque_controller", "sea_torque_controller"),
-                                          ("impedance", "sea_impedance")])
-@pytest.mark.parametrize("remap, namespace", [([], "/sea"), (["-r", "__ns:=/left"], "/left")], ids=["default", "remapped"])
-def test_nodes_default_to_the_sea_namespace_and_follow_a_remap(probe, ros_env, tmp_path, module, name, remap, namespace) -> None:
-    proc = Proc([sys.executable, "-m", f"sea_control.nodes.{module}", "--ros-args", *remap], tmp_path / "node.log", ros_env)
+@pytest.mark.parametrize(
+    "module, name",
+    [
+        ("driver", "sea_driver"),
+        ("torque_controller", "sea_torque_controller"),
+        ("impedance", "sea_impedance"),
+    ],
+)
+@pytest.mark.parametrize(
+    "remap, namespace", [([], "/sea"), (["-r", "__ns:=/left"], "/left")], ids=["default", "remapped"]
+)
+def test_nodes_default_to_the_sea_namespace_and_follow_a_remap(
+    probe, ros_env, tmp_path, module, name, remap, namespace
+) -> None:
+    proc = Proc(
+        [sys.executable, "-m", f"sea_control.nodes.{module}", "--ros-args", *remap],
+        tmp_path / "node.log",
+        ros_env,
+    )
     try:
-        wait_for(lambda: (name, namespace) in probe.node.get_node_names_and_namespaces(), 60.0, f"{namespace}/{name} in the graph")
+        wait_for(
+            lambda: (name, namespace) in probe.node.get_node_names_and_namespaces(),
+            60.0,
+            f"{namespace}/{name} in the graph",
+        )
         assert (name, "/") not in probe.node.get_node_names_and_namespaces()
     finally:
         assert proc.stop(signal.SIGTERM) == 0, proc.output()
@@ -35,9 +53,12 @@ def test_a_joint_prefix_names_the_joints_and_diagnostics_name_the_device(make_su
     seen: list[JointState] = []
     ids: set[str] = set()
     sub = probe.node.create_subscription(JointState, "/sea/joint_states", seen.append, contract.STATE_QOS)
-    diag = probe.node.create_subscription(DiagnosticArray, "/diagnostics",
-                                          lambda m: ids.update(s.hardware_id for s in m.status if s.name.startswith("sea_driver")),
-                                          contract.DIAGNOSTICS_QOS)
+    diag = probe.node.create_subscription(
+        DiagnosticArray,
+        "/diagnostics",
+        lambda m: ids.update(s.hardware_id for s in m.status if s.name.startswith("sea_driver")),
+        contract.DIAGNOSTICS_QOS,
+    )
     try:
         assert probe.lifecycle("configure")
         wait_for(lambda: len(seen) >= 10, 30.0, "10 joint_states")
@@ -58,8 +79,11 @@ def test_a_prefixed_sea_closes_its_loop(make_suite, probe) -> None:
     from test_torque_controller import PROBE_SOURCE, SetpointSource, wait_tracking
 
     left = {"joint_prefix": "left_"}
-    make_suite("sea_linear_pi.yaml", roles=("driver", "controller"),
-               overrides={"driver": {**left, "load.type": "fixed"}, "controller": {**left, **PROBE_SOURCE}})
+    make_suite(
+        "sea_linear_pi.yaml",
+        roles=("driver", "controller"),
+        overrides={"driver": {**left, "load.type": "fixed"}, "controller": {**left, **PROBE_SOURCE}},
+    )
     internals = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 4.0)
     try:
@@ -71,10 +95,15 @@ def test_a_prefixed_sea_closes_its_loop(make_suite, probe) -> None:
 
 def test_a_controller_with_another_prefix_rejects_the_states(make_suite, probe) -> None:
     """A controller without the driver's prefix takes its states for another SEA's: invalid, no command."""
-    make_suite("sea_linear_pi.yaml", roles=("driver", "controller"),
-               overrides={"driver": {"joint_prefix": "left_", "load.type": "fixed"}})
+    make_suite(
+        "sea_linear_pi.yaml",
+        roles=("driver", "controller"),
+        overrides={"driver": {"joint_prefix": "left_", "load.type": "fixed"}},
+    )
+
     def invalid() -> dict | None:
         d = probe.diag("sea_torque_controller", after=time.monotonic() - 0.01)
         return d if int(d["invalid_states"]) > 100 else None
+
     diag = wait_for(invalid, 20.0, "the controller to reject left_ states")
     assert "actuator" in diag["message"] or "invalid" in diag["message"], diag["message"]

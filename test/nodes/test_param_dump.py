@@ -33,13 +33,19 @@ def insert_dict(tree: dict[str, Any], key: str, value: Any) -> None:
         return
     sub = tree.setdefault(head, {})
     if not isinstance(sub, dict):
-        raise AssertionError(f"parameter {head!r} is both a value ({sub!r}) and a prefix (of {key!r}): ros2 param dump crashes")
+        raise AssertionError(
+            f"parameter {head!r} is both a value ({sub!r}) and a prefix (of {key!r}): ros2 param dump crashes"
+        )
     insert_dict(sub, rest, value)
 
 
 def dump(probe, node: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """(flat values, ros2 param dump document) of ``node``."""
-    names = sorted(probe.call(ListParameters, f"{contract.NAMESPACE}/{node}/list_parameters", ListParameters.Request()).result.names)
+    names = sorted(
+        probe.call(
+            ListParameters, f"{contract.NAMESPACE}/{node}/list_parameters", ListParameters.Request()
+        ).result.names
+    )
     values = probe.get_params(node, names)
     tree: dict[str, Any] = {}
     for name in names:

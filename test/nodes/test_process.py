@@ -30,7 +30,14 @@ def test_the_executor_is_the_events_executor_unless_single_is_asked(monkeypatch)
 
 @pytest.mark.parametrize("module", ["driver", "torque_controller"])
 def test_a_node_with_an_unknown_executor_exits_2_naming_it(ros_env, module: str) -> None:
-    run = subprocess.run([sys.executable, "-m", f"sea_control.nodes.{module}"], env={**os.environ, **ros_env, EXECUTOR_ENV: "multi"},
-                         capture_output=True, text=True, timeout=60)
+    run = subprocess.run(
+        [sys.executable, "-m", f"sea_control.nodes.{module}"],
+        env={**os.environ, **ros_env, EXECUTOR_ENV: "multi"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert run.returncode == 2, run.stderr
-    assert "invalid configuration: SEA_EXECUTOR: 'multi'" in run.stderr and "Traceback" not in run.stderr, run.stderr
+    assert "invalid configuration: SEA_EXECUTOR: 'multi'" in run.stderr and "Traceback" not in run.stderr, (
+        run.stderr
+    )

@@ -35,8 +35,11 @@ def _active(probe) -> bool:
 
 
 def _start(tmp_path: Path, ros_env: dict[str, str], *files: str, **env: str) -> Proc:
-    return Proc(["bash", str(SCRIPT), *(files or ("sea_linear_mrac_ipc.yaml",))], tmp_path / "run_suite.log",
-                {**ros_env, "SEA_AUTOSTART": "1", **env})
+    return Proc(
+        ["bash", str(SCRIPT), *(files or ("sea_linear_mrac_ipc.yaml",))],
+        tmp_path / "run_suite.log",
+        {**ros_env, "SEA_AUTOSTART": "1", **env},
+    )
 
 
 RECORDED = {"/sea/joint_states", "/sea/motor_command", "/sea/passivity_state", "/diagnostics"}
@@ -48,7 +51,11 @@ def _wait_active(probe, script: Proc) -> list[psutil.Process]:
         wait_for(lambda: _active(probe), 60.0, "run_suite.sh to bring the driver to active", period=0.2)
     except AssertionError as err:
         raise AssertionError(f"{err}; run_suite.sh said:\n{script.output()}") from None
-    return [p for p in psutil.Process(script.popen.pid).children(recursive=True) if any(n in _cmdline(p) for n in NODES)]
+    return [
+        p
+        for p in psutil.Process(script.popen.pid).children(recursive=True)
+        if any(n in _cmdline(p) for n in NODES)
+    ]
 
 
 def _cmdline(p: psutil.Process) -> str:
@@ -76,12 +83,16 @@ def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> 
         nodes = _wait_active(probe, script)
         names = " ".join(_cmdline(p) for p in nodes)
         assert all(n in names for n in NODES), names
+
         # Until the recorder has taken each topic: the nodes start at different speeds, and a file of
         # 50 kB once held joint_states only, before the controller's first command.
         def recorded() -> bool:
             values = probe.diag("sea_recorder", after=time.monotonic())
             return all(int(values.get(f"{topic}.received", 0)) >= 10 for topic in RECORDED)
-        wait_for(recorded, 30.0, f"the recorder to take 10 messages of each of {sorted(RECORDED)}", period=0.2)
+
+        wait_for(
+            recorded, 30.0, f"the recorder to take 10 messages of each of {sorted(RECORDED)}", period=0.2
+        )
         output = _stop_and_check(script, nodes)
     finally:
         script.stop(signal.SIGTERM, 40.0)  # on a failure above: the script and everything it started
@@ -104,8 +115,9 @@ def test_under_ros2_run_each_node_is_stopped_and_waited_for_in_order(probe, ros_
     script = _start(tmp_path, ros_env, PATH=path, SEA_RECORD_PATH=str(tmp_path / "run.mcap"))
     try:
         nodes = _wait_active(probe, script)
-        assert any("tools/ros2" in _cmdline(p) for p in psutil.Process(script.popen.pid).children()), \
+        assert any("tools/ros2" in _cmdline(p) for p in psutil.Process(script.popen.pid).children()), (
             "the nodes should run under the ros2 stand-in"
+        )
         output = _stop_and_check(script, nodes)
     finally:
         script.stop(signal.SIGTERM, 60.0)
@@ -119,7 +131,11 @@ def test_a_failing_recorder_does_not_stop_control(probe, ros_env, tmp_path) -> N
     script = _start(tmp_path, ros_env, SEA_RECORD_PATH=str(tmp_path))
     try:
         nodes = _wait_active(probe, script)
-        wait_for(lambda: "control goes on unrecorded" in script.output(), 30.0, "the script to report the recorder's failure")
+        wait_for(
+            lambda: "control goes on unrecorded" in script.output(),
+            30.0,
+            "the script to report the recorder's failure",
+        )
         assert "cannot create recording" in script.output()
         states = probe.record(contract.JOINT_STATES)
         try:
@@ -162,16 +178,24 @@ def test_without_autostart_the_driver_is_configured_and_holds_zero_torque(probe,
         script.stop(signal.SIGTERM, 40.0)
 
 
-@pytest.mark.parametrize("args, env, says", [
-    (["--roles", "driver,controler"], {}, "unknown role 'controler'"),
-    (["--roles", ","], {}, "names no role"),
-    (["--dds", "multihost"], {"SEA_DDS_INTERFACE": ""}, "needs SEA_DDS_INTERFACE"),
-    (["--dds", "multihost"], {"SEA_DDS_INTERFACE": "192.0.2.77"}, "not an IPv4 address of this host"),
-    (["--dds", "nowhere.xml"], {}, "no Fast DDS profile 'nowhere.xml'"),
-    (["--colour"], {}, "unknown option --colour"),
-])
+@pytest.mark.parametrize(
+    "args, env, says",
+    [
+        (["--roles", "driver,controler"], {}, "unknown role 'controler'"),
+        (["--roles", ","], {}, "names no role"),
+        (["--dds", "multihost"], {"SEA_DDS_INTERFACE": ""}, "needs SEA_DDS_INTERFACE"),
+        (["--dds", "multihost"], {"SEA_DDS_INTERFACE": "192.0.2.77"}, "not an IPv4 address of this host"),
+        (["--dds", "nowhere.xml"], {}, "no Fast DDS profile 'nowhere.xml'"),
+        (["--colour"], {}, "unknown option --colour"),
+    ],
+)
 def test_bad_roles_or_profiles_stop_the_script_before_any_node_starts(args, env, says, ros_env) -> None:
-    done = subprocess.run(["bash", str(SCRIPT), *args], env={**os.environ, **ros_env, **env}, capture_output=True,
-                          text=True, timeout=30)
+    done = subprocess.run(
+        ["bash", str(SCRIPT), *args],
+        env={**os.environ, **ros_env, **env},
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert done.returncode == 2 and says in done.stderr, done.stderr
     assert "starting" not in done.stderr and "recording to" not in done.stderr

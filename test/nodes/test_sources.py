@@ -48,38 +48,73 @@ def test_driver_death_is_an_error_in_controller_and_impedance(make_suite, probe)
         fresh_diag(probe, name, lambda d: "no joint_states" not in d["message"], f"{name} to see states")
     suite.kill("driver")
     for name in (contract.TORQUE_CONTROLLER_NODE, contract.IMPEDANCE_NODE):
-        diag = fresh_diag(probe, name, lambda d: d["level"] == 2 and "no joint_states from sea_driver" in d["message"],
-                          f"{name} to report the missing states as an ERROR")
+        diag = fresh_diag(
+            probe,
+            name,
+            lambda d: d["level"] == 2 and "no joint_states from sea_driver" in d["message"],
+            f"{name} to report the missing states as an ERROR",
+        )
         assert float(diag["state_age_s"]) > 0.2
 
 
-def test_impedance_drops_states_from_a_stranger_and_reports_a_second_setpoint_source(make_suite, probe) -> None:
+def test_impedance_drops_states_from_a_stranger_and_reports_a_second_setpoint_source(
+    make_suite, probe
+) -> None:
     make_suite(roles=("driver", "impedance"))
-    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] < 2 and int(d["setpoints"]) > 100, "the impedance node running")
+    fresh_diag(
+        probe,
+        contract.IMPEDANCE_NODE,
+        lambda d: d["level"] < 2 and int(d["setpoints"]) > 100,
+        "the impedance node running",
+    )
     fake = JointState(name=["actuator", "load"], position=[0.01, 0.0], velocity=[0.0, 0.0], effort=[0.0, 0.0])
     spoofer = Spoofer(probe.node, contract.JOINT_STATES, fake, contract.STATE_QOS)
     try:
-        diag = fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: "sea_test_probe" in d["message"] and int(d["dropped_states"]) > 100,
-                          "the stranger named in the impedance node's diagnostics")
+        diag = fresh_diag(
+            probe,
+            contract.IMPEDANCE_NODE,
+            lambda d: "sea_test_probe" in d["message"] and int(d["dropped_states"]) > 100,
+            "the stranger named in the impedance node's diagnostics",
+        )
         assert diag["level"] == 2, diag
-        later = fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: int(d["dropped_states"]) > int(diag["dropped_states"]) + 100,
-                           "more dropped states")
-        assert int(later["setpoints"]) == int(diag["setpoints"]), "setpoints were computed from a stranger's states"
+        later = fresh_diag(
+            probe,
+            contract.IMPEDANCE_NODE,
+            lambda d: int(d["dropped_states"]) > int(diag["dropped_states"]) + 100,
+            "more dropped states",
+        )
+        assert int(later["setpoints"]) == int(diag["setpoints"]), (
+            "setpoints were computed from a stranger's states"
+        )
     finally:
         spoofer.close()
     # Not ERROR any more (a loaded machine may still WARN about degraded timing).
-    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] < 2 and "sea_test_probe" not in d["message"], "no ERROR once the stranger left")
+    fresh_diag(
+        probe,
+        contract.IMPEDANCE_NODE,
+        lambda d: d["level"] < 2 and "sea_test_probe" not in d["message"],
+        "no ERROR once the stranger left",
+    )
 
     intruder = rclpy.create_node("sea_test_intruder", namespace=contract.NAMESPACE, context=probe.context)
     second = Spoofer(intruder, contract.TORQUE_SETPOINT, Float64(data=3.0), contract.SETPOINT_QOS, 0.01)
     try:
-        diag = fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: "sea_test_intruder" in d["message"],
-                          "the second torque_setpoint source named by the impedance node")
+        diag = fresh_diag(
+            probe,
+            contract.IMPEDANCE_NODE,
+            lambda d: "sea_test_intruder" in d["message"],
+            "the second torque_setpoint source named by the impedance node",
+        )
         assert diag["level"] == 2 and "second torque_setpoint source" in diag["message"], diag
     finally:
         second.close()
         intruder.destroy_node()
-    fresh_diag(probe, contract.IMPEDANCE_NODE, lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"], "no ERROR once the second source left")
+    fresh_diag(
+        probe,
+        contract.IMPEDANCE_NODE,
+        lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"],
+        "no ERROR once the second source left",
+    )
 
 
 def test_setpoint_take_over_as_documented_with_ros2_topic_pub(make_suite, probe) -> None:
@@ -96,11 +131,25 @@ def test_setpoint_take_over_as_documented_with_ros2_topic_pub(make_suite, probe)
     cli = rclpy.create_node("my_setpoint", context=probe.context)
     try:
         for period, stale_expected in ((0.02, False), (1.0, True)):
-            pub = Spoofer(cli, f"{contract.NAMESPACE}/torque_setpoint", Float64(data=5.0), QoSProfile(depth=10), period)
+            pub = Spoofer(
+                cli, f"{contract.NAMESPACE}/torque_setpoint", Float64(data=5.0), QoSProfile(depth=10), period
+            )
             try:
-                first = fresh_diag(probe, contract.TORQUE_CONTROLLER_NODE, lambda d: "my_setpoint" in d["setpoint_publishers"]
-                                   and (stale_expected or d["setpoint_stale"] == "False"), "the CLI node's setpoint in use")
-                later = fresh_diag(probe, contract.TORQUE_CONTROLLER_NODE, lambda d: int(d["states"]) > int(first["states"]) + 2000, "2 s of states")
+                first = fresh_diag(
+                    probe,
+                    contract.TORQUE_CONTROLLER_NODE,
+                    lambda d: (
+                        "my_setpoint" in d["setpoint_publishers"]
+                        and (stale_expected or d["setpoint_stale"] == "False")
+                    ),
+                    "the CLI node's setpoint in use",
+                )
+                later = fresh_diag(
+                    probe,
+                    contract.TORQUE_CONTROLLER_NODE,
+                    lambda d: int(d["states"]) > int(first["states"]) + 2000,
+                    "2 s of states",
+                )
             finally:
                 pub.close()
             stale = int(later["stale_setpoint_samples"]) - int(first["stale_setpoint_samples"])
@@ -111,7 +160,9 @@ def test_setpoint_take_over_as_documented_with_ros2_topic_pub(make_suite, probe)
                 # samples go stale on a loaded machine (904 of 2000 seen once at load 5); at 1 Hz
                 # about 90 % are, whatever the load.
                 assert stale < 1000, (stale, later["message"])
-                recent = [contract.msg_to_internals(m)["setpoint"] for m in internals.since(time.monotonic() - 0.5)]
+                recent = [
+                    contract.msg_to_internals(m)["setpoint"] for m in internals.since(time.monotonic() - 0.5)
+                ]
                 assert recent and sum(v > 4.9 for v in recent) > 0.9 * len(recent), recent[:5]
     finally:
         internals.close()

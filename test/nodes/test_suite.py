@@ -14,7 +14,11 @@ def test_watchdog_zeroes_torque_when_controller_dies_and_restart_resumes(make_su
     suite = make_suite("sea_linear_mrac_ipc.yaml")
     states = probe.record(contract.JOINT_STATES)
     try:
-        wait_for(lambda: sum(1 for m in states.since(time.monotonic() - 0.2) if m.effort[0] != 0.0) > 50, 20.0, "closed loop running")
+        wait_for(
+            lambda: sum(1 for m in states.since(time.monotonic() - 0.2) if m.effort[0] != 0.0) > 50,
+            20.0,
+            "closed loop running",
+        )
         killed = time.monotonic()
         suite.kill("controller")  # returns once the process is gone
         dead_ns = time.time_ns()  # every command in flight answers a state stamped before this
@@ -27,7 +31,11 @@ def test_watchdog_zeroes_torque_when_controller_dies_and_restart_resumes(make_su
 
         def after_timeout() -> list | None:
             samples = states.since(killed)
-            late = [m for prev, m in zip(samples, samples[1:]) if contract.stamp_to_ns(prev.header.stamp) > dead_ns + WATCHDOG_NS]
+            late = [
+                m
+                for prev, m in zip(samples, samples[1:])
+                if contract.stamp_to_ns(prev.header.stamp) > dead_ns + WATCHDOG_NS
+            ]
             return late if len(late) >= 50 else None
 
         # The driver applies a command at most watchdog_timeout after the state it answers: once a
@@ -35,19 +43,35 @@ def test_watchdog_zeroes_torque_when_controller_dies_and_restart_resumes(make_su
         # sample reports it (the CAN sample carries the torque commanded in the previous tick).
         late = wait_for(after_timeout, 10.0, "samples following one stamped after the watchdog timeout")
         assert all(m.effort[0] == 0.0 for m in late), "torque applied after the watchdog timeout"
-        diag = wait_for(lambda: (lambda d: d if "watchdog" in d["message"] else None)(
-            probe.diag("sea_driver: commands", after=time.monotonic())), 5.0, "watchdog reported in diagnostics")
+        diag = wait_for(
+            lambda: (lambda d: d if "watchdog" in d["message"] else None)(
+                probe.diag("sea_driver: commands", after=time.monotonic())
+            ),
+            5.0,
+            "watchdog reported in diagnostics",
+        )
         assert diag["level"] == 1 and diag["watchdog_tripped"] == "True"
 
         suite.restart("controller")
         try:
-            wait_for(lambda: sum(1 for m in states.since(time.monotonic() - 0.2) if m.effort[0] != 0.0) > 50, 20.0, "control to resume")
+            wait_for(
+                lambda: sum(1 for m in states.since(time.monotonic() - 0.2) if m.effort[0] != 0.0) > 50,
+                20.0,
+                "control to resume",
+            )
         except AssertionError as err:
             now = time.monotonic()
-            raise AssertionError(f"{err}; driver: {probe.diag('sea_driver: commands', after=now)} {probe.diag('sea_driver: safety', after=now)}; "
-                                 f"controller: {probe.diag('sea_torque_controller', after=now)}") from None
-        diag = wait_for(lambda: (lambda d: d if d["watchdog_tripped"] == "False" else None)(
-            probe.diag("sea_driver: commands", after=time.monotonic())), 5.0, "watchdog to clear")
+            raise AssertionError(
+                f"{err}; driver: {probe.diag('sea_driver: commands', after=now)} {probe.diag('sea_driver: safety', after=now)}; "
+                f"controller: {probe.diag('sea_torque_controller', after=now)}"
+            ) from None
+        diag = wait_for(
+            lambda: (lambda d: d if d["watchdog_tripped"] == "False" else None)(
+                probe.diag("sea_driver: commands", after=time.monotonic())
+            ),
+            5.0,
+            "watchdog to clear",
+        )
         assert "watchdog" not in diag["message"], diag["message"]
     finally:
         states.close()
@@ -57,8 +81,11 @@ def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> 
     make_suite("sea_rotary_knee.yaml")
     states = probe.record(contract.JOINT_STATES)
     try:
-        wait_for(lambda: sum(1 for m in states.since(time.monotonic() - 0.5) if m.effort[0] != 0.0) > 100, 20.0,
-                 "the controller's commands to be applied")
+        wait_for(
+            lambda: sum(1 for m in states.since(time.monotonic() - 0.5) if m.effort[0] != 0.0) > 100,
+            20.0,
+            "the controller's commands to be applied",
+        )
         assert probe.diag("sea_driver: safety", after=time.monotonic())["level"] == 0
         # Start-up included: samples dropped while the graph does not yet name their publisher are a
         # WARN (discovery), not the ERROR of a stranger.
@@ -66,8 +93,15 @@ def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> 
         assert int(impedance["setpoints"]) > 100, impedance
         # OK, or the honest WARNs of late samples on a loaded machine (the iPC then renders Z_d*) and of
         # discovery; never ERROR.
-        warns = [w for w in impedance["message"].split("; ")
-                 if not w.startswith(("degraded timing", "rendering Z_d* meanwhile")) and "identified" not in w]
-        assert impedance["level"] == 0 or (impedance["level"] == 1 and not warns), (impedance["level"], impedance["message"], impedance["energy"])
+        warns = [
+            w
+            for w in impedance["message"].split("; ")
+            if not w.startswith(("degraded timing", "rendering Z_d* meanwhile")) and "identified" not in w
+        ]
+        assert impedance["level"] == 0 or (impedance["level"] == 1 and not warns), (
+            impedance["level"],
+            impedance["message"],
+            impedance["energy"],
+        )
     finally:
         states.close()

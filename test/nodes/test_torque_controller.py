@@ -29,7 +29,9 @@ from sea_node_harness import fresh_diag, wait_for
 NODE = contract.TORQUE_CONTROLLER_NODE
 SETPOINT_LIMIT = 8.0
 STATE_TIMEOUT_NS = 20_000_000  # state_timeout in the config files
-PROBE_SOURCE = {"setpoint_source": "sea_test_probe"}  # the documented take-over: the probe is the setpoint source
+PROBE_SOURCE = {
+    "setpoint_source": "sea_test_probe"
+}  # the documented take-over: the probe is the setpoint source
 FIRST_KEY = {"pi": "omega_d", "dob": "disturbance", "mrac": "j_hat"}  # telemetry only that controller has
 
 
@@ -61,7 +63,11 @@ class SetpointSource:
 def spring_torque(internals, seconds: float = 0.3) -> float | None:
     """Mean measured spring torque over the last ``seconds`` of controller_state (None before enough arrived)."""
     recent = internals.since(time.monotonic() - seconds)
-    return statistics.fmean(contract.msg_to_internals(m)["spring_torque"] for m in recent) if len(recent) > 10 else None
+    return (
+        statistics.fmean(contract.msg_to_internals(m)["spring_torque"] for m in recent)
+        if len(recent) > 10
+        else None
+    )
 
 
 def wait_tracking(states, target: float, tol: float, timeout: float = 15.0) -> None:
@@ -70,6 +76,7 @@ def wait_tracking(states, target: float, tol: float, timeout: float = 15.0) -> N
     def settled() -> bool:
         seen.append(spring_torque(states))
         return seen[-1] is not None and abs(seen[-1] - target) < tol
+
     try:
         wait_for(settled, timeout, f"spring torque to settle at {target:g} +- {tol:g}")
     except AssertionError as err:
@@ -92,6 +99,7 @@ def steady_torque(states, timeout: float = 15.0) -> float:
         if value is not None:
             means.append(value)
         return means[-1] if len(means) > 1 and abs(means[-1] - means[-2]) < 0.05 else None
+
     return wait_for(settled, timeout, "a steady spring torque")
 
 
@@ -105,7 +113,11 @@ def step_at_change(internals, changed: Callable[[dict[str, float]], bool], after
     the controller continues from the torque the driver applied to the answered
     sample instead (``applied_torque``), so the step is measured against that.
     """
-    samples = [(contract.stamp_to_ns(m.header.stamp), contract.msg_to_internals(m)) for (a, m) in list(internals.messages) if a > after]
+    samples = [
+        (contract.stamp_to_ns(m.header.stamp), contract.msg_to_internals(m))
+        for (a, m) in list(internals.messages)
+        if a > after
+    ]
     i = next(i for i, (_, v) in enumerate(samples) if i > 0 and changed(v))
     (t0, before), (t1, now) = samples[i - 1], samples[i]
     if t1 - t0 <= STATE_TIMEOUT_NS:
@@ -116,7 +128,11 @@ def step_at_change(internals, changed: Callable[[dict[str, float]], bool], after
 
 @pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
 def test_closed_loop_tracks_setpoint(make_suite, probe, config) -> None:
-    suite = make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
+    suite = make_suite(
+        config,
+        roles=("driver", "controller"),
+        overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE},
+    )
     states = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 5.0)
     try:
@@ -124,7 +140,9 @@ def test_closed_loop_tracks_setpoint(make_suite, probe, config) -> None:
         source.value = -3.0
         wait_tracking(states, -3.0, 0.4)
         commands = probe.diag("sea_driver: commands", after=time.monotonic())
-        assert int(commands["on_time"]) + int(commands["late"]) > 0 and commands["watchdog_tripped"] == "False"
+        assert (
+            int(commands["on_time"]) + int(commands["late"]) > 0 and commands["watchdog_tripped"] == "False"
+        )
     finally:
         source.close()
         states.close()
@@ -135,7 +153,11 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
     """While the driver holds zero torque, the controller holds its law (no wind-up); after
     clearing, control resumes from zero. Without the hold, the cascaded PI's integrators
     wind up over the 1.5 s and the first command is clamped at limits.torque (60 N)."""
-    make_suite("sea_linear_pi.yaml", roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
+    make_suite(
+        "sea_linear_pi.yaml",
+        roles=("driver", "controller"),
+        overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE},
+    )
     internals = probe.record(contract.CONTROLLER_STATE, maxlen=20000)
     source = SetpointSource(probe, 5.0)
     try:
@@ -150,7 +172,7 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
         wait_tracking(internals, 5.0, 0.5)
         applied = [contract.msg_to_internals(m)["applied_torque"] for m in internals.since(cleared)]
         resumed = next(i for i, a in enumerate(applied) if a != 0.0)
-        first = applied[resumed: resumed + 50]
+        first = applied[resumed : resumed + 50]
         # A wound-up PI starts at the 60 N clamp. The probe (normal priority, 1 kHz internals) can
         # miss the ramp's first samples under a CPU hog: the first it saw was 5.5 N once (run v5).
         assert abs(first[0]) < 10.0 and max(abs(a) for a in first) < 20.0, first[:10]
@@ -161,9 +183,19 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
 
 
 def _tracking(make_suite, probe, controller: str):
-    make_suite("sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
-               overrides={"driver": {"load.type": "fixed"},
-                          "controller": {"controller": controller, "setpoint_limit": SETPOINT_LIMIT, "setpoint_timeout": 0.5, **PROBE_SOURCE}})
+    make_suite(
+        "sea_linear_mrac_ipc.yaml",
+        roles=("driver", "controller"),
+        overrides={
+            "driver": {"load.type": "fixed"},
+            "controller": {
+                "controller": controller,
+                "setpoint_limit": SETPOINT_LIMIT,
+                "setpoint_timeout": 0.5,
+                **PROBE_SOURCE,
+            },
+        },
+    )
     states = probe.record(contract.CONTROLLER_STATE, maxlen=20000)
     source = SetpointSource(probe, 5.0)
     try:
@@ -201,15 +233,26 @@ def test_valid_gain_change_is_bumpless_and_observable(mrac, probe) -> None:
     try:
         latest = internals.wait_count(3, time.monotonic())[-1]
         # The live layout is the one the Foxglove/PlotJuggler layouts index (config/layouts/).
-        assert list(latest.name) == [*contract.CONTROLLER_STATE_LEADING, *make_controller("mrac", {}, 1e-3).telemetry()]
+        assert list(latest.name) == [
+            *contract.CONTROLLER_STATE_LEADING,
+            *make_controller("mrac", {}, 1e-3).telemetry(),
+        ]
         theta_ad = contract.msg_to_internals(latest)["theta_ad"]
         assert theta_ad == pytest.approx(5.0 / 1075.0, rel=0.05)
         # A miscalibrated spring constant (2K): theta_A,d halves, so the spring torque halves.
         [result] = probe.set_params(NODE, {"mrac.spring_stiffness": 2150.0})
         assert result.successful, result.reason
         assert probe.get_params(NODE, ["mrac.spring_stiffness"])["mrac.spring_stiffness"] == 2150.0
-        wait_for(lambda: (lambda m: m is not None and contract.msg_to_internals(m)["theta_ad"] == pytest.approx(5.0 / 2150.0, rel=0.05))(
-            internals.latest()), 5.0, "theta_A,d to follow the new spring constant")
+        wait_for(
+            lambda: (
+                lambda m: (
+                    m is not None
+                    and contract.msg_to_internals(m)["theta_ad"] == pytest.approx(5.0 / 2150.0, rel=0.05)
+                )
+            )(internals.latest()),
+            5.0,
+            "theta_A,d to follow the new spring constant",
+        )
         # Without the bumpless offset the M*theta_A,d term would jump by ~4.6 N in one sample.
         assert step_at_change(internals, lambda v: v["theta_ad"] < 3.5 / 1075.0) < 0.5
         wait_tracking(states, 2.5, 0.4)
@@ -236,12 +279,21 @@ def test_controller_switch_is_bumpless(mrac, probe) -> None:
             requested = time.monotonic()
             [result] = probe.set_params(NODE, {"controller": name})
             assert result.successful, result.reason
-            wait_for(lambda: probe.diag("sea_torque_controller", after=time.monotonic())["controller"] == name, 5.0, f"switch to {name}")
+            wait_for(
+                lambda: probe.diag("sea_torque_controller", after=time.monotonic())["controller"] == name,
+                5.0,
+                f"switch to {name}",
+            )
             # PI's raw law would start near 0 N here (integrators empty): a 5 N jump without the transfer.
-            assert step_at_change(internals, lambda v: FIRST_KEY[name] in v, requested - 0.2) < 0.5, f"switch to {name} jumped"
+            assert step_at_change(internals, lambda v: FIRST_KEY[name] in v, requested - 0.2) < 0.5, (
+                f"switch to {name} jumped"
+            )
             wait_tracking(states, 5.0, 0.3)
         # A stale setpoint (-> 0) is a real step in tau_L,d; it must not have happened here.
-        assert int(probe.diag("sea_torque_controller", after=time.monotonic())["stale_setpoint_samples"]) == stale
+        assert (
+            int(probe.diag("sea_torque_controller", after=time.monotonic())["stale_setpoint_samples"])
+            == stale
+        )
     finally:
         probe.set_params(NODE, {"controller": "pi"})
         every_sample(probe, False)
@@ -280,8 +332,13 @@ def test_setpoint_limits_nan_and_staleness(steady, probe) -> None:
     wait_tracking(states, SETPOINT_LIMIT, 0.3)
     source.value = None
     source.publish_once(math.nan)  # rejected; the previous setpoint stays
-    diag = wait_for(lambda: (lambda d: d if int(d["invalid_setpoints"]) > invalid else None)(
-        probe.diag("sea_torque_controller", after=time.monotonic() - 0.01)), 5.0, "NaN setpoint counted")
+    diag = wait_for(
+        lambda: (lambda d: d if int(d["invalid_setpoints"]) > invalid else None)(
+            probe.diag("sea_torque_controller", after=time.monotonic() - 0.01)
+        ),
+        5.0,
+        "NaN setpoint counted",
+    )
     assert int(diag["clamped_setpoints"]) > clamped
     # No setpoint for longer than setpoint_timeout: tau_L,d = 0 (zero interaction torque), reported.
     wait_tracking(states, 0.0, 0.3)
@@ -309,23 +366,40 @@ def test_states_from_a_stranger_are_dropped_and_reported(steady, probe) -> None:
         while not stop.wait(0.002):
             fake.header.stamp = contract.ns_to_stamp(time.time_ns())
             pub.publish(fake)
+
     thread = threading.Thread(target=spoof, daemon=True)
     thread.start()
     try:
-        diag = controller_diag(probe, lambda d: "sea_test_probe" in d["message"] and int(d["dropped_states"]) > 100,
-                               "the stranger named in the controller's diagnostics")
+        diag = controller_diag(
+            probe,
+            lambda d: "sea_test_probe" in d["message"] and int(d["dropped_states"]) > 100,
+            "the stranger named in the controller's diagnostics",
+        )
         assert diag["level"] == 2, diag
         commands = int(diag["commands"])
-        later = controller_diag(probe, lambda d: int(d["dropped_states"]) > int(diag["dropped_states"]) + 100, "more dropped states")
+        later = controller_diag(
+            probe,
+            lambda d: int(d["dropped_states"]) > int(diag["dropped_states"]) + 100,
+            "more dropped states",
+        )
         assert int(later["commands"]) == commands, "commands were sent while a stranger published states"
         # No command: the driver's watchdog zeroes the torque (reported by its next statuses).
-        fresh_diag(probe, "sea_driver: commands", lambda d: d["watchdog_tripped"] == "True", "the driver's watchdog to trip")
+        fresh_diag(
+            probe,
+            "sea_driver: commands",
+            lambda d: d["watchdog_tripped"] == "True",
+            "the driver's watchdog to trip",
+        )
     finally:
         stop.set()
         thread.join()
         probe.node.destroy_publisher(pub)
     # Not ERROR any more; WARN "held" may remain a moment (the watchdog tripped meanwhile).
-    resumed = controller_diag(probe, lambda d: d["level"] < 2 and "sea_test_probe" not in d["message"], "no ERROR once the stranger left")
+    resumed = controller_diag(
+        probe,
+        lambda d: d["level"] < 2 and "sea_test_probe" not in d["message"],
+        "no ERROR once the stranger left",
+    )
     assert int(resumed["commands"]) > commands
     wait_tracking(internals, 5.0, 0.5, timeout=10.0)
 
@@ -342,11 +416,17 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> No
     intruder = rclpy.create_node("sea_test_intruder", namespace=contract.NAMESPACE, context=probe.context)
     pub = intruder.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
     stop = threading.Event()
-    thread = threading.Thread(target=lambda: [pub.publish(Float64(data=-8.0)) for _ in iter(lambda: stop.wait(0.001), True)], daemon=True)
+    thread = threading.Thread(
+        target=lambda: [pub.publish(Float64(data=-8.0)) for _ in iter(lambda: stop.wait(0.001), True)],
+        daemon=True,
+    )
     thread.start()
     try:
-        diag = controller_diag(probe, lambda d: "sea_test_intruder" in d["message"] and int(d["dropped_setpoints"]) > 0,
-                               "the second source named in diagnostics")
+        diag = controller_diag(
+            probe,
+            lambda d: "sea_test_intruder" in d["message"] and int(d["dropped_setpoints"]) > 0,
+            "the second source named in diagnostics",
+        )
         assert diag["level"] == 2, diag
         wait_tracking(internals, 0.0, 0.3)  # neither stream is used: zero interaction torque
         # From 5 N down to 0 N, never towards the intruder's -8 N: none of its samples was used.
@@ -357,7 +437,11 @@ def test_a_second_setpoint_source_sets_zero_and_is_reported(steady, probe) -> No
         thread.join()
         intruder.destroy_node()
         every_sample(probe, False)
-    controller_diag(probe, lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"], "no ERROR once the second source left")
+    controller_diag(
+        probe,
+        lambda d: d["level"] < 2 and "sea_test_intruder" not in d["message"],
+        "no ERROR once the second source left",
+    )
     wait_tracking(internals, 5.0, 0.5)
 
 
@@ -379,7 +463,11 @@ def _applied_after_fault(probe) -> str | None:
 def _steps_once(make_suite, probe, config: str) -> tuple[Any, str | None, int, dict[str, str], str | None]:
     """One fresh suite through the steps: (the suite, what went wrong or None, stalls in the steps, controller diag,
     what was unsafe or None)."""
-    suite = make_suite(config, roles=("driver", "controller"), overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE})
+    suite = make_suite(
+        config,
+        roles=("driver", "controller"),
+        overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE},
+    )
     internals = probe.record(contract.CONTROLLER_STATE)
     source = SetpointSource(probe, 0.0)
     limit = float(probe.get_params(NODE, ["setpoint_limit"])["setpoint_limit"])
@@ -439,7 +527,10 @@ def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe,
         assert stalls, f"{problem}, without a stall in the steps (runs: {runs})"
         suite.stop()
     else:
-        warnings.warn(f"{config}: every run stalled, the on-time claim was not tested on this host (runs: {runs})", stacklevel=1)
+        warnings.warn(
+            f"{config}: every run stalled, the on-time claim was not tested on this host (runs: {runs})",
+            stacklevel=1,
+        )
         return
     # The ramps: 80 + 160 samples at 500 N/s; samples the controller missed on a loaded host are not
     # counted (84 in CI run w1). Without the rate limit there would be none.
@@ -450,14 +541,20 @@ def test_a_stall_of_the_controller_is_counted(make_suite, probe) -> None:
     """SIGSTOP of the controller for ~10 ms: the states it missed come as one run, counted as a
     stall (>= STALL_TICKS missed ticks) with its length in ``longest_missed_run``, or, if the host
     overslept past ``state_timeout``, as a state gap. Both are what the clamp test reads."""
-    suite = make_suite("sea_linear_mrac_ipc.yaml", roles=("driver", "controller"),
-                       overrides={"driver": {"load.type": "fixed"}, "controller": {"controller": "pi", **PROBE_SOURCE}})
+    suite = make_suite(
+        "sea_linear_mrac_ipc.yaml",
+        roles=("driver", "controller"),
+        overrides={"driver": {"load.type": "fixed"}, "controller": {"controller": "pi", **PROBE_SOURCE}},
+    )
     before = controller_diag(probe, lambda d: int(d["states"]) > 500, "the controller answering states")
     pid = suite.processes["controller"].popen.pid
     os.kill(pid, signal.SIGSTOP)
     time.sleep(0.01)
     os.kill(pid, signal.SIGCONT)
-    after = controller_diag(probe, lambda d: int(d["stalls"]) + int(d["state_gaps"]) > int(before["stalls"]) + int(before["state_gaps"]),
-                            "the stall to be counted")
+    after = controller_diag(
+        probe,
+        lambda d: int(d["stalls"]) + int(d["state_gaps"]) > int(before["stalls"]) + int(before["state_gaps"]),
+        "the stall to be counted",
+    )
     if int(after["state_gaps"]) == int(before["state_gaps"]):
         assert int(after["missed_states"]) - int(before["missed_states"]) >= 3, (before, after)

@@ -20,8 +20,13 @@ STATE = SeaState(STAMP * 1e-9, 0.01, 0.2, 0.003, -0.1, 4.0, 1075.0 * (0.01 - 0.0
 
 def test_state_bytes_are_the_exact_cdr_of_the_message() -> None:
     data = contract.StateWire(NAMES).encode(STATE, STAMP)
-    assert data == cdr.encode_joint_state(STAMP, NAMES, (STATE.theta_a, STATE.theta_l), (STATE.omega_a, STATE.omega_l),
-                                          (STATE.tau_a, STATE.tau_l))
+    assert data == cdr.encode_joint_state(
+        STAMP,
+        NAMES,
+        (STATE.theta_a, STATE.theta_l),
+        (STATE.omega_a, STATE.omega_l),
+        (STATE.tau_a, STATE.tau_l),
+    )
     msg = deserialize_message(data, JointState)
     assert contract.msg_to_state(msg, NAMES) == STATE
     assert contract.stamp_to_ns(msg.header.stamp) == STAMP
@@ -41,16 +46,19 @@ def _state_msg(**fields) -> JointState:
     return msg
 
 
-@pytest.mark.parametrize("fields", [
-    {"name": ["left_actuator"]},
-    {"name": ["left_load", "left_actuator"]},
-    {"name": ["actuator", "load"]},  # another SEA's joints
-    {"position": [0.0]},
-    {"effort": [0.0, 0.0, 0.0]},
-    {"velocity": [math.nan, 0.0]},
-    {"effort": [0.0, math.inf]},
-    {"position": [1e308, 1e308], "velocity": [1e308, 1e308]},  # finite, though their sum is not
-])
+@pytest.mark.parametrize(
+    "fields",
+    [
+        {"name": ["left_actuator"]},
+        {"name": ["left_load", "left_actuator"]},
+        {"name": ["actuator", "load"]},  # another SEA's joints
+        {"position": [0.0]},
+        {"effort": [0.0, 0.0, 0.0]},
+        {"velocity": [math.nan, 0.0]},
+        {"effort": [0.0, math.inf]},
+        {"position": [1e308, 1e308], "velocity": [1e308, 1e308]},  # finite, though their sum is not
+    ],
+)
 def test_any_other_layout_gives_what_msg_to_state_gives(fields) -> None:
     msg = _state_msg(**fields)
     try:
@@ -92,12 +100,15 @@ def test_command_bytes_round_trip_with_rclpy() -> None:
     assert wire.decode(rclpy_bytes) == (-2.5, STAMP)
 
 
-@pytest.mark.parametrize("build", [
-    lambda: JointState(name=["left_load"], effort=[1.0]),
-    lambda: JointState(name=["left_actuator"], effort=[1.0, 2.0]),
-    lambda: JointState(name=["left_actuator"], effort=[1.0], position=[0.0]),
-    lambda: JointState(name=["left_actuator"], effort=[math.nan]),
-])
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda: JointState(name=["left_load"], effort=[1.0]),
+        lambda: JointState(name=["left_actuator"], effort=[1.0, 2.0]),
+        lambda: JointState(name=["left_actuator"], effort=[1.0], position=[0.0]),
+        lambda: JointState(name=["left_actuator"], effort=[math.nan]),
+    ],
+)
 def test_bad_commands_give_the_reason_msg_to_command_gives(build) -> None:
     msg = build()
     with pytest.raises(contract.InvalidMessage) as expected:

@@ -19,8 +19,14 @@ def procs(tmp_path: Path, ros_env: dict[str, str]) -> Iterator[Callable[..., Pro
     started: list[Proc] = []
 
     def start(target: str, *args: str, preexec: Callable[[], None] | None = None) -> Proc:
-        cmd = [sys.executable, target, *args] if target.endswith(".py") else [sys.executable, "-m", target, *args]
-        p = Proc(cmd, tmp_path / f"{Path(target).stem.rsplit('.', 1)[-1]}_{len(started)}.log", ros_env, preexec)
+        cmd = (
+            [sys.executable, target, *args]
+            if target.endswith(".py")
+            else [sys.executable, "-m", target, *args]
+        )
+        p = Proc(
+            cmd, tmp_path / f"{Path(target).stem.rsplit('.', 1)[-1]}_{len(started)}.log", ros_env, preexec
+        )
         started.append(p)
         return p
 

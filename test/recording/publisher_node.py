@@ -22,8 +22,13 @@ START_NS = 1_750_000_000_000_000_000
 
 def expected(k: int, period_ns: int) -> dict:
     """Content of message ``k``: stamp, names and values derived from ``k``."""
-    return {"stamp_ns": START_NS + k * period_ns, "name": ["actuator", "load"], "position": [0.001 * k, -0.5 * k],
-            "velocity": [float(k), 2.0], "effort": [k / 3.0, -k / 7.0]}
+    return {
+        "stamp_ns": START_NS + k * period_ns,
+        "name": ["actuator", "load"],
+        "position": [0.001 * k, -0.5 * k],
+        "velocity": [float(k), 2.0],
+        "effort": [k / 3.0, -k / 7.0],
+    }
 
 
 def main() -> int:
@@ -35,7 +40,9 @@ def main() -> int:
         signal.signal(sig, lambda *_: stop.append(1))
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("recording_test_publisher")
-    pub = node.create_publisher(JointState, topic, QoSProfile(depth=max(n, 10), reliability=ReliabilityPolicy.RELIABLE))
+    pub = node.create_publisher(
+        JointState, topic, QoSProfile(depth=max(n, 10), reliability=ReliabilityPolicy.RELIABLE)
+    )
     deadline = time.monotonic() + 30.0
     while pub.get_subscription_count() == 0 and not stop:
         if time.monotonic() > deadline:
@@ -48,7 +55,12 @@ def main() -> int:
     while (k < n or forever) and not stop:
         e = expected(k, period_ns)
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(e["stamp_ns"], 1_000_000_000)
-        msg.name, msg.position, msg.velocity, msg.effort = e["name"], e["position"], e["velocity"], e["effort"]
+        msg.name, msg.position, msg.velocity, msg.effort = (
+            e["name"],
+            e["position"],
+            e["velocity"],
+            e["effort"],
+        )
         pub.publish(msg)
         k += 1
         next_t += 1.0 / rate

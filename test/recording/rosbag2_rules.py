@@ -29,8 +29,14 @@ from typing import Any
 import yaml
 from mcap.reader import make_reader
 
-__all__ = ["Rejected", "decode_bag_metadata", "decode_qos", "decode_qos_vector", "qos_vector_from_string",
-           "read_mcap_metadata"]
+__all__ = [
+    "Rejected",
+    "decode_bag_metadata",
+    "decode_qos",
+    "decode_qos_vector",
+    "qos_vector_from_string",
+    "read_mcap_metadata",
+]
 
 # rmw's names, and "unknown", which rosbag2's encoder writes for an UNKNOWN policy (e.g. the history
 # Fast DDS reports for a remote publisher).
@@ -85,16 +91,23 @@ def _sequence(node: Any, key: str, where: str) -> list[Any]:
 
 def _time(node: Any, key: str, where: str) -> int:
     value = _get(node, key, where)
-    return _int(value, "sec", f"{where}.{key}", True) * 1_000_000_000 + _int(value, "nsec", f"{where}.{key}", True)
+    return _int(value, "sec", f"{where}.{key}", True) * 1_000_000_000 + _int(
+        value, "nsec", f"{where}.{key}", True
+    )
 
 
 def decode_qos(node: Any, where: str) -> dict[str, Any]:
     """``convert<rclcpp::QoS>::decode``: one profile (integer history -> version 8 enums, else names)."""
     history = _get(node, "history", where)
     if isinstance(history, int) and not isinstance(history, bool) and 0 <= history <= 3:
-        policies = {"history": history, **{k: _int(node, k, where) for k in ("reliability", "durability", "liveliness")}}
+        policies = {
+            "history": history,
+            **{k: _int(node, k, where) for k in ("reliability", "durability", "liveliness")},
+        }
     else:
-        policies = {k: _string(node, k, where) for k in ("history", "reliability", "durability", "liveliness")}
+        policies = {
+            k: _string(node, k, where) for k in ("history", "reliability", "durability", "liveliness")
+        }
         for key, value in policies.items():
             if value not in _NAMES[key]:
                 raise Rejected(f"{where}.{key}: {value!r} is not an rmw {key} policy name")
@@ -124,11 +137,13 @@ def qos_vector_from_string(text: str, where: str) -> list[dict[str, Any]]:
 def _topic(node: Any, version: int, where: str) -> dict[str, Any]:
     out = {k: _string(node, k, where) for k in ("name", "type", "serialization_format")}
     if version >= 9:
-        out["offered_qos_profiles"] = decode_qos_vector(_get(node, "offered_qos_profiles", where),
-                                                        f"{where}.offered_qos_profiles")
+        out["offered_qos_profiles"] = decode_qos_vector(
+            _get(node, "offered_qos_profiles", where), f"{where}.offered_qos_profiles"
+        )
     elif version >= 4:
-        out["offered_qos_profiles"] = qos_vector_from_string(_get(node, "offered_qos_profiles", where),
-                                                             f"{where}.offered_qos_profiles")
+        out["offered_qos_profiles"] = qos_vector_from_string(
+            _get(node, "offered_qos_profiles", where), f"{where}.offered_qos_profiles"
+        )
     if version >= 7:
         out["type_description_hash"] = _string(node, "type_description_hash", where)
     return out
@@ -137,16 +152,24 @@ def _topic(node: Any, version: int, where: str) -> dict[str, Any]:
 def decode_bag_metadata(node: Any, where: str = "metadata") -> dict[str, Any]:
     """``convert<BagMetadata>::decode``: the decoded fields, or :class:`Rejected`."""
     version = _int(node, "version", where)
-    out: dict[str, Any] = {"version": version, "storage_identifier": _string(node, "storage_identifier", where),
-                           "duration": _int(_get(node, "duration", where), "nanoseconds", f"{where}.duration", True),
-                           "starting_time": _int(_get(node, "starting_time", where), "nanoseconds_since_epoch",
-                                                 f"{where}.starting_time", True),
-                           "message_count": _int(node, "message_count", where, True)}
+    out: dict[str, Any] = {
+        "version": version,
+        "storage_identifier": _string(node, "storage_identifier", where),
+        "duration": _int(_get(node, "duration", where), "nanoseconds", f"{where}.duration", True),
+        "starting_time": _int(
+            _get(node, "starting_time", where), "nanoseconds_since_epoch", f"{where}.starting_time", True
+        ),
+        "message_count": _int(node, "message_count", where, True),
+    }
     topics = []
     for i, t in enumerate(_sequence(node, "topics_with_message_count", where)):
         w = f"{where}.topics_with_message_count[{i}]"
-        topics.append({"topic_metadata": _topic(_get(t, "topic_metadata", w), version, f"{w}.topic_metadata"),
-                       "message_count": _int(t, "message_count", w, True)})
+        topics.append(
+            {
+                "topic_metadata": _topic(_get(t, "topic_metadata", w), version, f"{w}.topic_metadata"),
+                "message_count": _int(t, "message_count", w, True),
+            }
+        )
     out["topics_with_message_count"] = topics
     paths = _sequence(node, "relative_file_paths", where)
     out["relative_file_paths"] = [_string({"p": p}, "p", f"{where}.relative_file_paths") for p in paths]
@@ -157,10 +180,14 @@ def decode_bag_metadata(node: Any, where: str = "metadata") -> dict[str, Any]:
         files = []
         for i, f in enumerate(_sequence(node, "files", where)):
             w = f"{where}.files[{i}]"
-            files.append({"path": _string(f, "path", w),
-                          "starting_time": _int(_get(f, "starting_time", w), "nanoseconds_since_epoch", w, True),
-                          "duration": _int(_get(f, "duration", w), "nanoseconds", w, True),
-                          "message_count": _int(f, "message_count", w, True)})
+            files.append(
+                {
+                    "path": _string(f, "path", w),
+                    "starting_time": _int(_get(f, "starting_time", w), "nanoseconds_since_epoch", w, True),
+                    "duration": _int(_get(f, "duration", w), "nanoseconds", w, True),
+                    "message_count": _int(f, "message_count", w, True),
+                }
+            )
         out["files"] = files
     if version >= 6:
         custom = _get(node, "custom_data", where)
@@ -193,11 +220,27 @@ def read_mcap_metadata(path: str | Path) -> dict[str, Any]:
         schema = summary.schemas.get(channel.schema_id)
         if schema is None:
             raise Rejected(f"{path}: could not find schema for topic {channel.topic}")
-        qos = qos_vector_from_string(channel.metadata["offered_qos_profiles"], f"{path}: channel {channel.topic}") \
-            if "offered_qos_profiles" in channel.metadata else []
-        topics.append({"name": channel.topic, "type": schema.name, "serialization_format": channel.message_encoding,
-                       "offered_qos_profiles": qos, "type_description_hash": channel.metadata.get("topic_type_hash", ""),
-                       "message_count": stats.channel_message_counts.get(channel_id, 0)})
-    meta.update(message_count=stats.message_count, starting_time=stats.message_start_time,
-                duration=stats.message_end_time - stats.message_start_time, topics=topics)
+        qos = (
+            qos_vector_from_string(
+                channel.metadata["offered_qos_profiles"], f"{path}: channel {channel.topic}"
+            )
+            if "offered_qos_profiles" in channel.metadata
+            else []
+        )
+        topics.append(
+            {
+                "name": channel.topic,
+                "type": schema.name,
+                "serialization_format": channel.message_encoding,
+                "offered_qos_profiles": qos,
+                "type_description_hash": channel.metadata.get("topic_type_hash", ""),
+                "message_count": stats.channel_message_counts.get(channel_id, 0),
+            }
+        )
+    meta.update(
+        message_count=stats.message_count,
+        starting_time=stats.message_start_time,
+        duration=stats.message_end_time - stats.message_start_time,
+        topics=topics,
+    )
     return meta

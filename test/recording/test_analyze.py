@@ -20,7 +20,11 @@ from sea_control.recording.simulated import write_sim_recording
 
 def _short(file: str, duration: float, names: tuple[str, ...] | None = None):
     scs = load_scenarios(scenario_dir() / file)
-    return {k: dataclasses.replace(v, duration=duration) for k, v in scs.items() if names is None or k.split("/")[-1] in names}
+    return {
+        k: dataclasses.replace(v, duration=duration)
+        for k, v in scs.items()
+        if names is None or k.split("/")[-1] in names
+    }
 
 
 @pytest.fixture(scope="module")
@@ -41,13 +45,23 @@ def test_model_following_and_tracking_match_the_simresult(fig7, capsys):
     r, path = fig7
     report = _analyze(capsys, str(path))
     run = report["runs"]["fig7"]
-    assert run["model_following"]["windowed_error"] == pytest.approx(model_error_windows(r).tolist(), rel=1e-12)
-    assert run["model_following"]["j_hat_over_true"] == pytest.approx(r["ctrl.j_hat"][-1] / r.scenario.plant.inertia, rel=1e-12)
+    assert run["model_following"]["windowed_error"] == pytest.approx(
+        model_error_windows(r).tolist(), rel=1e-12
+    )
+    assert run["model_following"]["j_hat_over_true"] == pytest.approx(
+        r["ctrl.j_hat"][-1] / r.scenario.plant.inertia, rel=1e-12
+    )
     err = r["tau_l"] - r["tau_ld"]
     assert run["tracking"]["torque_rms_error"] == pytest.approx(float(np.sqrt(np.mean(err**2))), rel=1e-12)
     assert run["spring_stiffness"] == r.scenario.plant.stiffness
     timing = run["timing"]
-    assert timing["joint_states"] == {"received": 8000, "expected": 8000, "lost": 0, "gaps": 0, "out_of_order": 0}
+    assert timing["joint_states"] == {
+        "received": 8000,
+        "expected": 8000,
+        "lost": 0,
+        "gaps": 0,
+        "out_of_order": 0,
+    }
     assert timing["rate_hz"] == pytest.approx(1000.0) and timing["commands_answered_fraction"] == 1.0
     assert run["messages"]["/sea/joint_states"] == 8000 and not run["events"]
 
@@ -82,12 +96,21 @@ def test_table2_columns_match_the_direct_computation(tmp_path, capsys):
     mean_path = np.mean([res["theta_l"] for res in results.values()], axis=0)
     for name, res in results.items():
         imp = res.scenario.impedance
-        direct = table2_row(res["theta_l"], res["tau_l"], res["imp.energy"], res["imp.f"], mean_path, imp.stiffness,
-                            res.scenario.plant.stiffness)
+        direct = table2_row(
+            res["theta_l"],
+            res["tau_l"],
+            res["imp.energy"],
+            res["imp.f"],
+            mean_path,
+            imp.stiffness,
+            res.scenario.plant.stiffness,
+        )
         row = report["table2"]["rows"][name]
         assert row["ours"] == pytest.approx(direct.as_list(), rel=1e-12, abs=1e-15)
         assert row["paper"] == res.scenario.paper.get(name.split("/")[-1])
-        assert report["runs"][name]["passivity"]["energy_min"] == pytest.approx(float(res["imp.energy"].min()))
+        assert report["runs"][name]["passivity"]["energy_min"] == pytest.approx(
+            float(res["imp.energy"].min())
+        )
 
 
 def test_plots_and_text_report(fig7, tmp_path, capsys):
@@ -150,7 +173,9 @@ def _bag_directory(source, bag, with_metadata: bool):
     if with_metadata:
         counts = {t: sum(1 for m in messages if m.topic == t) for t in topics}
         meta = bag_metadata([TopicInfo(t, ty, message_count=counts[t]) for t, ty in topics.items()], infos)
-        (bag / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": meta}, sort_keys=False))
+        (bag / "metadata.yaml").write_text(
+            yaml.safe_dump({"rosbag2_bagfile_information": meta}, sort_keys=False)
+        )
 
 
 @pytest.mark.parametrize("with_metadata", [True, False])
@@ -160,8 +185,11 @@ def test_analyze_reads_a_bag_directory_like_the_file(fig7, tmp_path, capsys, wit
     whole = _analyze(capsys, str(path))["runs"]["fig7"]
     bag = _analyze(capsys, str(tmp_path / "run1"))["runs"]["run1"]
     assert bag["files"] == [str(tmp_path / "run1" / f"run1_{i}.mcap") for i in range(2)]
-    assert bag["timing"]["joint_states"] == whole["timing"]["joint_states"] == {
-        "received": 8000, "expected": 8000, "lost": 0, "gaps": 0, "out_of_order": 0}
+    assert (
+        bag["timing"]["joint_states"]
+        == whole["timing"]["joint_states"]
+        == {"received": 8000, "expected": 8000, "lost": 0, "gaps": 0, "out_of_order": 0}
+    )
     assert bag["model_following"] == whole["model_following"] and bag["tracking"] == whole["tracking"]
 
 
@@ -177,7 +205,9 @@ def test_analyze_says_what_is_not_a_recording(tmp_path, capsys):
     assert "without metadata.yaml or *.mcap files" in capsys.readouterr().err
     sqlite = tmp_path / "sqlite_bag"
     sqlite.mkdir()
-    (sqlite / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  storage_identifier: sqlite3\n"
-                                          "  relative_file_paths: [sqlite_bag_0.db3]\n")
+    (sqlite / "metadata.yaml").write_text(
+        "rosbag2_bagfile_information:\n  storage_identifier: sqlite3\n"
+        "  relative_file_paths: [sqlite_bag_0.db3]\n"
+    )
     assert sea(["analyze", str(sqlite)]) == 2
     assert "storage 'sqlite3' is not supported" in capsys.readouterr().err

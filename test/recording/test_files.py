@@ -52,8 +52,12 @@ def test_schema_text_is_the_rosbag2_concatenation():
     assert time.startswith("MSG: builtin_interfaces/Time\n") and "uint32 nanosec" in time
     diag = message_definition("diagnostic_msgs/msg/DiagnosticArray")
     names = [block.split("\n", 1)[0] for block in diag.split(SEP)[1:]]
-    assert names == ["MSG: diagnostic_msgs/DiagnosticStatus", "MSG: diagnostic_msgs/KeyValue",
-                     "MSG: std_msgs/Header", "MSG: builtin_interfaces/Time"]
+    assert names == [
+        "MSG: diagnostic_msgs/DiagnosticStatus",
+        "MSG: diagnostic_msgs/KeyValue",
+        "MSG: std_msgs/Header",
+        "MSG: builtin_interfaces/Time",
+    ]
     assert type_hash("sensor_msgs/msg/JointState").startswith("RIHS01_")
     with pytest.raises(DefinitionNotFound):
         message_definition("no_such_msgs/msg/Nothing")
@@ -67,18 +71,36 @@ def test_simulator_recording_read_by_an_independent_reader(fig7_result, fig7_fil
         assert reader.get_header().profile == "ros2"
         summary = reader.get_summary()
         assert summary.chunk_indexes and all(c.compression == "zstd" for c in summary.chunk_indexes)
-        counts = {summary.channels[cid].topic: k for cid, k in summary.statistics.channel_message_counts.items()}
-        assert counts == {"/sea/joint_states": n, "/sea/torque_setpoint": n, "/sea/motor_command": n,
-                          "/sea/controller_state": n, "/diagnostics": n // 500}
+        counts = {
+            summary.channels[cid].topic: k for cid, k in summary.statistics.channel_message_counts.items()
+        }
+        assert counts == {
+            "/sea/joint_states": n,
+            "/sea/torque_setpoint": n,
+            "/sea/motor_command": n,
+            "/sea/controller_state": n,
+            "/diagnostics": n // 500,
+        }
         for ch in summary.channels.values():
             assert ch.message_encoding == "cdr" and summary.schemas[ch.schema_id].encoding == "ros2msg"
             assert ch.metadata["topic_type_hash"].startswith("RIHS01_")
             assert yaml.safe_load(ch.metadata["offered_qos_profiles"])[0]["history"] == "keep_last"
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         bag = yaml.safe_load(meta["rosbag2"]["serialized_metadata"])
-        assert bag["version"] == 9 and bag["storage_identifier"] == "mcap" and bag["message_count"] == sum(counts.values())
-        assert {t["topic_metadata"]["name"]: t["message_count"] for t in bag["topics_with_message_count"]} == counts
-        rows = {"/sea/joint_states": [], "/sea/motor_command": [], "/sea/torque_setpoint": [], "/sea/controller_state": []}
+        assert (
+            bag["version"] == 9
+            and bag["storage_identifier"] == "mcap"
+            and bag["message_count"] == sum(counts.values())
+        )
+        assert {
+            t["topic_metadata"]["name"]: t["message_count"] for t in bag["topics_with_message_count"]
+        } == counts
+        rows = {
+            "/sea/joint_states": [],
+            "/sea/motor_command": [],
+            "/sea/torque_setpoint": [],
+            "/sea/controller_state": [],
+        }
         for _, channel, _, msg in reader.iter_decoded_messages(log_time_order=False):
             if channel.topic in rows:
                 rows[channel.topic].append(msg)
@@ -87,8 +109,9 @@ def test_simulator_recording_read_by_an_independent_reader(fig7_result, fig7_fil
     assert np.array_equal([m.position[0] for m in js], s["theta_a"])
     assert np.array_equal([m.effort[1] for m in js], s["tau_l"])
     assert np.array_equal([m.effort[0] for m in rows["/sea/motor_command"]], s["command"])
-    assert [(m.header.stamp.sec, m.header.stamp.nanosec) for m in rows["/sea/motor_command"]] == \
-        [(m.header.stamp.sec, m.header.stamp.nanosec) for m in js]
+    assert [(m.header.stamp.sec, m.header.stamp.nanosec) for m in rows["/sea/motor_command"]] == [
+        (m.header.stamp.sec, m.header.stamp.nanosec) for m in js
+    ]
     assert np.array_equal([m.data for m in rows["/sea/torque_setpoint"]], s["tau_ld"])
     cs = rows["/sea/controller_state"]
     assert cs[0].name[0] == "setpoint"
@@ -122,7 +145,13 @@ def _write_joint_states(path, s, **kwargs):
     msg = None
     for k in range(s["t"].size):
         stamp = 1_000_000_000 + int(round(s["t"][k] * 1e9))
-        msg = contract.state_to_msg(SeaState(*(float(s[c][k]) for c in ("t", "theta_a", "omega_a", "theta_l", "omega_l", "tau_a", "tau_l"))), stamp, msg)
+        msg = contract.state_to_msg(
+            SeaState(
+                *(float(s[c][k]) for c in ("t", "theta_a", "omega_a", "theta_l", "omega_l", "tau_a", "tau_l"))
+            ),
+            stamp,
+            msg,
+        )
         w.write("/sea/joint_states", serialize_message(msg), stamp, stamp)
     return w.close()
 
@@ -186,8 +215,13 @@ def test_fast_decoders_agree_with_the_generic_decoder(fig7_file):
     for m in Recording.open(fig7_file).messages():
         if m.type == "sensor_msgs/msg/JointState":
             d = m.message
-            assert cdr.joint_state(m.data) == (d.header.stamp.sec * 1_000_000_000 + d.header.stamp.nanosec, list(d.name),
-                                               tuple(d.position), tuple(d.velocity), tuple(d.effort))
+            assert cdr.joint_state(m.data) == (
+                d.header.stamp.sec * 1_000_000_000 + d.header.stamp.nanosec,
+                list(d.name),
+                tuple(d.position),
+                tuple(d.velocity),
+                tuple(d.effort),
+            )
             n += 1
         elif m.type == "std_msgs/msg/Float64":
             assert cdr.float64(m.data) == m.message.data

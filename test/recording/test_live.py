@@ -24,8 +24,14 @@ RECORDER = "sea_control.nodes.recorder"
 
 
 def _recorder(procs, out: Path, *params: str, preexec=None):
-    args = ["--ros-args", "-p", f"output:={out}", "-p", "expected_rates:=[test_states=1000]",
-            *[x for p in params for x in ("-p", p)]]
+    args = [
+        "--ros-args",
+        "-p",
+        f"output:={out}",
+        "-p",
+        "expected_rates:=[test_states=1000]",
+        *[x for p in params for x in ("-p", p)],
+    ]
     return procs(RECORDER, *args, preexec=preexec)
 
 
@@ -52,7 +58,11 @@ def _check_content(msg, k: int, period_ns: int = 1_000_000) -> None:
     e = expected(k, period_ns)
     assert msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec == e["stamp_ns"]
     assert list(msg.name) == e["name"]
-    assert list(msg.position) == e["position"] and list(msg.velocity) == e["velocity"] and list(msg.effort) == e["effort"]
+    assert (
+        list(msg.position) == e["position"]
+        and list(msg.velocity) == e["velocity"]
+        and list(msg.effort) == e["effort"]
+    )
 
 
 def test_live_round_trip_counts_and_contents(procs, tmp_path, publisher_script):
@@ -71,7 +81,9 @@ def test_live_round_trip_counts_and_contents(procs, tmp_path, publisher_script):
         channel = next(c for c in summary.channels.values() if c.topic == TOPIC)
         assert channel.message_encoding == "cdr" and summary.schemas[channel.schema_id].encoding == "ros2msg"
         assert summary.statistics.channel_message_counts[channel.id] == n
-        decoded = [(m, d) for _, _, m, d in reader.iter_decoded_messages(topics=[TOPIC], log_time_order=False)]
+        decoded = [
+            (m, d) for _, _, m, d in reader.iter_decoded_messages(topics=[TOPIC], log_time_order=False)
+        ]
     assert len(decoded) == n
     assert _rosbags_counts(out)[TOPIC] == n
     for k, (raw, msg) in enumerate(decoded):
@@ -83,7 +95,9 @@ def test_sigkill_leaves_completed_chunks_readable(procs, tmp_path, publisher_scr
     out = tmp_path / "killed.mcap"
     rec = _recorder(procs, out, "chunk_size:=16384")
     pub = procs(publisher_script, TOPIC, "0", "1000", "--forever")
-    wait_for(lambda: _alive(rec) and out.exists() and out.stat().st_size > 100_000, 40.0, "several chunks on disk")
+    wait_for(
+        lambda: _alive(rec) and out.exists() and out.stat().st_size > 100_000, 40.0, "several chunks on disk"
+    )
     rec.stop(signal.SIGKILL)
     pub.stop(signal.SIGTERM)
     with pytest.raises(McapError):  # no summary: a seeking reader refuses the file
@@ -93,8 +107,11 @@ def test_sigkill_leaves_completed_chunks_readable(procs, tmp_path, publisher_scr
     messages = list(recording.messages(topics=[TOPIC]))
     assert recording.truncated, "a killed recording must be reported as cut short"
     assert len(messages) > 500
-    first = (messages[0].message.header.stamp.sec * 1_000_000_000 + messages[0].message.header.stamp.nanosec
-             - expected(0, 1_000_000)["stamp_ns"]) // 1_000_000
+    first = (
+        messages[0].message.header.stamp.sec * 1_000_000_000
+        + messages[0].message.header.stamp.nanosec
+        - expected(0, 1_000_000)["stamp_ns"]
+    ) // 1_000_000
     for i, m in enumerate(messages):
         _check_content(m.message, first + i)
     fixed = tmp_path / "repaired.mcap"
@@ -137,12 +154,29 @@ def test_replay_reproduces_the_recorded_messages(procs, tmp_path, publisher_scri
     assert procs(publisher_script, TOPIC, str(n), "1000").wait(40.0) == 0
     assert rec.stop(signal.SIGINT) == 0
     received: list[JointState] = []
-    sub = probe.node.create_subscription(JointState, "/replayed/joint_states", received.append,
-                                         QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
+    sub = probe.node.create_subscription(
+        JointState,
+        "/replayed/joint_states",
+        received.append,
+        QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE),
+    )
     try:
-        replay = procs("sea_control.nodes.replay", "--ros-args", "-p", f"input:=[{out}]", "-p", f"topics:=[{TOPIC}]",
-                       "-p", f"remap:=[{TOPIC}=/replayed/joint_states]", "-p", "rate:=2.0", "-p", "wait_for_subscribers:=1",
-                       "-p", "start_paused:=true")
+        replay = procs(
+            "sea_control.nodes.replay",
+            "--ros-args",
+            "-p",
+            f"input:=[{out}]",
+            "-p",
+            f"topics:=[{TOPIC}]",
+            "-p",
+            f"remap:=[{TOPIC}=/replayed/joint_states]",
+            "-p",
+            "rate:=2.0",
+            "-p",
+            "wait_for_subscribers:=1",
+            "-p",
+            "start_paused:=true",
+        )
         wait_for(lambda: _alive(replay) and sub.get_publisher_count() >= 1, 30.0, "the replay's publisher")
         _resume(probe)
         assert replay.wait(40.0) == 0, replay.output()
@@ -162,27 +196,70 @@ def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dic
     outputs: dict[int, dict[str, float]] = {}
 
     def on_state(msg: JointState) -> None:
-        outputs[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = dict(zip(msg.name, msg.position))
+        outputs[msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec] = dict(
+            zip(msg.name, msg.position)
+        )
 
-    sub = probe.node.create_subscription(JointState, "/sea/passivity_state", on_state,
-                                         QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    sub = probe.node.create_subscription(
+        JointState,
+        "/sea/passivity_state",
+        on_state,
+        QoSProfile(depth=5000, reliability=ReliabilityPolicy.BEST_EFFORT),
+    )
     from diagnostic_msgs.msg import DiagnosticArray
 
     statuses: list[dict[str, str]] = []
-    diag = probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: statuses.extend(
-        {kv.key: kv.value for kv in st.values} for st in m.status if st.name == "sea_impedance"), 50)
+    diag = probe.node.create_subscription(
+        DiagnosticArray,
+        "/diagnostics",
+        lambda m: statuses.extend(
+            {kv.key: kv.value for kv in st.values} for st in m.status if st.name == "sea_impedance"
+        ),
+        50,
+    )
     try:
         # The replay publishes the driver's joint_states: the impedance node must accept it as their source.
-        imp = procs("sea_control.nodes.impedance", "--ros-args", "-r", "__ns:=/sea", "-p", "internals_decimation:=1",
-                    "-p", "state_source:=sea_replay")
-        wait_for(lambda: _alive(imp) and sub.get_publisher_count() >= 1, 30.0, "the impedance node's passivity_state")
-        replay = procs("sea_control.nodes.replay", "--ros-args", "-p", f"input:=[{path}]", "-p", "topics:=[/sea/joint_states]",
-                       "-p", "rate:=0.1", "-p", "wait_for_subscribers:=1", "-p", "start_paused:=true")
-        wait_for(lambda: _alive(replay) and probe.node.count_publishers("/sea/joint_states") >= 1, 30.0, "the replay's publisher")
+        imp = procs(
+            "sea_control.nodes.impedance",
+            "--ros-args",
+            "-r",
+            "__ns:=/sea",
+            "-p",
+            "internals_decimation:=1",
+            "-p",
+            "state_source:=sea_replay",
+        )
+        wait_for(
+            lambda: _alive(imp) and sub.get_publisher_count() >= 1,
+            30.0,
+            "the impedance node's passivity_state",
+        )
+        replay = procs(
+            "sea_control.nodes.replay",
+            "--ros-args",
+            "-p",
+            f"input:=[{path}]",
+            "-p",
+            "topics:=[/sea/joint_states]",
+            "-p",
+            "rate:=0.1",
+            "-p",
+            "wait_for_subscribers:=1",
+            "-p",
+            "start_paused:=true",
+        )
+        wait_for(
+            lambda: _alive(replay) and probe.node.count_publishers("/sea/joint_states") >= 1,
+            30.0,
+            "the replay's publisher",
+        )
         # The node uses states only from its state_source, checked on the graph: resume once its own graph
         # shows the replay by name (its diagnostics list the publishers it sees), or the first samples are dropped.
-        wait_for(lambda: any("/sea_replay" in st.get("state_publishers", "") for st in statuses), 30.0,
-                 "the impedance node to see the replay as its state source")
+        wait_for(
+            lambda: any("/sea_replay" in st.get("state_publishers", "") for st in statuses),
+            30.0,
+            "the impedance node to see the replay as its state source",
+        )
         _resume(probe)
         assert replay.wait(60.0) == 0, replay.output()
         wait_for(lambda: last_stamp in outputs, 5.0, "the answer to the last sample")
@@ -223,9 +300,13 @@ def test_replaying_joint_states_into_the_impedance_node_reproduces_its_outputs(p
         unanswered = np.flatnonzero(index != np.arange(index.size))
         first_missing = int(unanswered[0]) if unanswered.size else n
         for key in ("energy", "f", "tau_ld", "stiffness_rendered"):
-            same = np.isclose([outputs[s][key] for s in stamps], result[f"imp.{key}"][index], rtol=1e-9, atol=1e-12)
+            same = np.isclose(
+                [outputs[s][key] for s in stamps], result[f"imp.{key}"][index], rtol=1e-9, atol=1e-12
+            )
             first_diff = int(index[np.argmin(same)]) if not np.all(same) else n
-            assert first_diff >= first_missing, f"{key} differs at sample {first_diff} though samples 0..{first_missing - 1} were all answered"
+            assert first_diff >= first_missing, (
+                f"{key} differs at sample {first_diff} though samples 0..{first_missing - 1} were all answered"
+            )
         if first_missing >= min(100, n):
             return
     raise AssertionError(f"three runs lost a sample within the first 100 (last: sample {first_missing})")
@@ -251,18 +332,48 @@ def test_replay_start_offset_rate_and_clock(procs, tmp_path, probe):
     states: list[int] = []
     clocks: list[int] = []
     qos = QoSProfile(depth=2000, reliability=ReliabilityPolicy.BEST_EFFORT)
-    subs = [probe.node.create_subscription(JointState, "/sea/joint_states",
-                                           lambda m: states.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec), qos),
-            probe.node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 100)]
+    subs = [
+        probe.node.create_subscription(
+            JointState,
+            "/sea/joint_states",
+            lambda m: states.append(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec),
+            qos,
+        ),
+        probe.node.create_subscription(
+            Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec), 100
+        ),
+    ]
     try:
-        replay = procs("sea_control.nodes.replay", "--ros-args", "-p", f"input:={path}", "-p", "start_offset:=0.6",
-                       "-p", "rate:=2.0", "-p", "clock:=true", "-p", "start_paused:=true",
-                       "-p", "topics:=[/sea/joint_states, /sea/motor_command]")
-        wait_for(lambda: _alive(replay) and subs[0].get_publisher_count() >= 1 and subs[1].get_publisher_count() >= 1,
-                 30.0, "the replay's publishers")
+        replay = procs(
+            "sea_control.nodes.replay",
+            "--ros-args",
+            "-p",
+            f"input:={path}",
+            "-p",
+            "start_offset:=0.6",
+            "-p",
+            "rate:=2.0",
+            "-p",
+            "clock:=true",
+            "-p",
+            "start_paused:=true",
+            "-p",
+            "topics:=[/sea/joint_states, /sea/motor_command]",
+        )
+        wait_for(
+            lambda: (
+                _alive(replay) and subs[0].get_publisher_count() >= 1 and subs[1].get_publisher_count() >= 1
+            ),
+            30.0,
+            "the replay's publishers",
+        )
         _resume(probe)
         assert replay.wait(30.0) == 0, replay.output()
-        wait_for(lambda: len(states) >= 380 and clocks and clocks[-1] >= start_ns + 990_000_000, 5.0, "the replayed tail")
+        wait_for(
+            lambda: len(states) >= 380 and clocks and clocks[-1] >= start_ns + 990_000_000,
+            5.0,
+            "the replayed tail",
+        )
     finally:
         for sub in subs:
             probe.node.destroy_subscription(sub)
@@ -317,19 +428,38 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     rec = _recorder(procs, out, "discovery_period:=30.0")
     wait_for(lambda: _alive(rec) and "recording to" in rec.output(), 30.0, "the recorder's subscriptions")
     # The probe plays the (runaway) controller: the driver's one accepted commander.
-    driver = procs("sea_control.nodes.driver", "--ros-args", "-r", "__ns:=/sea", "--params-file",
-                   str(config_dir() / "sea_table2_baseline.yaml"), "-p", "command_source:=/recording_test_probe")
-    wait_for(lambda: _alive(rec) and "matched /sea/sea_driver/transition_event" in rec.output(), 60.0,
-             "the recorder to match the driver's transition_event")
+    driver = procs(
+        "sea_control.nodes.driver",
+        "--ros-args",
+        "-r",
+        "__ns:=/sea",
+        "--params-file",
+        str(config_dir() / "sea_table2_baseline.yaml"),
+        "-p",
+        "command_source:=/recording_test_probe",
+    )
+    wait_for(
+        lambda: _alive(rec) and "matched /sea/sea_driver/transition_event" in rec.output(),
+        60.0,
+        "the recorder to match the driver's transition_event",
+    )
     lifecycle = "sea_control.nodes.lifecycle_client"
     up = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "60", "configure", "activate")
     assert up.wait(90.0) == 0, up.output() + driver.output()
     # Full torque answering every sample (a runaway controller): the spring passes its deflection or speed limit.
     pub = probe.node.create_publisher(JointState, "/sea/motor_command", contract.COMMAND_QOS)
     # The fault comes within a few ms of full torque: the recorder must have matched this publisher first.
-    wait_for(lambda: pub.get_subscription_count() >= 2, 30.0, "the driver and the recorder to match the probe's commands")
-    sub = probe.node.create_subscription(JointState, "/sea/joint_states",
-                                         lambda m: pub.publish(contract.command_to_msg(60.0, m.header.stamp)), contract.STATE_QOS)
+    wait_for(
+        lambda: pub.get_subscription_count() >= 2,
+        30.0,
+        "the driver and the recorder to match the probe's commands",
+    )
+    sub = probe.node.create_subscription(
+        JointState,
+        "/sea/joint_states",
+        lambda m: pub.publish(contract.command_to_msg(60.0, m.header.stamp)),
+        contract.STATE_QOS,
+    )
     try:
         wait_for(lambda: _alive(driver) and "FAULT:" in driver.output(), 30.0, "the driver's limit fault")
         assert "beyond limit" in driver.output(), driver.output()  # the limit, not a commander fault
@@ -340,13 +470,21 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     from diagnostic_msgs.msg import DiagnosticArray
 
     loop_states: list[str] = []
-    diag = probe.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: loop_states.extend(
-        s.message for s in m.status if s.name == "sea_driver: loop"), 50)
+    diag = probe.node.create_subscription(
+        DiagnosticArray,
+        "/diagnostics",
+        lambda m: loop_states.extend(s.message for s in m.status if s.name == "sea_driver: loop"),
+        50,
+    )
     try:
         down = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "30", "deactivate")
         assert down.wait(60.0) == 0, down.output()
         n = len(loop_states)  # the recorder, too, gets a status saying inactive before the driver stops
-        wait_for(lambda: any(m.startswith("inactive") for m in loop_states[n:]), 30.0, "the driver to report inactive")
+        wait_for(
+            lambda: any(m.startswith("inactive") for m in loop_states[n:]),
+            30.0,
+            "the driver to report inactive",
+        )
     finally:
         probe.node.destroy_subscription(diag)
     assert driver.stop(signal.SIGINT) == 0, driver.output()
@@ -354,10 +492,22 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     assert sea(["analyze", str(out), "--json"]) == 0
     events = json.loads(capsys.readouterr().out)["runs"]["lifecycle"]["events"]
     transitions = [e["message"] for e in events if e["status"] == "/sea/sea_driver lifecycle"]
-    assert transitions == ["unconfigured -> configuring", "configuring -> inactive", "inactive -> activating",
-                           "activating -> active", "active -> deactivating", "deactivating -> inactive"], events
-    reported = [e["message"] for e in events if e["status"] == "sea_driver: loop" and e["message"].startswith("lifecycle")]
-    states = [m.split()[-1] for m in reported]  # "lifecycle active" (first seen), "lifecycle active -> inactive"
+    assert transitions == [
+        "unconfigured -> configuring",
+        "configuring -> inactive",
+        "inactive -> activating",
+        "activating -> active",
+        "active -> deactivating",
+        "deactivating -> inactive",
+    ], events
+    reported = [
+        e["message"]
+        for e in events
+        if e["status"] == "sea_driver: loop" and e["message"].startswith("lifecycle")
+    ]
+    states = [
+        m.split()[-1] for m in reported
+    ]  # "lifecycle active" (first seen), "lifecycle active -> inactive"
     assert "active" in states and states[-1] == "inactive" and "active" in states[:-1], reported
     logged = [(e["level"], e["message"]) for e in events if e["status"] == "sea.sea_driver"]
     assert any(level == "ERROR" and message.startswith("FAULT: ") for level, message in logged), logged

@@ -30,7 +30,9 @@ CONTROLLERS: dict[str, type[TorqueController[Any]]] = {"mrac": Mrac, "dob": Dob,
 CONTROLLER_CONFIGS: dict[str, type] = {name: cls.config_type for name, cls in CONTROLLERS.items()}
 
 
-def make_controller(name: str, params: Mapping[str, Any] | None = None, dt: float = 1e-3) -> TorqueController[Any]:
+def make_controller(
+    name: str, params: Mapping[str, Any] | None = None, dt: float = 1e-3
+) -> TorqueController[Any]:
     """Build the controller called ``name`` ('mrac', 'dob' or 'pi') from a parameter mapping."""
     if name not in CONTROLLERS:
         raise ConfigError("controller", f"unknown controller {name!r} (choose from {', '.join(CONTROLLERS)})")

@@ -31,9 +31,13 @@ class DobConfig:
     j_hat: float = param(0.5, "Nominal inertia/mass J_hat of P_n(s)", 1e-9, 1e6)
     b_hat: float = param(10.0, "Nominal damping B_hat of P_n(s)", 0.0, 1e6)
     k_hat: float = param(1075.0, "Nominal spring constant K_hat of P_n(s)", 1e-9, 1e9)
-    omega_n: float = param(TWO_PI * 10.0, "Reference filter natural frequency [rad/s] (Table I: 10 Hz)", 1e-3, 1e5)
+    omega_n: float = param(
+        TWO_PI * 10.0, "Reference filter natural frequency [rad/s] (Table I: 10 Hz)", 1e-3, 1e5
+    )
     zeta: float = param(1.0, "Reference filter damping ratio (Table I: 1)", 1e-3, 100.0)
-    q_omega: float = param(TWO_PI * 10.0, "Q(s) low-pass natural frequency [rad/s] (Table I: 10 Hz)", 1e-3, 1e5)
+    q_omega: float = param(
+        TWO_PI * 10.0, "Q(s) low-pass natural frequency [rad/s] (Table I: 10 Hz)", 1e-3, 1e5
+    )
     q_zeta: float = param(1.0, "Q(s) damping ratio (Table I: 1)", 1e-3, 100.0)
     kp: float = param(100.0, "PD controller proportional gain K_P (Table I: 100)", 0.0, 1e9)
     kd: float = param(10.0, "PD controller derivative gain K_D (Table I: 10)", 0.0, 1e9)
@@ -59,7 +63,9 @@ class Dob(TorqueController[DobConfig]):
         u_last = self._u_last if hasattr(self, "_u_last") else 0.0
         pos = self.model.position if hasattr(self, "model") else 0.0
         vel = self.model.velocity if hasattr(self, "model") else 0.0
-        self._q_pinv = DiscreteFilter([wq2 * config.j_hat, wq2 * config.b_hat, wq2 * config.k_hat], q_den, self.dt)
+        self._q_pinv = DiscreteFilter(
+            [wq2 * config.j_hat, wq2 * config.b_hat, wq2 * config.k_hat], q_den, self.dt
+        )
         self._q = DiscreteFilter([wq2], q_den, self.dt)
         self.model = ReferenceModel(config.omega_n, config.zeta, self.dt)
         self.model.set_state(pos, vel)

@@ -101,43 +101,95 @@ ROBUST_MODES = ("none", "sigma", "e_mod")
 class MracConfig:
     """Gains and initial estimates of the MRAC (defaults: Table I)."""
 
-    spring_stiffness: float = param(1075.0, "Calibrated spring constant K used to turn tau_L,d into theta_A,d", 1e-6, 1e9)
-    omega_n: float = param(TWO_PI * 10.0, "Reference model natural frequency [rad/s] (Table I: 10 Hz)", 1e-3, 1e5)
+    spring_stiffness: float = param(
+        1075.0, "Calibrated spring constant K used to turn tau_L,d into theta_A,d", 1e-6, 1e9
+    )
+    omega_n: float = param(
+        TWO_PI * 10.0, "Reference model natural frequency [rad/s] (Table I: 10 Hz)", 1e-3, 1e5
+    )
     zeta: float = param(1.0, "Reference model damping ratio (Table I: 1)", 1e-3, 100.0)
     j_hat0: float = param(0.5, "Initial inertia/mass estimate J_A", 1e-9, 1e6)
     b_hat0: float = param(10.0, "Initial viscous damping estimate B_A", 0.0, 1e6)
     k_hat0: float = param(1075.0, "Initial spring constant estimate K (K_hat = M - L1, Eq. 8)", 1e-9, 1e9)
     mu1_hat0: float = param(0.0, "Initial Coulomb friction estimate mu_1 (positive velocity)", 0.0, 1e6)
     mu2_hat0: float = param(0.0, "Initial Coulomb friction estimate mu_2 (negative velocity)", 0.0, 1e6)
-    q_position: float = param(1e6, "Lyapunov weight Q[0,0] on actuator position error (Table I: 1e6)", 1e-12, 1e15)
-    q_velocity: float = param(1e6, "Lyapunov weight Q[1,1] on actuator velocity error (Table I: 1e6)", 1e-12, 1e15)
+    q_position: float = param(
+        1e6, "Lyapunov weight Q[0,0] on actuator position error (Table I: 1e6)", 1e-12, 1e15
+    )
+    q_velocity: float = param(
+        1e6, "Lyapunov weight Q[1,1] on actuator velocity error (Table I: 1e6)", 1e-12, 1e15
+    )
     gamma: float = param(1e4, "Adaptation rate gamma of Eq. (17) (Table I: 1e4)", 0.0, 1e12)
-    gain_l1: float = param(0.3, "Relative adaptation weight of L1 (stiffness term; docs/mrac_robustness.md)", 0.0, 1e9)
+    gain_l1: float = param(
+        0.3, "Relative adaptation weight of L1 (stiffness term; docs/mrac_robustness.md)", 0.0, 1e9
+    )
     gain_l2: float = param(1e-2, "Relative adaptation weight of L2 (damping term)", 0.0, 1e9)
-    gain_m: float = param(0.3, "Relative adaptation weight of M (inertia term; docs/mrac_robustness.md)", 0.0, 1e9)
+    gain_m: float = param(
+        0.3, "Relative adaptation weight of M (inertia term; docs/mrac_robustness.md)", 0.0, 1e9
+    )
     gain_mu: float = param(1e-5, "Relative adaptation weight of mu_1, mu_2 (friction terms)", 0.0, 1e9)
-    friction_velocity: float = param(1e-3, "Velocity scale of the smooth sign tanh(v/eps) in f1, f2", 1e-9, 1e3)
+    friction_velocity: float = param(
+        1e-3, "Velocity scale of the smooth sign tanh(v/eps) in f1, f2", 1e-9, 1e3
+    )
     j_min: float = param(0.05, "Projection: smallest inertia estimate", 1e-12, 1e9)
     j_max: float = param(5.0, "Projection: largest inertia estimate", 1e-12, 1e9)
-    b_min: float = param(-50.0, "Projection: smallest damping estimate (a model-following parameter, may be < 0)", -1e9, 1e9)
+    b_min: float = param(
+        -50.0, "Projection: smallest damping estimate (a model-following parameter, may be < 0)", -1e9, 1e9
+    )
     b_max: float = param(200.0, "Projection: largest damping estimate", -1e9, 1e9)
     k_min: float = param(100.0, "Projection: smallest stiffness estimate", 0.0, 1e12)
     k_max: float = param(10000.0, "Projection: largest stiffness estimate", 1e-12, 1e12)
     mu_max: float = param(50.0, "Projection: largest Coulomb friction estimate", 0.0, 1e9)
-    robust: str = param("sigma", "Adaptation law: none (Eq. 17 exactly), sigma (sigma-modification) or e_mod (e-modification); both robust laws add delay alignment and a dead zone")
-    command_delay: int = param(2, "Robust laws: ticks from computing a command to applying it (live loop: 1 by design, 2 with a late answer)", 0, 10)
+    robust: str = param(
+        "sigma",
+        "Adaptation law: none (Eq. 17 exactly), sigma (sigma-modification) or e_mod (e-modification); both robust laws add delay alignment and a dead zone",
+    )
+    command_delay: int = param(
+        2,
+        "Robust laws: ticks from computing a command to applying it (live loop: 1 by design, 2 with a late answer)",
+        0,
+        10,
+    )
     leakage: float = param(0.02, "sigma: leakage rate towards the initial estimates [1/s]", 0.0, 1e3)
-    leakage_e: float = param(0.02, "e_mod: leakage rate per unit |s| towards the initial estimates [1/s]", 0.0, 1e3)
-    normalize_torque: float = param(0.0, "Robust laws: normalised adaptation, 1/m^2 with m^2 = 1 + |w|^2 / |w_n|^2, w_n the regressor of a static tau_L,d of this size [N or N m] (0: off)", 0.0, 1e9)
-    dead_zone_sigmas: float = param(3.0, "Robust laws: dead zone on s = B_hat^T P e, in rms of the s that sensor noise alone causes", 0.0, 1e3)
-    sensor_position_rms: float = param(2.2e-6, "Robust laws: rms position measurement error (CAN twin: 7.6 um quantum / sqrt(12))", 0.0, 1.0)
-    sensor_velocity_rms: float = param(1.4e-4, "Robust laws: rms velocity measurement error (CAN twin: 0.49 mm/s quantum / sqrt(12))", 0.0, 1e3)
-    torque_resolution: float = param(0.0, "Robust laws: one torque code of the actuator's command [N or N m at the actuator] "
-                                          "(AK80-9 12-bit MIT on 0.02 m/rad: 0.44 N); sizes the dead zone with the sensors (0: exact torque)", 0.0, 1e6)
+    leakage_e: float = param(
+        0.02, "e_mod: leakage rate per unit |s| towards the initial estimates [1/s]", 0.0, 1e3
+    )
+    normalize_torque: float = param(
+        0.0,
+        "Robust laws: normalised adaptation, 1/m^2 with m^2 = 1 + |w|^2 / |w_n|^2, w_n the regressor of a static tau_L,d of this size [N or N m] (0: off)",
+        0.0,
+        1e9,
+    )
+    dead_zone_sigmas: float = param(
+        3.0,
+        "Robust laws: dead zone on s = B_hat^T P e, in rms of the s that sensor noise alone causes",
+        0.0,
+        1e3,
+    )
+    sensor_position_rms: float = param(
+        2.2e-6, "Robust laws: rms position measurement error (CAN twin: 7.6 um quantum / sqrt(12))", 0.0, 1.0
+    )
+    sensor_velocity_rms: float = param(
+        1.4e-4,
+        "Robust laws: rms velocity measurement error (CAN twin: 0.49 mm/s quantum / sqrt(12))",
+        0.0,
+        1e3,
+    )
+    torque_resolution: float = param(
+        0.0,
+        "Robust laws: one torque code of the actuator's command [N or N m at the actuator] "
+        "(AK80-9 12-bit MIT on 0.02 m/rad: 0.44 N); sizes the dead zone with the sensors (0: exact torque)",
+        0.0,
+        1e6,
+    )
 
     def __post_init__(self) -> None:
         check_ranges(self)
-        require(self.robust in ROBUST_MODES, "robust", f"must be one of {', '.join(ROBUST_MODES)}, got {self.robust!r}")
+        require(
+            self.robust in ROBUST_MODES,
+            "robust",
+            f"must be one of {', '.join(ROBUST_MODES)}, got {self.robust!r}",
+        )
         require(self.j_min < self.j_max, "j_min", "must be < j_max")
         require(self.k_min < self.k_max, "k_min", "must be < k_max")
         require(self.j_min <= self.j_hat0 <= self.j_max, "j_hat0", "must lie within [j_min, j_max]")
@@ -203,9 +255,18 @@ class Mrac(TorqueController[MracConfig]):
         p = config.lyapunov_p()
         b_hat = 1.0 / config.j_hat0
         # Only B^T P e enters Eq. (17): s = b̂ (P[1,0] e1 + P[1,1] e2).
-        self._pe1, self._pe2 = float(b_hat * p[1, 0]), float(b_hat * p[1, 1])  # Python floats: numpy scalars are slow
+        self._pe1, self._pe2 = (
+            float(b_hat * p[1, 0]),
+            float(b_hat * p[1, 1]),
+        )  # Python floats: numpy scalars are slow
         g = config.gamma
-        self._gains = (g * config.gain_l1, g * config.gain_l2, g * config.gain_m, g * config.gain_mu, g * config.gain_mu)
+        self._gains = (
+            g * config.gain_l1,
+            g * config.gain_l2,
+            g * config.gain_m,
+            g * config.gain_mu,
+            g * config.gain_mu,
+        )
         self._dt_gains = tuple(self.dt * gi for gi in self._gains)
         self._robust = config.robust != "none"
         # Dead zone s0: dead_zone_sigmas × rms of s = B̂ᵀPe caused by the sensor errors and the torque code.
@@ -236,7 +297,9 @@ class Mrac(TorqueController[MracConfig]):
             config.mu_max,
         )
         if not hasattr(self, "_history") or self._history.maxlen != config.command_delay + 2:
-            self._history: deque[tuple[tuple[float, ...], float, float]] = deque(maxlen=config.command_delay + 2)  # (w[j], Xm[j]), newest last
+            self._history: deque[tuple[tuple[float, ...], float, float]] = deque(
+                maxlen=config.command_delay + 2
+            )  # (w[j], Xm[j]), newest last
         if old is not None and hasattr(self, "model"):
             pos, vel = self.model.position, self.model.velocity
             self.model = ReferenceModel(config.omega_n, config.zeta, self.dt)
@@ -249,7 +312,9 @@ class Mrac(TorqueController[MracConfig]):
         else:
             self.model = ReferenceModel(config.omega_n, config.zeta, self.dt)
         c = config
-        self._phi0 = self._bound_physical(self._clip(self._phi_from(c.j_hat0, c.b_hat0, c.k_hat0, c.mu1_hat0, c.mu2_hat0)))
+        self._phi0 = self._bound_physical(
+            self._clip(self._phi_from(c.j_hat0, c.b_hat0, c.k_hat0, c.mu1_hat0, c.mu2_hat0))
+        )
 
     def _phi_from(self, j: float, b: float, k: float, mu1: float, mu2: float) -> list[float]:
         """φ = (L1, L2, M, μ̂1, μ̂2) from physical estimates, Eq. (8)."""
@@ -323,10 +388,12 @@ class Mrac(TorqueController[MracConfig]):
             self._adapt_robust(w, th_a, om_a)
         else:
             # Eq. (17), φ̇ = −Γ Ψᵀ P e, Euler-integrated and projected onto the box [lo, hi].
-            self.phi = self._bound_physical([
-                min(max(p - dg * wi * s, lo), hi)
-                for p, dg, wi, lo, hi in zip(phi, self._dt_gains, w, self._lo, self._hi)
-            ])
+            self.phi = self._bound_physical(
+                [
+                    min(max(p - dg * wi * s, lo), hi)
+                    for p, dg, wi, lo, hi in zip(phi, self._dt_gains, w, self._lo, self._hi)
+                ]
+            )
         self.error = (e1, e2)
         self.theta_ad = th_ad
         self.model_sample = (self.model.position, self.model.velocity)  # Xm[k], for telemetry
@@ -347,10 +414,14 @@ class Mrac(TorqueController[MracConfig]):
         lam = self._dt_sigma + self._dt_nu * abs(dz)  # σ-mod: σ dt; e-mod: ν |s| dt
         if self._inv_n_ref:  # normalised gradient: the step no longer grows with |w|² at large signals
             dz /= 1.0 + self._inv_n_ref * sum(g * wi * wi for g, wi in zip(self._g_rel, w_old))
-        self.phi = self._bound_physical([
-            min(max(p - dg * wi * dz - lam * (p - p0), lo), hi)
-            for p, p0, dg, wi, lo, hi in zip(self.phi, self._phi0, self._dt_gains, w_old, self._lo, self._hi)
-        ])
+        self.phi = self._bound_physical(
+            [
+                min(max(p - dg * wi * dz - lam * (p - p0), lo), hi)
+                for p, p0, dg, wi, lo, hi in zip(
+                    self.phi, self._phi0, self._dt_gains, w_old, self._lo, self._hi
+                )
+            ]
+        )
 
     def estimates(self) -> tuple[float, float, float, float, float]:
         """Physical estimates (Ĵ, B̂, K̂, μ̂1, μ̂2) recovered from φ via Eq. (8)."""

@@ -24,8 +24,12 @@ class PiConfig:
     ki_torque: float = param(0.4, "Torque loop integral gain [per s]", 0.0, 1e6)
     kp_velocity: float = param(150.0, "Velocity loop proportional gain [N s/m or N m s/rad]", 0.0, 1e9)
     ki_velocity: float = param(2000.0, "Velocity loop integral gain [N/m or N m/rad]", 0.0, 1e9)
-    velocity_integral_limit: float = param(100.0, "Anti-windup bound on the velocity loop integral term [N or N m]", 0.0, 1e9)
-    torque_integral_limit: float = param(1.0, "Anti-windup bound on the torque loop integral term [m/s or rad/s]", 0.0, 1e6)
+    velocity_integral_limit: float = param(
+        100.0, "Anti-windup bound on the velocity loop integral term [N or N m]", 0.0, 1e9
+    )
+    torque_integral_limit: float = param(
+        1.0, "Anti-windup bound on the torque loop integral term [m/s or rad/s]", 0.0, 1e6
+    )
 
     def __post_init__(self) -> None:
         check_ranges(self)
