@@ -4,18 +4,20 @@ The torque clamp, the command watchdog, the deflection and speed limits, the eme
 and the fault latch (docs/safety.md). The driver node feeds the supervisor the newest command and
 each sampled state and applies the torque it decides; whatever the controller asks, the decision
 is zero while a latch is set, the driver is not enabled, or the command is older than the
-watchdog allows, and never beyond the clamp.
+watchdog allows, and never beyond the clamp. :class:`StateTimes` gives a command's age: the
+monotonic time since the state it answers was sampled.
 """
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass
 from enum import Enum
 
 from sea_control.core.types import SeaState
 
-__all__ = ["Command", "Decision", "Outcome", "SafetySupervisor"]
+__all__ = ["Command", "Decision", "Outcome", "SafetySupervisor", "StateTimes"]
 
 Command = tuple[float, int, int, int]
 """``(τA, stamp of the state it answers [ns], sequence number, monotonic time that state was sampled [ns])``."""
@@ -153,3 +155,33 @@ class SafetySupervisor:
         self.estop = False
         self.fault = None
         return was
+
+
+class StateTimes:
+    """Monotonic sampling time of each recently published state, by its ROS stamp.
+
+    A command carries the stamp of the state it answers; the watchdog ages it
+    by the monotonic time at which that state was sampled, found by the exact
+    stamp. A step of the wall clock (which the stamps come from) can then
+    neither make a stale command look fresh nor a fresh one stale, and a stamp
+    that matches no state published within ``window_ns`` is never applied.
+    """
+
+    def __init__(self, window_ns: int) -> None:
+        self._window = window_ns
+        self._by_stamp: dict[int, int] = {}
+        self._order: collections.deque[tuple[int, int]] = collections.deque()
+
+    def add(self, stamp_ns: int, mono_ns: int) -> None:
+        """Record a published state; forget those sampled more than the window before it."""
+        self._by_stamp[stamp_ns] = mono_ns
+        self._order.append((stamp_ns, mono_ns))
+        horizon = mono_ns - self._window
+        while self._order[0][1] < horizon:
+            old, _ = self._order.popleft()
+            if self._by_stamp.get(old, horizon) < horizon:
+                del self._by_stamp[old]
+
+    def sampled_at(self, stamp_ns: int) -> int | None:
+        """Monotonic sampling time of the state stamped ``stamp_ns`` (None: no such state in the window)."""
+        return self._by_stamp.get(stamp_ns)

@@ -46,7 +46,9 @@ reference (including the drive's own CAN timeout, ``can.drive_can_timeout_s``).
 Everything is traced and reported on ``/diagnostics`` at ~2 Hz: loop period
 error and wake-up lateness, state->command latency (command arrival minus the
 stamp it answers), sample->apply latency, on-time/late/missing/invalid
-command counts, overruns, clamps, watchdog trips.
+command counts, overruns, clamps, watchdog trips. The clock is
+:class:`~.loop_timing.DeadlineLoop`; the statuses are built by
+:mod:`.driver_diagnostics`; this node wires them to the supervisor and the backend.
 
 ``motor_command`` is taken by the loop thread itself, at each tick, from a
 subscription of a hidden helper node (``_<driver name>_commands``) that no
@@ -58,17 +60,15 @@ taken while the loop runs (configured); before that, none are read.
 
 from __future__ import annotations
 
-import collections
 import gc
 import os
 import sys
 import threading
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -85,7 +85,7 @@ from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig, default_encoder
 from sea_control.hardware.cia406 import Cia406Config
 from sea_control.hardware.cia402 import Cia402Config
-from sea_control.hardware.supervisor import Command, Outcome, SafetySupervisor
+from sea_control.hardware.supervisor import Command, Outcome, SafetySupervisor, StateTimes
 from sea_control.hardware.errors import BackendError
 from sea_control.hardware.lockstep import twin_config
 from sea_control.hardware.plant_backend import PlantBackend
@@ -93,7 +93,9 @@ from sea_control.hardware.twin import SeaTwin, TwinFaults
 
 from .driver_params import WATCHDOG_MAX_S, refusal
 from .process import realtime, run_node
-from .diagnostics import key_values, prefixed, publish_statuses
+from .diagnostics import publish_statuses
+from .driver_diagnostics import DriverReport, DriverStats, driver_statuses
+from .loop_timing import DeadlineLoop
 from .params import (
     config_values,
     declare,
@@ -103,7 +105,6 @@ from .params import (
     joint_names,
     nested_by_prefix,
 )
-from .stats import Histogram
 from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
 
 __all__ = ["SeaDriver", "DriverStats", "BACKENDS", "DEPRECATED_BACKENDS", "main"]
@@ -117,66 +118,6 @@ DEPRECATED_BACKENDS = {"sim": "twin"}
 _TWIN_REPLY_TIMEOUT_S = 0.005
 _COMMANDER_CHECK_S = 0.1
 """Period of the graph check of ``motor_command``'s publishers [s]."""
-
-
-@dataclass
-class DriverStats:
-    """Counters and histograms of the loop, reset at each activation."""
-
-    ticks: int = 0
-    active_ticks: int = 0
-    on_time: int = 0
-    late: int = 0
-    missing: int = 0
-    invalid: int = 0
-    stale_ticks: int = 0
-    unmatched: int = 0
-    unvetted: int = 0
-    out_of_order: int = 0
-    watchdog_trips: int = 0
-    overruns: int = 0
-    skipped_ticks: int = 0
-    clamped: int = 0
-    started_ns: int = 0
-    last_tick_ns: int = 0
-
-    def __post_init__(self) -> None:
-        self.period_error = Histogram(bin_ns=1_000)
-        self.lateness = Histogram(bin_ns=1_000)
-        self.command_latency = Histogram(bin_ns=2_000)
-        self.apply_latency = Histogram(bin_ns=2_000)
-        self.exchange = Histogram(bin_ns=1_000)  # backend.exchange: the CAN frames out and in (twin included)
-        self.state_publish = Histogram(bin_ns=1_000)  # the state's conversion and publish
-
-
-class StateTimes:
-    """Monotonic sampling time of each recently published state, by its ROS stamp.
-
-    A command carries the stamp of the state it answers; the watchdog ages it
-    by the monotonic time at which that state was sampled, found by the exact
-    stamp. A step of the wall clock (which the stamps come from) can then
-    neither make a stale command look fresh nor a fresh one stale, and a stamp
-    that matches no state published within ``window_ns`` is never applied.
-    """
-
-    def __init__(self, window_ns: int) -> None:
-        self._window = window_ns
-        self._by_stamp: dict[int, int] = {}
-        self._order: collections.deque[tuple[int, int]] = collections.deque()
-
-    def add(self, stamp_ns: int, mono_ns: int) -> None:
-        """Record a published state; forget those sampled more than the window before it."""
-        self._by_stamp[stamp_ns] = mono_ns
-        self._order.append((stamp_ns, mono_ns))
-        horizon = mono_ns - self._window
-        while self._order[0][1] < horizon:
-            old, _ = self._order.popleft()
-            if self._by_stamp.get(old, horizon) < horizon:
-                del self._by_stamp[old]
-
-    def sampled_at(self, stamp_ns: int) -> int | None:
-        """Monotonic sampling time of the state stamped ``stamp_ns`` (None: no such state in the window)."""
-        return self._by_stamp.get(stamp_ns)
 
 
 class SeaDriver(LifecycleNode):
@@ -208,6 +149,8 @@ class SeaDriver(LifecycleNode):
         self._command_seq = 0
         self._last_invalid = ""
         self._stats = DriverStats()
+        self._loop = DeadlineLoop(1_000_000)  # replaced at configure (rate_hz, spin_wait_us)
+        self._timeout_ns = 0
         self._last_state: SeaState | None = None
         self._rt_note = "not requested"
         self._announcer = GraphAnnouncer(
@@ -480,7 +423,7 @@ class SeaDriver(LifecycleNode):
         safety.speed_edge = (
             backend.config.measurable_speed if isinstance(backend, CanBackend) else float("inf")
         )
-        self._spin_ns = int(self.get_parameter("spin_wait_us").value) * 1000
+        self._loop = DeadlineLoop(self._period_ns, int(self.get_parameter("spin_wait_us").value) * 1000)
         self._active = False
         self._command = None
         self._last_state = None
@@ -564,6 +507,7 @@ class SeaDriver(LifecycleNode):
         self._safety.fault = None
         self._safety.watchdog_tripped = False
         self._stats = DriverStats(started_ns=time.monotonic_ns())
+        self._loop.reset()
         self._active = True
         self.get_logger().info("active: applying motor commands")
         return super().on_activate(state)
@@ -784,46 +728,23 @@ class SeaDriver(LifecycleNode):
 
     # ------------------------------------------------------------------ the loop
     def _run(self) -> None:
-        """Absolute-deadline loop: sleep to the deadline, spin the last bit, tick."""
+        """The loop thread: real-time placement, then a tick per period until cleanup."""
         self._rt_note = realtime(
             self,
             int(self.get_parameter("realtime.priority").value),
             int(self.get_parameter("realtime.cpu").value),
         )
-        period, spin = self._period_ns, self._spin_ns
-        mono = time.monotonic_ns
-        deadline = mono() + period
-        previous_wake = 0
-        while not self._stop.is_set():
-            remaining = deadline - mono() - spin
-            if remaining > 0:
-                time.sleep(remaining * 1e-9)
-            while mono() < deadline:
-                pass
-            wake = mono()
-            st = self._stats
-            st.lateness.add(wake - deadline)
-            if previous_wake:
-                st.period_error.add(abs(wake - previous_wake - period))
-            previous_wake = wake
-            try:
-                self._tick()
-            except Exception as err:  # a backend failure must not leave torque applied
-                if not self.context.ok():
-                    break
-                if self._safety.latch_fault(f"backend error: {err!r}"):
-                    self.get_logger().error(f"backend error: {err!r}")
-            deadline += period
-            now = mono()
-            if now >= deadline:
-                # Late (a stall, SIGSTOP): resume at the current tick. No catch-up exchanges: a burst
-                # of frames would apply the held torque again after the stall. The lockstep twin and
-                # the plant backend pause meanwhile (their time falls behind the stamps by the stall).
-                st = self._stats  # activation may have begun a new window (and its gc pause) meanwhile
-                st.overruns += 1
-                missed = (now - deadline) // period + 1
-                st.skipped_ticks += missed
-                deadline += missed * period
+        self._loop.run(self._guarded_tick, self._stop)
+
+    def _guarded_tick(self) -> None:
+        """One tick; an exception latches zero torque (a backend failure must not leave torque applied)."""
+        try:
+            self._tick()
+        except Exception as err:
+            if not self.context.ok():
+                self._stop.set()
+            elif self._safety.latch_fault(f"backend error: {err!r}"):
+                self.get_logger().error(f"backend error: {err!r}")
 
     def _backend_fault_in_loop(self, err: BackendError) -> None:
         """The backend faulted in a tick (it already commanded zero torque): latch, report, error path."""
@@ -897,91 +818,7 @@ class SeaDriver(LifecycleNode):
 
     # ------------------------------------------------------------------ diagnostics
     def _publish_diagnostics(self) -> None:
-        st = self._stats
-        lifecycle = (
-            "active" if self._active else ("inactive" if self._backend is not None else "unconfigured")
-        )
-        elapsed = (st.last_tick_ns - st.started_ns) / 1e9 if st.started_ns and st.last_tick_ns else 0.0
-        rate = (st.ticks - 1) / elapsed if elapsed > 0 and st.ticks > 1 else 0.0
-        loop = DiagnosticStatus(name="sea_driver: loop", hardware_id=self._hardware_id)
-        loop.values = key_values(
-            lifecycle=lifecycle,
-            ticks=st.ticks,
-            mean_rate_hz=rate,
-            overruns=st.overruns,
-            skipped_ticks=st.skipped_ticks,
-            **prefixed("period_error_us", st.period_error.summary_us()),
-            **prefixed("lateness_us", st.lateness.summary_us()),
-            **prefixed("exchange_us", st.exchange.summary_us()),
-            **prefixed("state_publish_us", st.state_publish.summary_us()),
-            on_time_fraction_100us=st.lateness.fraction_below(100_000),
-            realtime=self._rt_note,
-            node=self.get_fully_qualified_name(),
-            # As this node's graph sees them, i.e. matched by its own writer: what sea_lifecycle
-            # --await-subscriber waits for, so a recorder sees the first transition (volatile topic).
-            transition_event_subscribers=self.count_subscribers(
-                f"{self.get_fully_qualified_name()}/transition_event"
-            ),
-        )
-        loop.level, loop.message = (
-            (DiagnosticStatus.OK, f"{lifecycle}, {rate:.1f} Hz")
-            if st.overruns == 0
-            else (DiagnosticStatus.WARN, f"{lifecycle}, {rate:.1f} Hz, {st.overruns} overruns")
-        )
-        cmd = DiagnosticStatus(name="sea_driver: commands", hardware_id=self._hardware_id)
-        answered = st.on_time / st.active_ticks if st.active_ticks else float("nan")
-        cmd.values = key_values(
-            active_ticks=st.active_ticks,
-            on_time=st.on_time,
-            late=st.late,
-            missing=st.missing,
-            invalid=st.invalid,
-            last_invalid_reason=self._last_invalid,
-            unmatched=st.unmatched,
-            unvetted=st.unvetted,
-            out_of_order=st.out_of_order,
-            command_source=self._command_source,
-            commanders=", ".join(self._commanders),
-            stale_ticks=st.stale_ticks,
-            watchdog_trips=st.watchdog_trips,
-            watchdog_tripped=self._safety.watchdog_tripped,
-            graph_announcements=self._announcer.announcements,
-            answered_previous_tick_fraction=answered,
-            clamped=st.clamped,
-            **prefixed("command_latency_us", st.command_latency.summary_us()),
-            **prefixed("apply_latency_us", st.apply_latency.summary_us()),
-        )
-        if self._commander_problem:
-            cmd.level, cmd.message = DiagnosticStatus.ERROR, f"second commander: {self._commander_problem}"
-        elif self._duplicates:
-            cmd.level = DiagnosticStatus.WARN
-            cmd.message = (
-                f"{self._duplicates} publishers named {self._command_source} on {self._command_topic}: "
-                "a restarted controller (the old one times out in DDS) or an impostor"
-            )
-        elif self._active and self._safety.watchdog_tripped:
-            cmd.level = DiagnosticStatus.WARN
-            cmd.message = f"watchdog: no fresh command within {self._timeout_ns / 1e6:g} ms: zero torque"
-        elif st.invalid:
-            cmd.level, cmd.message = (
-                DiagnosticStatus.WARN,
-                f"{st.invalid} invalid commands rejected (last: {self._last_invalid})",
-            )
-        else:
-            cmd.level, cmd.message = (
-                DiagnosticStatus.OK,
-                "commands fresh" if self._active else "not active: zero torque",
-            )
-        safety = DiagnosticStatus(name="sea_driver: safety", hardware_id=self._hardware_id)
-        safety.values = key_values(
-            estop=self._safety.estop, fault=self._safety.fault or "", torque_limit=self._safety.torque_limit
-        )
-        if self._safety.fault:
-            safety.level, safety.message = DiagnosticStatus.ERROR, f"FAULT: {self._safety.fault}: zero torque"
-        elif self._safety.estop:
-            safety.level, safety.message = DiagnosticStatus.ERROR, "emergency stop latched: zero torque"
-        else:
-            safety.level, safety.message = DiagnosticStatus.OK, "ok"
+        """Report the loop, the commands, the latches and the backend (:mod:`.driver_diagnostics`)."""
         backend = self._backend
         if backend is not None:
             self._health = backend.health()
@@ -992,39 +829,31 @@ class SeaDriver(LifecycleNode):
                 "twin_cpu_s": round(self._twin.cpu_seconds, 3),
                 "twin_can_timeouts": self._twin.counts["can_timeouts"],
             }
-        hw = DiagnosticStatus(name="sea_driver: backend", hardware_id=self._hardware_id)
-        drive_timeout = self._drive_timeout
-        hw.values = key_values(kind=self._backend_kind, drive_can_timeout_s=drive_timeout, **health)
-        status = str(health.get("status", "ok"))
-        if self._backend_fault is not None:
-            err = self._backend_fault
-            hw.level = DiagnosticStatus.ERROR
-            hw.message = f"FAULT {type(err).__name__}: {err.message}" + (f" ({err.hint})" if err.hint else "")
-        elif status.startswith("fault") or status.startswith("recovering"):
-            hw.level, hw.message = (
-                DiagnosticStatus.ERROR if status.startswith("fault") else DiagnosticStatus.WARN,
-                status,
-            )
-        elif "budget.load_percent" in health and float(health["budget.load_percent"]) > float(
-            self.get_parameter("can.budget_warn_percent").value
-        ):
-            hw.level, hw.message = (
-                DiagnosticStatus.WARN,
-                f"CAN bus load {health['budget.load_percent']} % per tick",
-            )
-        elif not health:
-            hw.level, hw.message = DiagnosticStatus.OK, "no backend (unconfigured)"
-        elif self._backend_kind != "plant" and drive_timeout <= 0:
-            hw.level, hw.message = (
-                DiagnosticStatus.WARN,
-                "drive CAN timeout not set: a dead driver leaves the torque on",
-            )
-        else:
-            hw.level, hw.message = (
-                DiagnosticStatus.OK,
-                f"{self._backend_kind}: {health.get('lifecycle', '?')}",
-            )
-        publish_statuses(self, self._diag_pub, loop, cmd, safety, hw)
+        name = self.get_fully_qualified_name()
+        report = DriverReport(
+            hardware_id=self._hardware_id,
+            node=name,
+            lifecycle="active" if self._active else ("inactive" if backend is not None else "unconfigured"),
+            stats=self._stats,
+            timing=self._loop.timing,
+            safety=self._safety,
+            health=health,
+            backend_kind=self._backend_kind,
+            backend_fault=self._backend_fault,
+            drive_timeout_s=self._drive_timeout,
+            budget_warn_percent=float(self.get_parameter("can.budget_warn_percent").value),
+            watchdog_timeout_ns=self._timeout_ns,
+            realtime=self._rt_note,
+            transition_event_subscribers=self.count_subscribers(f"{name}/transition_event"),
+            last_invalid=self._last_invalid,
+            command_source=self._command_source,
+            command_topic=self._command_topic,
+            commanders=tuple(self._commanders),
+            commander_problem=self._commander_problem,
+            duplicates=self._duplicates,
+            graph_announcements=self._announcer.announcements,
+        )
+        publish_statuses(self, self._diag_pub, *driver_statuses(report))
 
 
 def main(args: list[str] | None = None) -> None:

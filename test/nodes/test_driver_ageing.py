@@ -6,7 +6,7 @@ simulated wall clock that steps while the monotonic clock runs on.
 
 from __future__ import annotations
 
-from sea_control.nodes.driver import StateTimes
+from sea_control.hardware.supervisor import StateTimes
 
 TICK = 1_000_000  # 1 kHz
 WINDOW = 21 * TICK  # watchdog_timeout 20 ms + one tick, as the driver sizes it
@@ -15,7 +15,8 @@ WINDOW = 21 * TICK  # watchdog_timeout 20 ms + one tick, as the driver sizes it
 def run(
     ticks: int, step_at: int, step_ns: int, times: StateTimes, wall0: int = 1_800_000_000 * 10**9
 ) -> list[tuple[int, int]]:
-    """Publish ``ticks`` states; the wall clock steps by ``step_ns`` at tick ``step_at``. Returns (stamp, mono) per tick."""
+    """Publish ``ticks`` states; the wall clock steps by ``step_ns`` at tick ``step_at``. Returns
+    (stamp, mono) per tick."""
     out = []
     for k in range(ticks):
         mono = 5 * 10**9 + k * TICK
