@@ -38,19 +38,28 @@ class ImpedanceConfig:
     ipc_enabled: bool = param(True, "Apply the iPC (Eq. 30); off renders Z_d regardless of E_P")
     degraded_interval: float = param(
         0.01,
-        "A sample interval longer than this [s] (late or missing samples) is integrated conservatively and starts degraded_hold",
+        (
+            "A sample interval longer than this [s] (late or missing samples) is integrated conservatively "
+            "and starts degraded_hold"
+        ),
         1e-6,
         10.0,
     )
     degraded_hold: float = param(
         0.5,
-        "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; 0: only the conservative integral",
+        (
+            "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; "
+            "0: only the conservative integral"
+        ),
         0.0,
         60.0,
     )
     # A signal spec, not a scalar parameter: a factory default keeps it out of the ROS
     # parameters declared from the scalar fields (the node declares ``reference.*`` itself).
-    reference: Any = dataclasses.field(default_factory=float, metadata={})
+    reference: Any = dataclasses.field(
+        default_factory=float,
+        metadata={"description": "The reference: a signal spec or a constant", "min": -math.inf, "max": math.inf},
+    )
 
     def __post_init__(self) -> None:
         check_ranges(self)

@@ -7,10 +7,13 @@ Sec. IV-C/D), and a passive human model (mass-spring-damper pushed by a force).
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from .config import build, require, require_finite
+from .config import build, require
+from .params import check_ranges, param
 from .signals import Constant, Signal, make_signal
 
 __all__ = ["FixedLoad", "MotionLoad", "HumanLoad", "ServoLoad", "Load", "make_load", "layered_load_spec"]
@@ -20,7 +23,7 @@ __all__ = ["FixedLoad", "MotionLoad", "HumanLoad", "ServoLoad", "Load", "make_lo
 class FixedLoad:
     """Spring output clamped to ground: θL = 0."""
 
-    position: float = 0.0
+    position: float = param(0.0, "Where the output is held, theta_L [rad or m]", -1e3, 1e3)
 
     kinematic = True
 
@@ -35,7 +38,7 @@ class MotionLoad:
     ``motion`` is a signal spec (see :func:`sea_control.core.signals.make_signal`).
     """
 
-    motion_spec: Mapping[str, Any] | float = 0.0
+    motion_spec: Mapping[str, Any] | float = param(0.0, "theta_L(t): a signal spec (key ``motion``)")
 
     kinematic = True
 
@@ -47,17 +50,17 @@ class MotionLoad:
 class HumanLoad:
     """Passive human limb model: m θ̈L = τL − b θ̇L − k θL + f_h(t)."""
 
-    mass: float
-    damping: float = 0.0
-    stiffness: float = 0.0
-    force_spec: Mapping[str, Any] | float = 0.0
+    mass: float = param(dataclasses.MISSING, "Limb mass m [kg or kg m^2]", 1e-9, math.inf)
+    damping: float = param(0.0, "Limb damping b [N s/m or N m s/rad]", 0.0, math.inf)
+    stiffness: float = param(0.0, "Limb stiffness k [N/m or N m/rad]", 0.0, math.inf)
+    force_spec: Mapping[str, Any] | float = param(
+        0.0, "The person's force f_h(t): a signal spec (key ``force``)"
+    )
 
     kinematic = False
 
     def __post_init__(self) -> None:
-        require_finite(self.mass, "mass", positive=True)
-        require_finite(self.damping, "damping", nonneg=True)
-        require_finite(self.stiffness, "stiffness", nonneg=True)
+        check_ranges(self)
 
     def force(self) -> Signal:
         return make_signal(self.force_spec)
@@ -87,17 +90,17 @@ class ServoLoad:
     Table II's x_L normalised error.
     """
 
-    mass: float
-    stiffness: float
-    damping: float
-    motion_spec: Mapping[str, Any] | float = 0.0
+    mass: float = param(dataclasses.MISSING, "Load mass m [kg or kg m^2]", 1e-9, math.inf)
+    stiffness: float = param(dataclasses.MISSING, "Servo stiffness k [N/m or N m/rad]", 1e-9, math.inf)
+    damping: float = param(dataclasses.MISSING, "Servo damping b [N s/m or N m s/rad]", 0.0, math.inf)
+    motion_spec: Mapping[str, Any] | float = param(
+        0.0, "The servo's reference theta_r(t): a signal spec (key ``motion``)"
+    )
 
     kinematic = False
 
     def __post_init__(self) -> None:
-        require_finite(self.mass, "mass", positive=True)
-        require_finite(self.stiffness, "stiffness", positive=True)
-        require_finite(self.damping, "damping", nonneg=True)
+        check_ranges(self)
 
     def force(self) -> _ServoForce:
         return _ServoForce(self.stiffness, self.damping, make_signal(self.motion_spec))

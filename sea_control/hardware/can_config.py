@@ -171,7 +171,9 @@ class CanBackendConfig:
         bound. True: read each value at the middle of its code (+½ LSB).
     """
 
-    stiffness: float
+    stiffness: float = param(
+        dataclasses.MISSING, "Spring constant K, from plant.stiffness (the driver sets it)", 1e-9, 1e9
+    )
     interface: str = param(
         "virtual",
         "python-can interface (socketcan, pcan, slcan, kvaser, virtual ...); "
