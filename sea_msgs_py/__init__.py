@@ -1,7 +1,8 @@
 """The message contract of sea_control: topic names, QoS, layouts and conversions.
 
 Every node and test imports names, QoS profiles and conversions from here, so
-the contract lives in one place. Standard message types only (sensor_msgs,
+the contract lives in one place. It imports no other package of this repository:
+the nodes and the core depend on it, never the reverse. Standard message types only (sensor_msgs,
 std_msgs, diagnostic_msgs): no interface build step, every ROS tool reads them.
 """
 
@@ -10,6 +11,8 @@ from .joint_state import (
     COMMAND_JOINTS,
     STATE_JOINTS,
     InvalidMessage,
+    JointSample,
+    StateLike,
     check_finite,
     command_to_msg,
     joint_names,
@@ -50,6 +53,8 @@ __all__ = [
     "IMPEDANCE_NODE",
     "INTERNALS_QOS",
     "InvalidMessage",
+    "JointSample",
+    "StateLike",
     "JointStateLayout",
     "JOINT_STATES",
     "MOTOR_COMMAND",

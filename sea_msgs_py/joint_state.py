@@ -28,14 +28,14 @@ turned into a state or a torque.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Callable, NamedTuple, Protocol, Sequence, TypeVar
 
 from builtin_interfaces.msg import Time
 from sensor_msgs.msg import JointState
 
-from sea_control.core.types import SeaState
-
 __all__ = [
+    "JointSample",
+    "StateLike",
     "STATE_JOINTS",
     "COMMAND_JOINTS",
     "joint_names",
@@ -51,6 +51,44 @@ __all__ = [
 
 STATE_JOINTS: tuple[str, str] = ("actuator", "load")
 COMMAND_JOINTS: tuple[str] = ("actuator",)
+
+
+class JointSample(NamedTuple):
+    """One ``joint_states`` sample: its stamp ``t`` [s] and the six values of the layout above.
+
+    The contract's own type, so that this package depends on no other: ``sea_control``'s
+    ``SeaState`` has the same fields in the same order, and the conversions build either (``make``).
+    """
+
+    t: float
+    theta_a: float
+    omega_a: float
+    theta_l: float
+    omega_l: float
+    tau_a: float
+    tau_l: float
+
+
+class StateLike(Protocol):
+    """What a state to publish must have: a :class:`JointSample`'s fields (a ``SeaState`` has them)."""
+
+    @property
+    def theta_a(self) -> float: ...
+    @property
+    def omega_a(self) -> float: ...
+    @property
+    def theta_l(self) -> float: ...
+    @property
+    def omega_l(self) -> float: ...
+    @property
+    def tau_a(self) -> float: ...
+    @property
+    def tau_l(self) -> float: ...
+
+
+S = TypeVar("S")
+StateFactory = Callable[[float, float, float, float, float, float, float], S]
+"""Builds a state from ``(t, θA, θ̇A, θL, θ̇L, τA, τL)``: :class:`JointSample`, or ``SeaState``."""
 
 
 def joint_names(prefix: str = "") -> tuple[str, str]:
@@ -84,9 +122,9 @@ def check_finite(values: Sequence[float], what: str) -> None:
 
 
 def state_to_msg(
-    state: SeaState, stamp_ns: int, msg: JointState | None = None, names: tuple[str, str] = STATE_JOINTS
+    state: StateLike, stamp_ns: int, msg: JointState | None = None, names: tuple[str, str] = STATE_JOINTS
 ) -> JointState:
-    """Fill a ``joint_states`` message from a :class:`SeaState`.
+    """Fill a ``joint_states`` message from a state (:class:`StateLike`).
 
     ``stamp_ns`` is the sample time on the system clock; pass the previous
     message as ``msg`` to reuse it (the 1 kHz loop does, to save allocations).
@@ -101,8 +139,12 @@ def state_to_msg(
     return msg
 
 
-def msg_to_state(msg: JointState, names: tuple[str, str] = STATE_JOINTS) -> SeaState:
-    """Check a ``joint_states`` message and convert it; ``t`` is the stamp in seconds.
+def msg_to_state(
+    msg: JointState,
+    names: tuple[str, str] = STATE_JOINTS,
+    make: StateFactory[S] = JointSample,  # type: ignore[assignment]
+) -> S:
+    """Check a ``joint_states`` message and convert it with ``make``; ``t`` is the stamp in seconds.
 
     Raises
     ------
@@ -118,7 +160,7 @@ def msg_to_state(msg: JointState, names: tuple[str, str] = STATE_JOINTS) -> SeaS
         check_finite(values, field)
     p, v, e = msg.position, msg.velocity, msg.effort
     t = stamp_to_ns(msg.header.stamp) * 1e-9
-    return SeaState(t, p[0], v[0], p[1], v[1], e[0], e[1])
+    return make(t, p[0], v[0], p[1], v[1], e[0], e[1])
 
 
 def command_to_msg(

@@ -23,15 +23,23 @@ from __future__ import annotations
 import math
 import struct
 from operator import itemgetter
-from typing import Sequence
+from typing import Generic, Sequence
 
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from sea_control.core.types import SeaState
-
-from .joint_state import STATE_JOINTS, InvalidMessage, msg_to_command, msg_to_state, stamp_to_ns
+from .joint_state import (
+    STATE_JOINTS,
+    InvalidMessage,
+    JointSample,
+    S,
+    StateFactory,
+    StateLike,
+    msg_to_command,
+    msg_to_state,
+    stamp_to_ns,
+)
 
 __all__ = ["JointStateLayout", "StateWire", "CommandWire", "encode_float64", "decode_float64"]
 
@@ -116,17 +124,25 @@ def _deserialize(data: bytes, msg_type: type) -> object:
         raise InvalidMessage(f"not a {msg_type.__name__} in CDR ({len(data)} bytes): {err}") from err
 
 
-class StateWire:
-    """``joint_states`` as bytes: :meth:`encode` a :class:`SeaState`, :meth:`decode` with the checks of ``msg_to_state``."""
+class StateWire(Generic[S]):
+    """``joint_states`` as bytes: :meth:`encode` a state, :meth:`decode` with the checks of ``msg_to_state``.
 
-    def __init__(self, names: tuple[str, str] = STATE_JOINTS) -> None:
+    ``make`` builds the decoded states (:class:`~.joint_state.JointSample`, or ``SeaState``).
+    """
+
+    def __init__(
+        self,
+        names: tuple[str, str] = STATE_JOINTS,
+        make: StateFactory[S] = JointSample,  # type: ignore[assignment]
+    ) -> None:
         self.names = names
+        self._make = make
         self.layout = JointStateLayout(names, (2, 2, 2))
         self._buffer = bytearray(self.layout.template)
         self._pack = struct.Struct("<2d").pack_into
         self._offsets = self.layout.value_offsets
 
-    def encode(self, state: SeaState, stamp_ns: int) -> bytes:
+    def encode(self, state: StateLike, stamp_ns: int) -> bytes:
         """The CDR of ``joint_states`` for ``state`` sampled at ``stamp_ns`` (system clock)."""
         buf, pack, (p, v, e) = self._buffer, self._pack, self._offsets
         _STAMP.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
@@ -135,15 +151,15 @@ class StateWire:
         pack(buf, e, state.tau_a, state.tau_l)
         return bytes(buf)
 
-    def decode(self, data: bytes) -> tuple[SeaState, int]:
+    def decode(self, data: bytes) -> tuple[S, int]:
         """``(state, stamp_ns)``; raises :class:`InvalidMessage` as :func:`msg_to_state` does."""
         read = self.layout.read(data)
         if read is not None:
             stamp_ns, (pa, pl, va, vl, ea, el) = read
             if math.isfinite(pa + pl + va + vl + ea + el):  # else the slow path names the culprit
-                return SeaState(stamp_ns * 1e-9, pa, va, pl, vl, ea, el), stamp_ns
+                return self._make(stamp_ns * 1e-9, pa, va, pl, vl, ea, el), stamp_ns
         msg = _deserialize(data, JointState)
-        return msg_to_state(msg, self.names), stamp_to_ns(msg.header.stamp)  # type: ignore[arg-type, attr-defined]
+        return msg_to_state(msg, self.names, self._make), stamp_to_ns(msg.header.stamp)  # type: ignore[arg-type, attr-defined]
 
 
 class CommandWire:

@@ -128,9 +128,8 @@ class SeaDriver(LifecycleNode):
         self._declare_parameters()
         declare_free_form(self, "load")  # the load tree's keys depend on load.type; make_load checks them
         self._joints = joint_names(self)
-        self._state_wire = contract.StateWire(
-            self._joints
-        )  # joint_states published as CDR bytes (sea_msgs_py.wire)
+        # joint_states published as CDR bytes (sea_msgs_py.wire)
+        self._state_wire = contract.StateWire(self._joints, SeaState)
         self._command_wire = contract.CommandWire(self._joints[0])
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._plant: SeaPlant | None = None

@@ -174,7 +174,7 @@ class SeaImpedance(Node):
             DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
         )
         # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
-        self._state_wire = contract.StateWire(self._joints)
+        self._state_wire = contract.StateWire(self._joints, SeaState)
         states = self.create_subscription(
             JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True
         )

@@ -87,6 +87,7 @@ from sea_control.core.controllers import (
 )
 from sea_control.core.errors import ConfigError
 from sea_control.core.setpoint import SlewLimiter
+from sea_control.core.types import SeaState
 
 from .diagnostics import prefixed, publish_statuses, status
 from .params import config_values, declare, declare_config, descriptor, joint_names
@@ -275,7 +276,7 @@ class SeaTorqueController(Node):
             DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
         )
         # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
-        self._state_wire = contract.StateWire(self._joints)
+        self._state_wire = contract.StateWire(self._joints, SeaState)
         self._command_wire = contract.CommandWire(self._joints[0])
         states = self.create_subscription(
             JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import pytest
 from sensor_msgs.msg import JointState
@@ -74,3 +76,21 @@ def test_qualified_names() -> None:
     assert contract.qualified(contract.JOINT_STATES) == "/sea/joint_states"
     assert contract.qualified(contract.ESTOP_SERVICE) == "/sea/sea_driver/estop"
     assert contract.qualified(contract.DIAGNOSTICS) == "/diagnostics"
+
+
+def test_the_contract_imports_nothing_of_sea_control() -> None:
+    """sea_msgs_py is the root the nodes and the core depend on, never the reverse."""
+    code = "import sys, sea_msgs_py; print(sorted(m for m in sys.modules if m.startswith('sea_control')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
+
+
+def test_the_contract_sample_and_the_core_state_agree_field_for_field() -> None:
+    assert contract.JointSample._fields == SeaState._fields
+    msg = contract.state_to_msg(STATE, 12_500_000_000)
+    assert type(contract.msg_to_state(msg)) is contract.JointSample
+    assert type(contract.msg_to_state(msg, make=SeaState)) is SeaState
+    assert contract.msg_to_state(msg, make=SeaState) == STATE
+    wire = contract.StateWire(make=SeaState)
+    state, stamp = wire.decode(wire.encode(STATE, 12_500_000_000))
+    assert type(state) is SeaState and state == STATE and stamp == 12_500_000_000
