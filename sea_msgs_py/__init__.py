@@ -1,7 +1,7 @@
 """The message contract of sea_control: topic names, QoS, layouts and conversions.
 
 Every node and test imports names, QoS profiles and conversions from here, so
-the contract lives in one place. It imports no other package of this repository:
+the contract lives in one place; :data:`TOPICS` lists every topic with its type and QoS. It imports no other package of this repository:
 the nodes and the core depend on it, never the reverse. Standard message types only (sensor_msgs,
 std_msgs, diagnostic_msgs): no interface build step, every ROS tool reads them.
 """
@@ -22,6 +22,7 @@ from .joint_state import (
     stamp_to_ns,
     state_to_msg,
 )
+from .registry import TOPICS, Topic, topic
 from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, INTERNALS_QOS, SETPOINT_QOS, STATE_QOS
 from .topics import (
     CLEAR_ESTOP_SERVICE,
@@ -66,6 +67,9 @@ __all__ = [
     "StateWire",
     "TORQUE_CONTROLLER_NODE",
     "TORQUE_SETPOINT",
+    "TOPICS",
+    "Topic",
+    "topic",
     "check_finite",
     "command_to_msg",
     "decode_float64",

@@ -278,19 +278,13 @@ class SeaRecorder(Node):
             )
 
         ns = self._namespace
-        joint_state = "sensor_msgs/msg/JointState"
-        topics = {
-            contract.qualified(contract.JOINT_STATES, ns): (joint_state, qos(False)),
-            contract.qualified(contract.MOTOR_COMMAND, ns): (joint_state, qos(False)),
-            contract.qualified(contract.TORQUE_SETPOINT, ns): ("std_msgs/msg/Float64", qos(False)),
-            contract.qualified(contract.CONTROLLER_STATE, ns): (joint_state, qos(False)),
-            contract.qualified(contract.PASSIVITY_STATE, ns): (joint_state, qos(False)),
+        topics = {t.qualified(ns): (t.type_name, qos(t.reliable)) for t in contract.TOPICS}
+        topics |= {
             # rcl_lifecycle publishes transition_event reliable and volatile
             contract.qualified("~/transition_event", ns, contract.DRIVER_NODE): (
                 "lifecycle_msgs/msg/TransitionEvent",
                 qos(True),
             ),
-            contract.DIAGNOSTICS: ("diagnostic_msgs/msg/DiagnosticArray", qos(True)),
             # rcl's rosout publishers are transient local (depth 1000, lifespan 10 s): a recorder that
             # matches late still gets the last 10 s of every node's log
             _ROSOUT: ("rcl_interfaces/msg/Log", qos(True, latched=True)),

@@ -39,24 +39,7 @@ from sea_control.core.simulator import SimResult
 from . import cdr, rosbag2
 from .writer import SEA_METADATA, RecordingWriter
 
-__all__ = ["TOPIC_TYPES", "sim_metadata", "write_sim_recording"]
-
-TOPIC_TYPES: dict[str, str] = {
-    contract.qualified(contract.JOINT_STATES): "sensor_msgs/msg/JointState",
-    contract.qualified(contract.TORQUE_SETPOINT): "std_msgs/msg/Float64",
-    contract.qualified(contract.MOTOR_COMMAND): "sensor_msgs/msg/JointState",
-    contract.qualified(contract.CONTROLLER_STATE): "sensor_msgs/msg/JointState",
-    contract.qualified(contract.PASSIVITY_STATE): "sensor_msgs/msg/JointState",
-    contract.DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
-}
-_QOS = {
-    contract.qualified(contract.JOINT_STATES): (False, 1),
-    contract.qualified(contract.TORQUE_SETPOINT): (False, 1),
-    contract.qualified(contract.MOTOR_COMMAND): (False, 1),
-    contract.qualified(contract.CONTROLLER_STATE): (False, 5),
-    contract.qualified(contract.PASSIVITY_STATE): (False, 5),
-    contract.DIAGNOSTICS: (True, 10),
-}
+__all__ = ["sim_metadata", "write_sim_recording"]
 
 
 def sim_metadata(result: SimResult, internals_decimation: int) -> dict[str, str]:
@@ -100,11 +83,10 @@ def write_sim_recording(
     meta = {SEA_METADATA: sim_metadata(result, internals_decimation)}
     writer = RecordingWriter(path, compression=compression, metadata=meta)
     try:
-        for topic, type_name in TOPIC_TYPES.items():
-            if topic == ps_topic and not imp_keys:
+        for t in contract.TOPICS:  # as the live publishers offer them
+            if t.qualified() == ps_topic and not imp_keys:
                 continue
-            reliable, depth = _QOS[topic]
-            writer.add_topic(topic, type_name, [rosbag2.default_qos(reliable, depth)])
+            writer.add_topic(t.qualified(), t.type_name, [rosbag2.default_qos(t.reliable, t.qos.depth)])
         cols = [s[k].tolist() for k in ("t", "theta_a", "omega_a", "theta_l", "omega_l", "tau_a", "tau_l")]
         tau_ld, command = s["tau_ld"].tolist(), s["command"].tolist()
         ctrl = {k[5:]: s[k].tolist() for k in ctrl_keys}
