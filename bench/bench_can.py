@@ -183,7 +183,8 @@ def bench_exchange(ticks: int, warmup: int, paced: bool, twin: str) -> tuple[dic
 def _run_ticks(
     backend: CanBackend, ticks: int, warmup: int, paced: bool, twin: str
 ) -> tuple[dict[str, Any], dict[str, Any]]:
-    """Open and enable ``backend``, time ``ticks`` exchanges after ``warmup``, close it; results and health."""
+    """Open and enable ``backend``, time ``ticks`` exchanges after ``warmup``, close it; results
+    and health."""
     cfg = backend.config
     wall = [0] * ticks
     cpu = [0] * ticks
@@ -260,12 +261,14 @@ def print_table(result: dict[str, Any]) -> None:
     for row in result["exchange"]:
         name = ("paced at 1 kHz" if row["paced_1khz"] else "back to back") + f", twin {row['twin']}"
         print(
-            f"   {name:32s} {row['wall']['p50_us']:9.1f} {row['wall']['p99_us']:9.1f} {row['cpu']['p50_us']:8.1f} "
-            f"{row['cpu']['p99_us']:8.1f} {row['over_500us']:7d} {row['overruns']:9d} {row['lost']:5d}"
+            f"   {name:32s} {row['wall']['p50_us']:9.1f} {row['wall']['p99_us']:9.1f} "
+            f"{row['cpu']['p50_us']:8.1f} {row['cpu']['p99_us']:8.1f} "
+            f"{row['over_500us']:7d} {row['overruns']:9d} {row['lost']:5d}"
         )
     load = result["bus_load"]
     print(
-        f"\n3. Bus load per tick at {load['bitrate'] / 1e6:g} Mbit/s, 1 kHz: {load['budget.frames_per_tick']} frames, "
+        f"\n3. Bus load per tick at {load['bitrate'] / 1e6:g} Mbit/s, 1 kHz: "
+        f"{load['budget.frames_per_tick']} frames, "
         f"{load['budget.bits_per_tick']} bits worst case ({load['budget.bits_per_tick_nominal']} nominal), "
         f"{load['budget.bus_time_us']:.0f} µs, {load['budget.load_percent']:.0f} % of the bus; "
         f"last tick carried {load['load.frames_last_tick']} frames, {load['load.bits_last_tick']} bits"

@@ -300,7 +300,10 @@ def _verdict(ok: bool) -> str:
 def format_steps(res: dict[str, Any]) -> str:
     head = f"{'component':<33}{'states from':<17}{'p50':>8}{'p99':>8}{'max':>9}"
     lines = [
-        f"Per-step cost [µs]: {res['steps']} calls each after {res['warmup']} warm-up, perf_counter_ns per call",
+        (
+            f"Per-step cost [µs]: {res['steps']} calls each after {res['warmup']} warm-up, "
+            "perf_counter_ns per call"
+        ),
         head,
         "-" * len(head),
     ]
@@ -311,21 +314,30 @@ def format_steps(res: dict[str, Any]) -> str:
     share = res["mrac_ipc_period_share_percent"]
     b = res["ipc_branch_share"]
     lines += [
-        f"MRAC + iPC target <= {res['mrac_ipc_target_us']:g} µs: p50 {_verdict(res['mrac_ipc_p50_within_target'])}, "
-        f"p99 {_verdict(res['mrac_ipc_p99_within_target'])}",
-        f"MRAC + iPC share of a {share['period_us']:g} µs period: p50 {share['p50']:.2f} %, p99 {share['p99']:.2f} %",
+        (
+            f"MRAC + iPC target <= {res['mrac_ipc_target_us']:g} µs: "
+            f"p50 {_verdict(res['mrac_ipc_p50_within_target'])}, "
+            f"p99 {_verdict(res['mrac_ipc_p99_within_target'])}"
+        ),
+        (
+            f"MRAC + iPC share of a {share['period_us']:g} µs period: "
+            f"p50 {share['p50']:.2f} %, p99 {share['p99']:.2f} %"
+        ),
         f"iPC samples: f=0 {b['f=0']:.1%}, 0<f<1 {b['0<f<1']:.1%}, f=1 {b['f=1']:.1%}",
     ]
     return "\n".join(lines)
 
 
 def format_rtf(res: dict[str, Any]) -> str:
-    head = f"{'variant':<16}{'sim [s]':>8}{'wall best [ms]':>16}{'wall med [ms]':>15}{'RTF best':>10}{'RTF med':>9}"
+    head = (
+        f"{'variant':<16}{'sim [s]':>8}{'wall best [ms]':>16}{'wall med [ms]':>15}"
+        f"{'RTF best':>10}{'RTF med':>9}"
+    )
     lines = [f"Offline simulator, Fig. 8: {res['repeats']} run(s) per variant", head, "-" * len(head)]
     for v in res["variants"]:
         lines.append(
-            f"{v['variant']:<16}{v['duration_s']:>8g}{1e3 * v['wall_best_s']:>16.1f}{1e3 * v['wall_median_s']:>15.1f}"
-            f"{v['rtf_best']:>9.0f}x{v['rtf_median']:>8.0f}x"
+            f"{v['variant']:<16}{v['duration_s']:>8g}{1e3 * v['wall_best_s']:>16.1f}"
+            f"{1e3 * v['wall_median_s']:>15.1f}{v['rtf_best']:>9.0f}x{v['rtf_median']:>8.0f}x"
         )
     lines.append(
         f"{'median':<16}{'':>8}{'':>16}{'':>15}{res['median_of_rtf_best']:>9.0f}x{res['median_of_rtf_median']:>8.0f}x"

@@ -148,7 +148,8 @@ def main() -> None:
         report["latency"] = latency(net, args.seconds)
         report["resume_s"] = {f"{p:g}": resume(net, p, args.repeats) for p in (0.5, 5.0)}
     print(
-        f"host {report['host']}, {report['cpus']} CPUs, kernel {report['kernel']}, load {' '.join(report['loadavg_start'])}; "
+        f"host {report['host']}, {report['cpus']} CPUs, kernel {report['kernel']}, "
+        f"load {' '.join(report['loadavg_start'])}; "
         f"{args.seconds:g} s at 1 kHz per stream"
     )
     print(f"{'stream':<22}{'p50 µs':>9}{'p99 µs':>9}{'max µs':>10}{'received':>10}")

@@ -100,9 +100,11 @@ def format_table(rows: list[dict[str, Any]]) -> str:
         verdict = "all met" if all(ok.values()) else "missed: " + ", ".join(k for k, v in ok.items() if not v)
         ep = f"{r['energy_min']:.4f}" if r["energy_min"] is not None else "-"
         lines.append(
-            f"| {r['variant']} | {r['ratio']:.2f}, {r['ratio_normalised']:.2f} | {r['error_max']:.2e} | {r['max_command']:.1f} | "
+            f"| {r['variant']} | {r['ratio']:.2f}, {r['ratio_normalised']:.2f} | {r['error_max']:.2e} | "
+            f"{r['max_command']:.1f} | "
             f"{100 * r['bound_fraction']:.1f} % | {e['b_hat']['min']:.1f}..{e['b_hat']['max']:.1f} | "
-            f"{e['k_hat']['min']:.0f}..{e['k_hat']['max']:.0f} | {e['j_hat']['min']:.3f}..{e['j_hat']['max']:.3f} | {ep} | {verdict} |"
+            f"{e['k_hat']['min']:.0f}..{e['k_hat']['max']:.0f} | "
+            f"{e['j_hat']['min']:.3f}..{e['j_hat']['max']:.3f} | {ep} | {verdict} |"
         )
     return "\n".join(lines)
 
@@ -155,7 +157,8 @@ def main(argv: Sequence[str] | None = None) -> None:
             rows.append(run_variant(sc))
             r = rows[-1]
             print(
-                f"{r['variant']:<20} ratio {r['ratio']:7.2f} norm {r['ratio_normalised']:6.2f} cmd {r['max_command']:7.1f} "
+                f"{r['variant']:<20} ratio {r['ratio']:7.2f} norm {r['ratio_normalised']:6.2f} "
+                f"cmd {r['max_command']:7.1f} "
                 f"bound {r['bound_fraction']:.3f} {'ok' if all(r['ok'].values()) else r['ok']}",
                 flush=True,
             )
@@ -172,7 +175,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     print()
     print(format_table(rows))
     print(
-        f"\n{sum(all(r['ok'].values()) for r in rows)}/{len(rows)} variants meet every target; wall {env['wall_s']} s on {env['host']}"
+        f"\n{sum(all(r['ok'].values()) for r in rows)}/{len(rows)} variants meet every target; "
+        f"wall {env['wall_s']} s on {env['host']}"
     )
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"environment": env, "rows": rows}, indent=2) + "\n")

@@ -2,8 +2,9 @@
 
 Usage::
 
-    .venv/bin/python bench/bench_suite.py [--duration 60] [--config sea_linear_mrac_ipc.yaml] [--json out/bench_suite.json]
-        [--record out/soak.mcap] [--hog 2] [--no-realtime] [--param sea_driver:realtime.cpu:=1 ...]
+    .venv/bin/python bench/bench_suite.py [--duration 60] [--config sea_linear_mrac_ipc.yaml]
+        [--json out/bench_suite.json] [--record out/soak.mcap] [--hog 2] [--no-realtime]
+        [--param sea_driver:realtime.cpu:=1 ...]
 
 Starts driver, torque controller and impedance node (as ``ros2 run`` would, in
 a private ROS domain on localhost with the shipped Fast DDS profile),
@@ -25,12 +26,12 @@ projection bound. Beside it, in the same window, the machine's own limit:
 ``cyclictest -m -p <driver loop priority> -i 1000`` (a bare SCHED_FIFO Python sleep
 loop where rt-tests is absent), its fraction of wake-ups within 1 ms of the deadline
 and the suite's answered-tick fraction minus it; and a fixed CPU-bound reference loop
-timed at the start, for the host's relative speed. ``--record PATH`` runs ``sea_recorder`` beside the nodes (the
-soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``); ``--hog N`` loads
-N CPUs at normal priority over the measured window (``stress-ng --cpu N``, or Python loops);
-``--no-realtime`` asks no SCHED_FIFO anywhere (the nodes' priorities 0, the Fast DDS profile
-without its real-time reception threads); ``--param NODE:NAME:=VALUE`` sets one parameter of
-one node after the params file (e.g. CPU placement, ``realtime.cpu``).
+timed at the start, for the host's relative speed. ``--record PATH`` runs ``sea_recorder``
+beside the nodes (the soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``);
+``--hog N`` loads N CPUs at normal priority over the measured window (``stress-ng --cpu N``, or
+Python loops); ``--no-realtime`` asks no SCHED_FIFO anywhere (the nodes' priorities 0, the Fast
+DDS profile without its real-time reception threads); ``--param NODE:NAME:=VALUE`` sets one
+parameter of one node after the params file (e.g. CPU placement, ``realtime.cpu``).
 Prints a table and writes JSON.
 """
 
@@ -306,7 +307,8 @@ def start_machine_limit(duration: float, priority: int, out: Path) -> tuple[str,
 
 
 def start_hog(workers: int, duration: float) -> tuple[str, list[subprocess.Popen]]:
-    """CPU-bound load at normal priority on ``workers`` CPUs for ``duration`` s (``stress-ng --cpu``, else Python loops)."""
+    """CPU-bound load at normal priority on ``workers`` CPUs for ``duration`` s (``stress-ng --cpu``,
+    else Python loops)."""
     seconds = str(int(math.ceil(duration)))
     if shutil.which("stress-ng"):
         return f"stress-ng --cpu {workers}", [
@@ -316,7 +318,10 @@ def start_hog(workers: int, duration: float) -> tuple[str, list[subprocess.Popen
                 stderr=subprocess.DEVNULL,
             )
         ]
-    loop = "import sys, time\nend = time.monotonic() + float(sys.argv[1])\nwhile time.monotonic() < end:\n    sum(range(1000))"
+    loop = (
+        "import sys, time\nend = time.monotonic() + float(sys.argv[1])\n"
+        "while time.monotonic() < end:\n    sum(range(1000))"
+    )
     return f"{workers} Python busy loops", [
         subprocess.Popen([sys.executable, "-c", loop, seconds]) for _ in range(workers)
     ]
@@ -357,7 +362,8 @@ def machine_limit(tool: str, proc: subprocess.Popen, out: Path) -> dict[str, Any
 def hop_breakdown(
     loop: dict[str, str], ctl: dict[str, str], cmd: dict[str, str]
 ) -> dict[str, dict[str, float]]:
-    """Each hop of an answered state, in order: p50/p99/mean where traced; the DDS hops are what the traces leave, by means.
+    """Each hop of an answered state, in order: p50/p99/mean where traced; the DDS hops are what
+    the traces leave, by means.
 
     The state's stamp is taken before the exchange, so the controller's ``state_delivery``
     (stamp -> its callback) holds the driver's exchange and publish; the driver's
@@ -479,7 +485,8 @@ def run(
     last = [(e, d) for t, e, d in monitor.tracking if t - t0 >= wall - 10.0]
 
     def relative(window: list[tuple[float, float]]) -> float:
-        """RMS error over RMS desired torque: the iPC raises τL,d over the first ~20 s, so the raw RMS grows with it."""
+        """RMS error over RMS desired torque: the iPC raises τL,d over the first ~20 s, so the raw RMS
+        grows with it."""
         return _rms([e for e, _ in window]) / _rms([d for _, d in window]) if window else math.nan
 
     bounds = mrac_bounds(config)
@@ -555,7 +562,10 @@ def table(r: dict[str, Any]) -> str:
         ),
         (
             f"machine limit: {r['machine_limit']['tool']} wake-ups within 1 ms (same window)",
-            f"{r['machine_limit']['within_1ms_fraction'] * 100:.2f} % of {r['machine_limit']['cycles']}, max {r['machine_limit']['max_us']:.0f} us",
+            (
+                f"{r['machine_limit']['within_1ms_fraction'] * 100:.2f} % of {r['machine_limit']['cycles']}, "
+                f"max {r['machine_limit']['max_us']:.0f} us"
+            ),
         ),
         ("  suite minus machine limit", f"{r['answered_minus_machine_limit_pp']:+.2f} percentage points"),
         ("reference CPU loop (host speed; smaller is faster)", f"{r['reference_loop_ms']:.1f} ms"),

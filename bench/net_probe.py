@@ -4,9 +4,10 @@
 in seconds) and ``joint_states`` (sensor_msgs/JointState stamped with the send time) at 1 kHz, with
 the suite's QoS, under the ``bench_net`` namespace, from a SCHED_FIFO 50 thread (the driver loop's
 priority). ``sub SECONDS``: receives both on the nodes' executor (``make_executor``: rclpy's
-EventsExecutor) under SCHED_FIFO 42 (the controller's), and prints one JSON line: per topic the one-way latencies (receive wall clock minus send time, µs) and the
-receive times (ns), so the caller can find the gap a fault left. Both ends read the same clock:
-network namespaces share the host's CLOCK_REALTIME.
+EventsExecutor) under SCHED_FIFO 42 (the controller's), and prints one JSON line: per topic the
+one-way latencies (receive wall clock minus send time, µs) and the receive times (ns), so the
+caller can find the gap a fault left. Both ends read the same clock: network namespaces share the
+host's CLOCK_REALTIME.
 """
 
 from __future__ import annotations
@@ -77,7 +78,8 @@ def receive(seconds: float) -> None:
 
 def main() -> None:
     mode, seconds = sys.argv[1], float(sys.argv[2])
-    try:  # as the suite's nodes: the publisher at the driver loop's priority, the receiver at the controller's
+    # as the suite's nodes: the publisher at the driver loop's priority, the receiver at the controller's
+    try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50 if mode == "pub" else 42))
     except OSError as err:
         print(f"net_probe: SCHED_FIFO refused ({err}); normal scheduling", file=sys.stderr)

@@ -41,5 +41,6 @@ def ros_domain() -> Iterator[DomainLease]:
 
 @pytest.fixture
 def ros_env(ros_domain: DomainLease) -> dict[str, str]:
-    """Environment variables for the processes of this test: localhost, the shipped profile, its own domain."""
+    """Environment variables for the processes of this test: localhost, the shipped profile, its own
+    domain."""
     return dict(ros_domain.env)

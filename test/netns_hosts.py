@@ -121,7 +121,8 @@ class Host:
         _run(self._network.switch, "ip", "link", "set", self._switch_end, "up" if up else "down")
 
     def drop(self, peer: "Host", probability: float) -> None:
-        """Drop each packet between this host and ``peer`` (both ways) with ``probability``; 0 removes the rule."""
+        """Drop each packet between this host and ``peer`` (both ways) with ``probability``; 0 removes the
+        rule."""
         _run(self.ns, "iptables", "-F")
         if probability > 0.0:
             for chain, flag in (("INPUT", "-s"), ("OUTPUT", "-d")):
@@ -199,7 +200,8 @@ class Network:
         self.close()
 
     def close(self) -> None:
-        """Kill what still runs in the hosts, delete the namespaces (and with them the veths), remove the shm dirs."""
+        """Kill what still runs in the hosts, delete the namespaces (and with them the veths), remove the shm
+        dirs."""
         for host in self.hosts.values():
             _kill_namespace(host.ns)
         _kill_namespace(self.switch)

@@ -100,7 +100,8 @@ class DomainLease:
                 return
             os.close(fd)
         raise RuntimeError(
-            f"no free ROS domain in {DOMAINS.start}..{DOMAINS.stop - 1}: every one is locked or has bound ports"
+            f"no free ROS domain in {DOMAINS.start}..{DOMAINS.stop - 1}: "
+            "every one is locked or has bound ports"
         )
 
     def release(self) -> None:

@@ -30,7 +30,8 @@ OUTPUTS = {"report.md"}
 
 
 def test_every_document_the_code_and_docs_cite_is_in_the_repository() -> None:
-    """A cited markdown file, bare or under docs/, must exist here (``doc/...`` paths of other projects are theirs)."""
+    """A cited markdown file, bare or under docs/, must exist here (``doc/...`` paths of other projects
+    are theirs)."""
     missing = []
     files = [
         p

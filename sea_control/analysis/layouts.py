@@ -33,7 +33,8 @@ __all__ = ["Series", "PANELS", "foxglove_layout", "plotjuggler_layout", "series_
 
 @dataclass(frozen=True)
 class Series:
-    """One plotted signal: ``field`` (position/velocity/effort) of the JointState entry ``name`` on ``topic``."""
+    """One plotted signal: ``field`` (position/velocity/effort) of the JointState entry ``name`` on
+    ``topic``."""
 
     label: str
     topic: str
@@ -92,7 +93,8 @@ def series_paths(series: Series, namespace: str = contract.NAMESPACE) -> tuple[s
 
 
 def foxglove_layout(namespace: str = contract.NAMESPACE) -> dict:
-    """A Foxglove layout (File > Import layout): one Plot panel per :data:`PANELS` entry and the diagnostics."""
+    """A Foxglove layout (File > Import layout): one Plot panel per :data:`PANELS` entry and the
+    diagnostics."""
     config: dict[str, dict] = {}
     plots = []
     for i, (title, series) in enumerate(PANELS):
@@ -158,7 +160,8 @@ def plotjuggler_layout(namespace: str = contract.NAMESPACE) -> str:
     areas = []
     for title, series in PANELS:
         curves = "".join(
-            f'\n       <curve name={quoteattr(series_paths(s, namespace)[1])} color="{_COLORS[j % len(_COLORS)]}"/>'
+            f"\n       <curve name={quoteattr(series_paths(s, namespace)[1])} "
+            f'color="{_COLORS[j % len(_COLORS)]}"/>'
             for j, s in enumerate(series)
         )
         areas.append(f"""    <DockArea name={quoteattr(title)}>
@@ -168,6 +171,8 @@ def plotjuggler_layout(namespace: str = contract.NAMESPACE) -> str:
      </plot>
     </DockArea>""")
     sizes = ";".join([f"{1 / len(areas):.6f}"] * len(areas))
+    topics = sorted({_topic(s.topic, namespace) for _, ss in PANELS for s in ss})
+    selected_topics = "".join(f"<topic name={quoteattr(t)}/>" for t in topics)
     return f"""<?xml version='1.0' encoding='UTF-8'?>
 <root>
  <tabbed_widget name="Main Window" parent="main_window">
@@ -185,7 +190,7 @@ def plotjuggler_layout(namespace: str = contract.NAMESPACE) -> str:
   <plugin ID="DataLoad MCAP"/>
   <plugin ID="ROS2 Topic Subscriber">
    <use_header_stamp value="true"/>
-   <selected_topics>{"".join(f"<topic name={quoteattr(t)}/>" for t in sorted({_topic(s.topic, namespace) for _, ss in PANELS for s in ss}))}</selected_topics>
+   <selected_topics>{selected_topics}</selected_topics>
   </plugin>
  </Plugins>
 </root>

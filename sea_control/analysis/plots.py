@@ -32,7 +32,8 @@ def _save(fig: plt.Figure, path: Path) -> Path:
 
 
 def plot_fig7(r: SimResult, path: Path) -> Path:
-    """(a) x_A vs x_A,m and their same-sample error; (b) J, B, K estimates over true; (c) friction estimates."""
+    """(a) x_A vs x_A,m and their same-sample error; (b) J, B, K estimates over true; (c) friction
+    estimates."""
     t = r["t"]
     fig, ax = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
     ax[0].plot(t, 1e3 * r["ctrl.theta_am"], label="x_A,m (model)")
@@ -217,7 +218,8 @@ def plot_energy(runs: dict[str, SimResult], path: Path, title: str) -> Path:
 
 
 def plot_windowed_error(runs: dict[str, SimResult], path: Path, window: float = 2.0) -> Path:
-    """Windowed L2 model-following error of any set of runs on one axis (Fig. 8 style, names unconstrained)."""
+    """Windowed L2 model-following error of any set of runs on one axis (Fig. 8 style, names
+    unconstrained)."""
     fig, ax = plt.subplots(figsize=(8, 4))
     for name, r in sorted(runs.items()):
         t0, w = windowed_l2(r["t"], model_following_error(r["theta_a"], r["ctrl.theta_am"]), window)

@@ -1,4 +1,5 @@
-"""`sea reproduce`: run the paper's experiments offline, compare with the paper, write JSON, PNGs and report.md.
+"""`sea reproduce`: run the paper's experiments offline, compare with the paper, write JSON, PNGs
+and report.md.
 
 Fig. 7 goes through the recording path as well: the run is written as a
 recording of the live suite (``fig7.mcap``), read back and analysed by
@@ -67,7 +68,8 @@ def reproduce(out: Path, scenarios: Path | None = None, log: TextIO = sys.stderr
 
 
 def _fig7_from_recording(fig7: dict[str, Any], path: Path) -> Any:
-    """Write the Fig. 7 run as a recording, analyse it like ``sea analyze``; note the agreement in ``fig7``."""
+    """Write the Fig. 7 run as a recording, analyse it like ``sea analyze``; note the agreement in
+    ``fig7``."""
     from sea_control.recording.simulated import write_sim_recording
 
     from .runs import analyze_runs, load_run
@@ -93,7 +95,8 @@ def format_report(r: dict[str, Any]) -> str:
     f7 = r["fig7"]
     lines.append("Fig. 7  MRAC from wrong initial estimates (fixed load, 30 s)")
     lines.append(
-        f"  2-s L2 error, first -> last window: {f7['windowed_error'][0]:.2e} -> {f7['windowed_error'][-1]:.2e}"
+        f"  2-s L2 error, first -> last window: {f7['windowed_error'][0]:.2e} -> "
+        f"{f7['windowed_error'][-1]:.2e}"
         f"  (ratio {f7['error_ratio_last_first']:.2f}; paper: decreases)"
     )
     lines.append(f"  M_A estimate / true: {f7['j_hat_over_true']:.2f}  (paper: settles near 2)")
@@ -180,7 +183,8 @@ def format_markdown(r: dict[str, Any]) -> str:
     crit = f8["dob_critical_ratio"]
     md += [
         "",
-        f"DOB loses stability at K_hat/K = {_cell(crit['critical'] if crit else None)} (growth-rate zero crossing, scan step 0.05; "
+        f"DOB loses stability at K_hat/K = {_cell(crit['critical'] if crit else None)} "
+        "(growth-rate zero crossing, scan step 0.05; "
         f"paper: {f8['paper']['dob_unstable_at']} on its hardware).",
     ]
     t2 = r["table2"]
@@ -206,7 +210,8 @@ def format_markdown(r: dict[str, Any]) -> str:
     ]
     for name, t in f5["trials"].items():
         md.append(
-            f"| {name} | {t['energy_min']:+.4f} | {t['energy_end']:+.4f} | {f5['paper']['ipc'] if not name.startswith('no_') else 'not passive without the iPC'} |"
+            f"| {name} | {t['energy_min']:+.4f} | {t['energy_end']:+.4f} | "
+            f"{f5['paper']['ipc'] if not name.startswith('no_') else 'not passive without the iPC'} |"
         )
     f10 = r["fig10"]
     probes = list(next(iter(f10["trials"].values()))["magnitude_over_k"]) if f10["trials"] else []

@@ -583,13 +583,15 @@ def format_analysis(report: Mapping[str, Any]) -> str:
         tm = r["timing"]
         js = tm["joint_states"]
         lines.append(
-            f"  timing: {tm['samples']} samples at {tm['rate_hz']:.2f} Hz; joint_states received {js['received']} "
+            f"  timing: {tm['samples']} samples at {tm['rate_hz']:.2f} Hz; "
+            f"joint_states received {js['received']} "
             f"of {js['expected']} expected ({js['lost']} lost in {js['gaps']} gaps)"
         )
         skipped = r["diagnostics_counters"].get("sea_driver: loop", {}).get("skipped_ticks")
         if skipped is not None and js["lost"]:
             lines.append(
-                f"    of which never published: the driver skipped {skipped} ticks (overruns) since its activation"
+                f"    of which never published: the driver skipped {skipped} ticks (overruns) "
+                "since its activation"
             )
         for key in ("period_us", "sample_to_record_latency_us", "sample_to_command_latency_us"):
             st = tm[key]
@@ -598,7 +600,8 @@ def format_analysis(report: Mapping[str, Any]) -> str:
                     f"    {key:30s} p50 {st['p50']:9.1f}  p99 {st['p99']:9.1f}  max {st['max']:9.1f}"
                 )
         lines.append(
-            f"    commands answering a sample: {tm['commands_answering_a_sample']} ({100 * tm['commands_answered_fraction']:.1f} %)"
+            f"    commands answering a sample: {tm['commands_answering_a_sample']} "
+            f"({100 * tm['commands_answered_fraction']:.1f} %)"
         )
         if r["events"]:
             lines.append(f"  diagnostics events ({len(r['events'])}):")

@@ -58,7 +58,11 @@ class ImpedanceConfig:
     # parameters declared from the scalar fields (the node declares ``reference.*`` itself).
     reference: Any = dataclasses.field(
         default_factory=float,
-        metadata={"description": "The reference: a signal spec or a constant", "min": -math.inf, "max": math.inf},
+        metadata={
+            "description": "The reference: a signal spec or a constant",
+            "min": -math.inf,
+            "max": math.inf,
+        },
     )
 
     def __post_init__(self) -> None:

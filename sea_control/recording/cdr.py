@@ -164,7 +164,8 @@ def encode_float64(value: float) -> bytes:
 def encode_diagnostic_array(
     stamp_ns: int, statuses: list[tuple[int, str, str, str, list[tuple[str, str]]]], frame_id: str = ""
 ) -> bytes:
-    """``diagnostic_msgs/msg/DiagnosticArray`` -> exact CDR; a status is ``(level, name, message, hardware_id, values)``."""
+    """``diagnostic_msgs/msg/DiagnosticArray`` -> exact CDR; a status is
+    ``(level, name, message, hardware_id, values)``."""
     w = _Writer()
     w.header(stamp_ns, frame_id)
     w.uint32(len(statuses))

@@ -57,7 +57,8 @@ class DefinitionNotFound(LookupError):
 
 
 def normalise_type(name: str) -> tuple[str, str]:
-    """``"sensor_msgs/msg/JointState"`` or ``"sensor_msgs/JointState"`` -> ``("sensor_msgs", "JointState")``."""
+    """``"sensor_msgs/msg/JointState"`` or ``"sensor_msgs/JointState"`` ->
+    ``("sensor_msgs", "JointState")``."""
     m = _TYPE_NAME.match(name)
     if not m:
         raise DefinitionNotFound(f"not a ROS 2 message type name: {name!r} (expected pkg/msg/Type)")

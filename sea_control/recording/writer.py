@@ -33,7 +33,8 @@ from .schema import message_definition, type_hash
 __all__ = ["SEA_METADATA", "RecordingError", "RecordingWriter", "split_path"]
 
 SEA_METADATA = "sea_control"
-"""Name of the metadata record with the suite's own facts (source, scenario, plant and impedance parameters)."""
+"""Name of the metadata record with the suite's own facts (source, scenario, plant and impedance
+parameters)."""
 
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 

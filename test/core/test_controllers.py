@@ -166,7 +166,8 @@ def test_reference_model_is_the_exact_discretisation_of_eq6():
 
 
 def test_mrac_estimates_stay_in_their_physical_ranges_under_unmodelled_dynamics():
-    """A 3-tick loop delay and 30 % repeated samples (unmodelled, Eq. 20) must not drive K_hat, B_hat out of range."""
+    """A 3-tick loop delay and 30 % repeated samples (unmodelled, Eq. 20) must not drive K_hat, B_hat out
+    of range."""
     from sea_control.core.loads import make_load
     from sea_control.core.plant import PlantParams, SeaPlant
 

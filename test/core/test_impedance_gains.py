@@ -1,4 +1,5 @@
-"""Live impedance gain changes are bumpless (issue: stiffness 2150 <-> 1075 at 100x/s gave 15.9 N steps per tick)."""
+"""Live impedance gain changes are bumpless (issue: stiffness 2150 <-> 1075 at 100x/s gave 15.9 N steps
+per tick)."""
 
 from __future__ import annotations
 
@@ -54,7 +55,8 @@ def test_the_new_gains_are_reached_and_stay_between_old_and_new() -> None:
 
 
 def test_reference_is_not_a_scalar_parameter_field() -> None:
-    """A scalar default made the node declare a stray ROS parameter ``reference`` (ros2 param dump crashed)."""
+    """A scalar default made the node declare a stray ROS parameter ``reference`` (ros2 param dump
+    crashed)."""
     import dataclasses
 
     field = next(f for f in dataclasses.fields(ImpedanceConfig) if f.name == "reference")

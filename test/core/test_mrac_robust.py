@@ -174,7 +174,8 @@ def test_paper_law_drifts_to_a_bound_on_the_live_loop_the_robust_law_does_not():
 
 
 def test_velocity_noise_does_not_bias_the_damping_estimate():
-    """1 mm/s velocity noise, no delay: Eq. (17) walks B̂ down; with the dead zone sized from that noise it does not."""
+    """1 mm/s velocity noise, no delay: Eq. (17) walks B̂ down; with the dead zone sized from that noise it
+    does not."""
     sp = {"type": "sine", "amplitude": 10.0, "frequency": 0.5}
     plant = {"inertia": 0.5, "damping": 10.0, "stiffness": K, **NOISE}
     runs = {

@@ -65,7 +65,8 @@ def test_fig8_dob_degrades_with_ratio(fig8):
 
 
 def test_dob_loses_stability_at_a_critical_ratio_where_mrac_does_not():
-    """Growth-rate scan in steps of 0.05 (1 tick, the shipped scenario): σ crosses zero near K_hat/K = 2.60."""
+    """Growth-rate scan in steps of 0.05 (1 tick, the shipped scenario): σ crosses zero near
+    K_hat/K = 2.60."""
     path = SC / "fig8_dob_vs_mrac.yaml"
     crit = ex.dob_critical_ratio(path, start=2.3)
     print(f"\nDOB critical K_hat/K = {crit}")

@@ -1,4 +1,5 @@
-"""The slew limit on τL,d: what it does, and that it keeps setpoint steps of the linear test bed off the clamp."""
+"""The slew limit on τL,d: what it does, and that it keeps setpoint steps of the linear test bed off the
+clamp."""
 
 from __future__ import annotations
 
@@ -32,7 +33,8 @@ def test_ramps_at_the_rate_over_the_elapsed_time_and_reaches_the_target() -> Non
 def peak_command(
     name: str, gains: dict, rate: float | None, start: float, end: float, delay: int
 ) -> tuple[float, int]:
-    """Largest |command| and ticks beyond the clamp after a setpoint step, command applied ``delay`` ticks late."""
+    """Largest |command| and ticks beyond the clamp after a setpoint step, command applied ``delay`` ticks
+    late."""
     plant = SeaPlant(PlantParams(torque_limit=1e9), FixedLoad(), 1e-3, 4)
     plant.reset()
     ctrl = make_controller(name, gains, 1e-3)

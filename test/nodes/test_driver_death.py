@@ -34,7 +34,8 @@ CODE = 36 / 4095 / 0.02
 
 
 class TwinProcess(Proc):
-    """``sea twin`` on the config plus ``overrides``; JSON lines on stdout (ready, then a status per SIGUSR1)."""
+    """``sea twin`` on the config plus ``overrides``; JSON lines on stdout (ready, then a status per
+    SIGUSR1)."""
 
     def __init__(self, tmp: Path, env: dict[str, str], overrides: dict, files: tuple[str, ...] = ()) -> None:
         extra = tmp / "twin_overrides.yaml"

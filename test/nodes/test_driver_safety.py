@@ -1,4 +1,5 @@
-"""The driver when things go wrong: bad lifecycle requests, a failing executor, stalls, strangers, bad limits, names.
+"""The driver when things go wrong: bad lifecycle requests, a failing executor, stalls, strangers, bad
+limits, names.
 
 Each test runs the real driver process on the CAN twin (docs/safety.md says
 what each check does and does not protect against). Where the test commands
@@ -22,7 +23,8 @@ from sea_node_harness import Commander, Suite, wait_for
 PROBE = "sea_test_probe"
 DRIVER = f"{contract.NAMESPACE}/{contract.DRIVER_NODE}"
 HOLD = {"watchdog_timeout": 0.5, "load.type": "fixed", "command_source": PROBE}
-"""Commands stay in force 0.5 s (the bound), so the test's 100 Hz commander holds a torque without answering every tick."""
+"""Commands stay in force 0.5 s (the bound), so the test's 100 Hz commander holds a torque without
+answering every tick."""
 
 
 @pytest.fixture
@@ -75,7 +77,8 @@ def change_state_by_id(probe, transition_id: int) -> bool:
 
 
 def driver_with_args(suite: Suite, *ros_args: str) -> Proc:
-    """Start the driver of ``suite`` with extra ``--ros-args`` (as ``ros2 run ... --ros-args -r __node:=X`` would)."""
+    """Start the driver of ``suite`` with extra ``--ros-args`` (as ``ros2 run ... --ros-args -r __node:=X``
+    would)."""
     cmd = [
         sys.executable,
         "-m",
@@ -92,7 +95,7 @@ def driver_with_args(suite: Suite, *ros_args: str) -> Proc:
     return proc
 
 
-# ---------------------------------------------------------------------------------------------- issue 8, item 1
+# ------------------------------------------------------------------------------------------- issue 8, item 1
 def test_unavailable_transition_is_refused_and_the_driver_stays_active(make_suite, probe, recorded) -> None:
     suite = make_suite(roles=("driver",), overrides={"driver": HOLD})
     states, commander = recorded
@@ -151,7 +154,8 @@ import sys
 from sea_control.nodes import driver
 publish = driver.SeaDriver._publish_diagnostics
 def failing(self):
-    if self._active and (self._stats.on_time or self._stats.late):  # once a command was applied (not at activation: CI s3, loaded)
+    # once a command was applied (not at activation: CI s3, loaded)
+    if self._active and (self._stats.on_time or self._stats.late):
         raise RuntimeError("injected failure in an executor callback")
     publish(self)
 driver.SeaDriver._publish_diagnostics = failing
@@ -182,7 +186,7 @@ def test_an_executor_failure_still_zeroes_the_torque_before_the_backend_is_relea
     assert applied[-1] == 0.0, f"last samples before release: {applied[-10:]}"
 
 
-# ---------------------------------------------------------------------------------------------- issue 10, item 1
+# ------------------------------------------------------------------------------------------- issue 10, item 1
 def test_shipped_config_runs_the_drive_timeout_and_an_unset_one_warns(make_suite, probe) -> None:
     suite = make_suite(roles=("driver",), overrides={"driver": HOLD})
     backend = diag_when(
@@ -235,7 +239,7 @@ def test_after_a_stall_the_loop_resumes_without_a_catch_up_burst(make_suite, pro
     assert after - before <= 3, f"{after - before} exchanges without a sample after the stall"
 
 
-# ---------------------------------------------------------------------------------------------- issue 10, item 2
+# ------------------------------------------------------------------------------------------- issue 10, item 2
 def test_a_second_commander_is_a_latched_fault_naming_it(make_suite, probe, ros_env, recorded) -> None:
     suite = make_suite(roles=("driver",), overrides={"driver": HOLD})
     states, commander = recorded
@@ -286,7 +290,7 @@ def test_an_older_command_never_replaces_a_newer_one(make_suite, probe, recorded
     assert seen and 9.0 not in seen, "an older command replaced a newer one"
 
 
-# ---------------------------------------------------------------------------------------------- issue 10, item 7
+# ------------------------------------------------------------------------------------------- issue 10, item 7
 def test_a_command_is_aged_by_the_state_it_answers_not_by_the_wall_clock(make_suite, probe, recorded) -> None:
     """A stamp that is fresh on the wall clock but answers no published state is never applied."""
     make_suite(roles=("driver",), overrides={"driver": HOLD})
@@ -299,7 +303,7 @@ def test_a_command_is_aged_by_the_state_it_answers_not_by_the_wall_clock(make_su
     assert seen and 7.0 not in seen, "a command answering no published state was applied"
 
 
-# ---------------------------------------------------------------------------------------------- issue 10, item 5
+# ------------------------------------------------------------------------------------------- issue 10, item 5
 def test_configure_refuses_a_velocity_limit_the_drive_cannot_report(make_suite, probe) -> None:
     suite = make_suite(
         roles=("driver",), overrides={"driver": {**HOLD, "limits.velocity": 2.0}}, activate=False
@@ -310,7 +314,7 @@ def test_configure_refuses_a_velocity_limit_the_drive_cannot_report(make_suite, 
     assert "limits.velocity" in out and "could never trip" in out and "AK80-9" in out, out
 
 
-# ---------------------------------------------------------------------------------------------- issue 8, item 5
+# ------------------------------------------------------------------------------------------- issue 8, item 5
 @pytest.mark.parametrize("name", [contract.DRIVER_NODE, "sea_driver_left"])
 def test_a_process_wide_node_remap_does_not_rename_the_command_helper(
     make_suite, probe, recorded, name: str

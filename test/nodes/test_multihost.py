@@ -196,7 +196,8 @@ def _answered(side: Side, between: tuple[int, int]) -> float:
 
 
 def _loop_went_on(side: Side, began: int, between: tuple[int, int]) -> None:
-    """The local loop kept answering through the fault: at least 70 % of the ticks, and not far below before it.
+    """The local loop kept answering through the fault: at least 70 % of the ticks, and not far below
+    before it.
 
     Had the loop crossed the network, a partition would have stopped every command and 20 % loss
     both ways would have left ~64 %. The shared 2-core VM has noisy spells whatever the network
@@ -237,7 +238,8 @@ def _said(side: Side, status: str, between: tuple[int, int]) -> list[str]:
 
 
 def _no_step(side: Side, around: tuple[int, int]) -> None:
-    """Through the fault and the recovery, τL,d moved no faster than its rate limit and the command had no jump."""
+    """Through the fault and the recovery, τL,d moved no faster than its rate limit and the command had
+    no jump."""
     t, tau_ld = _setpoint_path(side)
     window = (t > around[0] - 1_000_000_000) & (t < around[1] + 3_000_000_000)
     dt = np.diff(t[window]) * 1e-9
@@ -254,7 +256,8 @@ def _no_step(side: Side, around: tuple[int, int]) -> None:
     normal = steps_c[consecutive & (tc[1:] < around[0])]
     during = steps_c[consecutive & (tc[1:] > around[0]) & (tc[1:] < around[1] + 3_000_000_000)]
     assert during.max() <= max(3.0 * np.percentile(normal, 99.9), 2.0), (
-        f"command jumped by {during.max():.2f} N (normal running: p99.9 {np.percentile(normal, 99.9):.2f} N per tick)"
+        f"command jumped by {during.max():.2f} N "
+        f"(normal running: p99.9 {np.percentile(normal, 99.9):.2f} N per tick)"
     )
 
 
@@ -328,10 +331,10 @@ def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(
     # (1 stale sample, run v2): at most 50 stale samples, i.e. one outage shorter than 0.15 s.
     stale = _counter(near, "sea_torque_controller", "stale_setpoint_samples", window)
     assert stale < 50, f"{stale:.0f} samples with a stale setpoint under {probability:.0%} loss"
-    # The passivity observer on ws (it sees the states that arrive) keeps E_P above -E_L, over the
-    # whole run: autostart configures and activates the driver once it has vetted the controller, so the loop is
-    # closed from the first tick. (Before, the first second ran without a controller while the load
-    # moved; E_P dipped to -2.4 mJ in 4 of 6 runs whatever the loss: docs/controller_safety.md.)
+    # The passivity observer on ws (it sees the states that arrive) keeps E_P above -E_L, over the whole
+    # run: autostart configures and activates the driver once it has vetted the controller, so the loop is
+    # closed from the first tick. (Before, the first second ran without a controller while the load moved;
+    # E_P dipped to -2.4 mJ in 4 of 6 runs whatever the loss: docs/controller_safety.md.)
     energy = [
         m.position[list(m.name).index("energy")] for _, m in far.topics[f"{NS}/{contract.PASSIVITY_STATE}"]
     ]

@@ -1,4 +1,5 @@
-"""Parameters the nodes do not declare are refused at start-up, naming the key and the closest declared ones."""
+"""Parameters the nodes do not declare are refused at start-up, naming the key and the closest declared
+ones."""
 
 from __future__ import annotations
 

@@ -62,7 +62,8 @@ def test_watchdog_zeroes_torque_when_controller_dies_and_restart_resumes(make_su
         except AssertionError as err:
             now = time.monotonic()
             raise AssertionError(
-                f"{err}; driver: {probe.diag('sea_driver: commands', after=now)} {probe.diag('sea_driver: safety', after=now)}; "
+                f"{err}; driver: {probe.diag('sea_driver: commands', after=now)} "
+                f"{probe.diag('sea_driver: safety', after=now)}; "
                 f"controller: {probe.diag('sea_torque_controller', after=now)}"
             ) from None
         diag = wait_for(

@@ -1,4 +1,5 @@
-"""sea_msgs_py.wire: the control path's CDR bytes agree with rclpy's messages, both ways, bad input included."""
+"""sea_msgs_py.wire: the control path's CDR bytes agree with rclpy's messages, both ways, bad input
+included."""
 
 from __future__ import annotations
 

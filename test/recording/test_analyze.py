@@ -150,7 +150,8 @@ def test_analyze_reports_missing_files_and_foreign_recordings(tmp_path, capsys):
 
 
 def _bag_directory(source, bag, with_metadata: bool):
-    """What ``ros2 bag record -o bag`` leaves: ``bag/bag_0.mcap``, ``bag/bag_1.mcap`` (split), ``metadata.yaml``."""
+    """What ``ros2 bag record -o bag`` leaves: ``bag/bag_0.mcap``, ``bag/bag_1.mcap`` (split),
+    ``metadata.yaml``."""
     import yaml
 
     from sea_control.recording import Recording, RecordingWriter

@@ -119,7 +119,8 @@ def test_two_runs_give_identical_files(impedance_result, tmp_path):
 
 
 def test_rosbags_reads_and_reserializes_every_simulated_message(impedance_result, tmp_path):
-    """rosbags' reader (definitions from the file) decodes every message; its serializer gives our bytes back."""
+    """rosbags' reader (definitions from the file) decodes every message; its serializer gives our bytes
+    back."""
     from rosbags.highlevel import AnyReader
 
     path = tmp_path / "sim.mcap"
@@ -146,7 +147,8 @@ def test_rosbags_reads_and_reserializes_every_simulated_message(impedance_result
 
 
 def test_simulated_messages_are_what_the_contract_builds(impedance_result, tmp_path):
-    """Every message equals the one sea_msgs_py's conversions build (deserialized with rclpy), and mcap-ros2 decodes it."""
+    """Every message equals the one sea_msgs_py's conversions build (deserialized with rclpy), and
+    mcap-ros2 decodes it."""
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64

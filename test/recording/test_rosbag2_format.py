@@ -163,7 +163,8 @@ def test_qos_layout_of_every_policy_and_an_old_channel_is_converted(tmp_path):
     # A channel of a version 8 bag (enum values), as repair may copy it, becomes the version 9 layout.
     old = (
         "- history: 3\n  depth: 0\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 0\n    nsec: 0\n"
-        "  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n"
+        "  lifespan:\n    sec: 0\n    nsec: 0\n  liveliness: 1\n"
+        "  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n"
         "  avoid_ros_namespace_conventions: false"
     )
     (converted,) = parse_qos_yaml(old)

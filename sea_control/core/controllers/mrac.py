@@ -142,11 +142,17 @@ class MracConfig:
     mu_max: float = param(50.0, "Projection: largest Coulomb friction estimate", 0.0, 1e9)
     robust: str = param(
         "sigma",
-        "Adaptation law: none (Eq. 17 exactly), sigma (sigma-modification) or e_mod (e-modification); both robust laws add delay alignment and a dead zone",
+        (
+            "Adaptation law: none (Eq. 17 exactly), sigma (sigma-modification) or e_mod (e-modification); "
+            "both robust laws add delay alignment and a dead zone"
+        ),
     )
     command_delay: int = param(
         2,
-        "Robust laws: ticks from computing a command to applying it (live loop: 1 by design, 2 with a late answer)",
+        (
+            "Robust laws: ticks from computing a command to applying it "
+            "(live loop: 1 by design, 2 with a late answer)"
+        ),
         0,
         10,
     )
@@ -156,7 +162,10 @@ class MracConfig:
     )
     normalize_torque: float = param(
         0.0,
-        "Robust laws: normalised adaptation, 1/m^2 with m^2 = 1 + |w|^2 / |w_n|^2, w_n the regressor of a static tau_L,d of this size [N or N m] (0: off)",
+        (
+            "Robust laws: normalised adaptation, 1/m^2 with m^2 = 1 + |w|^2 / |w_n|^2, "
+            "w_n the regressor of a static tau_L,d of this size [N or N m] (0: off)"
+        ),
         0.0,
         1e9,
     )
