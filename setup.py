@@ -20,6 +20,7 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/drives", glob("config/drives/*.yaml")),
+        (f"share/{PACKAGE}/config/linear", glob("config/linear/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
         (f"share/{PACKAGE}/scripts", glob("scripts/*.sh")),
     ],
@@ -38,7 +39,9 @@ setup(
     zip_safe=True,
     maintainer="sea_control maintainers",
     maintainer_email="maintainers@sea-control.invalid",
-    description="Time-domain torque (MRAC, DOB, PI) and passive impedance (iPC) control of series elastic actuators.",
+    description=(
+        "Time-domain torque (MRAC, DOB, PI) and passive impedance (iPC) control of series elastic actuators."
+    ),
     license="Apache-2.0",
     extras_require={"test": ["pytest", "hypothesis"]},
     entry_points={

@@ -17,15 +17,25 @@ import yaml
 from sea_control.core.controllers import TorqueController, make_controller
 from sea_control.core.loads import FixedLoad
 from sea_control.core.plant import PlantParams, SeaPlant
+from sea_control.core.scenario import params_file_nodes
 from sea_control.core.setpoint import SlewLimiter
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"
+LINEAR = "sea_linear_mrac_ipc.yaml"
+"""The linear test bed; ``linear/*.yaml`` are overrides layered on it."""
+
+
+def load_setup(*files: str) -> dict:
+    """Params files of ``config/`` layered as ``--params-file`` does, in one file's shape."""
+    nodes = params_file_nodes(*(yaml.safe_load((CONFIG / f).read_text()) for f in files))
+    return {f"/**/{node}": {"ros__parameters": params} for node, params in nodes.items()}
 
 
 def loop_parts(
     cfg: dict, name: str, rate: float, start: float
 ) -> tuple[SeaPlant, float, TorqueController, SlewLimiter]:
-    """The config's plant (fixed load, at rest), the driver's torque clamp, controller ``name`` and a ramp from ``start``."""
+    """The config's plant (fixed load, at rest), the driver's torque clamp, controller ``name`` and a
+    ramp from ``start``."""
     drv, ctl = cfg["/**/sea_driver"]["ros__parameters"], cfg["/**/sea_torque_controller"]["ros__parameters"]
     p = drv["plant"]
     plant = SeaPlant(
@@ -64,21 +74,23 @@ def run(
 
 def main(rates: list[float]) -> None:
     cases = [
-        ("sea_linear_mrac_ipc.yaml", "mrac"),
-        ("sea_linear_dob.yaml", "dob"),
-        ("sea_linear_pi.yaml", "pi"),
-        ("sea_rotary_knee.yaml", "pi"),
+        ((LINEAR,), "mrac"),
+        ((LINEAR, "linear/dob.yaml"), "dob"),
+        ((LINEAR, "linear/pi.yaml"), "pi"),
+        (("sea_rotary_knee.yaml",), "pi"),
     ]
     print("config controller delay rate step: peak command / spring torque / actuator speed, clamped ticks")
-    for file, name in cases:
-        cfg = yaml.safe_load((CONFIG / file).read_text())
+    for files, name in cases:
+        cfg = load_setup(*files)
+        file = files[-1]
         limit = float(cfg["/**/sea_torque_controller"]["ros__parameters"]["setpoint_limit"])
         for delay in (1, 2):
             for rate in rates:
                 for start in (0.0, -limit):
                     u, t, v, n = run(cfg, name, rate, start, limit, delay)
                     print(
-                        f"{file} {name} {delay} {rate or 'off':>5} {start:+g}->{limit:+g}: {u:9.1f} / {t:7.1f} / {v:6.2f}, {n}"
+                        f"{file} {name} {delay} {rate or 'off':>5} {start:+g}->{limit:+g}: "
+                        f"{u:9.1f} / {t:7.1f} / {v:6.2f}, {n}"
                     )
 
 

@@ -19,9 +19,8 @@ from __future__ import annotations
 
 import sys
 
-import yaml
 
-from setpoint_slew import CONFIG, loop_parts
+from setpoint_slew import LINEAR, load_setup, loop_parts
 
 RATE = 500.0  # N/s, the shipped setpoint_rate_limit
 DELAY = 2  # ticks
@@ -57,8 +56,8 @@ def main() -> None:
     print(
         "config controller stall: peak command [N] / clamped ticks, by the stall's start into the 160 ms ramp"
     )
-    for file, name in (("sea_linear_pi.yaml", "pi"), ("sea_linear_dob.yaml", "dob")):
-        cfg = yaml.safe_load((CONFIG / file).read_text())
+    for file, name in (("linear/pi.yaml", "pi"), ("linear/dob.yaml", "dob")):
+        cfg = load_setup(LINEAR, file)
         for stall in (0, 5, 10, 15, 20):
             cells = "  ".join(
                 f"{at:3d} ms: {pk:5.1f}/{n}"
@@ -73,11 +72,11 @@ def scan() -> None:
     print("worst peak |command| [N] over stall starts 0-398 ms (every 2 ms), by stall length [ticks]")
     print("config controller delay  " + "  ".join(f"{n:>5d}" for n in stalls))
     for file, name in (
-        ("sea_linear_pi.yaml", "pi"),
-        ("sea_linear_dob.yaml", "dob"),
-        ("sea_linear_mrac_ipc.yaml", "mrac"),
+        ("linear/pi.yaml", "pi"),
+        ("linear/dob.yaml", "dob"),
+        (LINEAR, "mrac"),
     ):
-        cfg = yaml.safe_load((CONFIG / file).read_text())
+        cfg = load_setup(LINEAR, file)
         for delay in (1, 2, 3):
             worst = [
                 max(run(cfg, name, stall, at, RATE, delay)[0] for at in range(0, 400, 2)) for stall in stalls

@@ -2,10 +2,12 @@
 
 Arguments (``ros2 launch sea_control sea_suite.launch.py --show-args``):
 
-- ``config``: a params file path, or the name of a shipped one (``sea_linear_dob.yaml``); default
-  ``sea_linear_mrac_ipc.yaml``. A name that matches nothing stops the launch naming the shipped files.
+- ``config``: a whole suite's params file, a path or the name of a shipped one
+  (``sea_rotary_knee.yaml``); default ``sea_linear_mrac_ipc.yaml``. A name that matches nothing, or
+  an override given here, stops the launch naming the shipped files or the fix.
 - ``overrides``: further params files, comma-separated paths or shipped names, applied after
-  ``config`` in order (a later file overrides), e.g. ``drives/cia402_cst.yaml`` for a CiA 402 drive.
+  ``config`` in order (a later file overrides), e.g. ``linear/dob.yaml`` for the DOB on the linear
+  test bed, ``drives/cia402_cst.yaml`` for a CiA 402 drive.
 - ``namespace``: default ``/sea``.
 - ``autostart``: ``false`` (default) configures the driver — the loop runs, states are published,
   the motor gets zero torque — but leaves it *inactive*; torque is enabled only by a deliberate
@@ -55,7 +57,7 @@ from sea_control.nodes.suite_files import (
     discovery_range,
     fastdds_profile,
     flag,
-    params_file,
+    suite_params_files,
     roles,
 )
 
@@ -83,11 +85,8 @@ ARGUMENTS = {
 def _suite(context, *_):
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     config_dir = Path(get_package_share_directory("sea_control")) / "config"
-    files = [
-        str(params_file(name.strip(), config_dir))
-        for name in (arg["config"], *arg["overrides"].split(","))
-        if name.strip()
-    ]
+    overrides = [name.strip() for name in arg["overrides"].split(",") if name.strip()]
+    files = [str(f) for f in suite_params_files(arg["config"].strip(), overrides, config_dir)]
     profile = fastdds_profile(arg["fastdds_profile"], os.environ, config_dir)
     dds_range = discovery_range(arg["fastdds_profile"])
     here = set(roles(arg["roles"]))

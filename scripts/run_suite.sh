@@ -3,9 +3,11 @@
 #
 #   scripts/run_suite.sh [--roles ROLES] [--dds PROFILE] [CONFIG [OVERRIDE ...]]
 #
-#   CONFIG    a params file path or a name in config/ (default sea_linear_mrac_ipc.yaml)
-#   OVERRIDE  further params files (paths or names in config/, e.g. drives/cia402_cst.yaml),
-#             applied after CONFIG in order: a later file overrides (ROS 2's --params-file rule)
+#   CONFIG    a whole suite's params file: a path or a name in config/ (default
+#             sea_linear_mrac_ipc.yaml, the linear test bed; sea_rotary_knee.yaml)
+#   OVERRIDE  further params files (paths or names in config/, e.g. linear/pi.yaml or
+#             drives/cia402_cst.yaml), applied after CONFIG in order: a later file overrides
+#             (ROS 2's --params-file rule). An override given as CONFIG is refused.
 #   --roles   the nodes to start on this host, comma-separated, of driver, controller,
 #             impedance, recorder (default: all four; the recorder unless SEA_RECORD=0).
 #             Split over two hosts (docs/deployment.md): on the real-time PC
@@ -73,6 +75,12 @@ for config in "$@"; do
     params_files+=(--params-file "$config")
 done
 config="${params_files[1]}"
+# The first file must be a whole suite's (the rule of sea_control.nodes.suite_files.suite_params_files):
+# an override alone would leave the driver on its defaults.
+if ! grep -Eq '^[[:space:]]+plant(:|\.)' "$config"; then
+    echo "run_suite: $1 sets no sea_driver plant: it is an override, not a whole suite; give it after a suite's params file, e.g. run_suite.sh sea_linear_mrac_ipc.yaml $1" >&2
+    exit 2
+fi
 
 # Which nodes run here (the rules of sea_control.nodes.suite_files.roles).
 declare -A local_role=()

@@ -1,7 +1,8 @@
 """The ``sea`` command: offline simulation and reproduction of the paper.
 
 ``sea sim SCENARIO.yaml [--out run.mcap]`` runs a scenario (all its variants)
-or a live params file's plant, load, controller and impedance as they are,
+or a live params file's plant, load, controller and impedance as they are (with
+``--override`` files layered on it, e.g. ``config/linear/pi.yaml``),
 prints a summary and optionally writes each run as a recording of the live
 suite; ``sea analyze RUN.mcap ...`` reports the paper's metrics from any
 recording of the suite; ``sea reproduce`` runs the paper's experiments and
@@ -73,7 +74,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         raise SeaError(f"--internals-decimation must be >= 1, got {args.internals_decimation}")
     if args.duration is not None and not args.duration > 0:
         raise SeaError(f"--duration must be > 0 s, got {args.duration}")
-    scenarios = load_scenarios(args.scenario, duration=args.duration)
+    scenarios = load_scenarios(args.scenario, duration=args.duration, overrides=args.override)
     if args.variant:
         scenarios = {k: v for k, v in scenarios.items() if k.split("/")[-1] == args.variant}
         if not scenarios:
@@ -216,6 +217,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument(
         "--duration", type=float, help="simulated seconds (default: the scenario's; 60 for a params file)"
+    )
+    p.add_argument(
+        "--override",
+        action="append",
+        default=[],
+        metavar="PARAMS",
+        help="a params file layered on a live params file, as --params-file (e.g. config/linear/pi.yaml)",
     )
     p.add_argument("--variant", help="run only this variant")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")

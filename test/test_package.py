@@ -55,6 +55,7 @@ def test_colcon_build_installs_executables_and_share_files(tmp_path):
     assert (share / "package.xml").is_file()
     assert (share / "config" / "sea_linear_mrac_ipc.yaml").is_file()
     assert (share / "config" / "scenarios" / "fig8_dob_vs_mrac.yaml").is_file()
+    assert (share / "config" / "linear" / "pi.yaml").is_file()  # the overrides of the linear test bed
     assert list((share / "launch").glob("*.launch.py"))
     # The installed console script runs from the install space.
     site = next((prefix / "lib").glob("python3*/site-packages"))

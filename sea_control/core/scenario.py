@@ -12,7 +12,7 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import yaml
 
@@ -20,9 +20,9 @@ from .config import from_mapping, require
 from .controllers import CONTROLLER_CONFIGS, make_controller
 from .errors import ConfigError
 from .impedance import ImpedanceConfig
-from .loads import Load, make_load
+from .loads import Load, layered_load_spec, make_load
 from .plant import PlantParams
-from .signals import make_signal
+from .signals import layered_signal_spec, make_signal
 
 __all__ = [
     "Scenario",
@@ -209,7 +209,8 @@ def _merge_parameters(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[
 
 
 def params_file_nodes(*raws: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
-    """Each suite node's ``ros__parameters`` from params files given in order, as ``--params-file`` layers them.
+    """Each suite node's ``ros__parameters`` from params files given in order, as ``--params-file``
+    layers them.
 
     A later file overrides an earlier one parameter by parameter; sections are
     matched by node name (``/**/sea_driver``, ``/sea/sea_driver`` and
@@ -226,18 +227,23 @@ def params_file_nodes(*raws: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
     return nodes
 
 
-def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float = 60.0) -> dict[str, Any]:
+def scenario_from_params_file(
+    raw: Mapping[str, Any], name: str, duration: float = 60.0, overrides: Sequence[Mapping[str, Any]] = ()
+) -> dict[str, Any]:
     """A scenario mapping from a live params file (``config/sea_*.yaml``), its blocks as they are.
+
+    ``overrides`` are further params files layered on it as ``--params-file`` does
+    (``config/linear/pi.yaml``).
 
     Plant and load from ``sea_driver`` (torque limit: the smaller of the plant's and the
     driver's ``limits.torque``, which the driver clamps to), its backend as
-    :data:`SIM_BACKEND_OF` says (``twin``, its old name ``sim``, and ``can``: the CAN path against the twin, with
-    the ``can`` block), the controller node's ``setpoint_rate_limit``, the running
+    :data:`SIM_BACKEND_OF` says (``twin``, its old name ``sim``, and ``can``: the CAN path against the
+    twin, with the ``can`` block), the controller node's ``setpoint_rate_limit``, the running
     ``controller`` with its block from
     ``sea_torque_controller``, and ``sea_impedance`` as the impedance (node-level
     ``realtime`` dropped). Simulates the configuration about to run on hardware.
     """
-    nodes = params_file_nodes(raw)
+    nodes = params_file_nodes(raw, *overrides)
     missing = [n for n in _NODES if n not in nodes]
     if missing:
         raise ConfigError(
@@ -255,6 +261,8 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
         plant["torque_limit"] = min(float(limit), float(plant.get("torque_limit", limit)))
     kind = ctl.get("controller", "mrac")
     imp.pop("realtime", None)
+    if "reference" in imp:
+        imp["reference"] = layered_signal_spec(imp["reference"])
     return {
         "name": name,
         "duration": duration,
@@ -265,17 +273,20 @@ def scenario_from_params_file(raw: Mapping[str, Any], name: str, duration: float
         "can": dict(drv.get("can") or {}),
         "setpoint_rate_limit": float(ctl.get("setpoint_rate_limit", 0.0)),
         "plant": plant,
-        "load": drv.get("load"),
+        "load": layered_load_spec(drv.get("load")),
         "controller": {"type": kind, **dict(ctl.get(kind) or {})},
         "impedance": imp,
         "description": f"live params file {name} (backend {backend})",
     }
 
 
-def load_scenarios(path: str | Path, duration: float | None = None) -> dict[str, Scenario]:
+def load_scenarios(
+    path: str | Path, duration: float | None = None, overrides: Sequence[str | Path] = ()
+) -> dict[str, Scenario]:
     """Read a scenario file, or a live params file; returns one Scenario per variant (or the base alone).
 
-    ``duration`` overrides the file's (a params file has none: 60 s by default).
+    ``duration`` overrides the file's (a params file has none: 60 s by default). ``overrides``:
+    params files layered on a live params file (``--params-file`` order).
 
     Raises
     ------
@@ -291,9 +302,12 @@ def load_scenarios(path: str | Path, duration: float | None = None) -> dict[str,
         raise ConfigError("file", f"not valid YAML: {err}", str(path)) from None
     if not isinstance(raw, dict):
         raise ConfigError("file", "a scenario file must be a mapping", str(path))
+    if overrides and not _is_params_file(raw):
+        raise ConfigError("file", "overrides apply to a live params file, not a scenario file", str(path))
+    layers = [yaml.safe_load(Path(o).read_text()) or {} for o in overrides]
     if _is_params_file(raw):
         try:
-            spec = scenario_from_params_file(raw, path.stem, 60.0 if duration is None else duration)
+            spec = scenario_from_params_file(raw, path.stem, 60.0 if duration is None else duration, layers)
             return {path.stem: scenario_from_mapping(spec, path.stem)}
         except ConfigError as err:
             raise err.with_source(str(path)) from None

@@ -6,6 +6,7 @@ array of times (the offline simulator tabulates a whole run at once).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Protocol
@@ -14,7 +15,16 @@ import numpy as np
 
 from .config import build, require
 
-__all__ = ["Signal", "Constant", "Sine", "OffsetCosine", "Multisine", "Square", "make_signal"]
+__all__ = [
+    "Signal",
+    "Constant",
+    "Sine",
+    "OffsetCosine",
+    "Multisine",
+    "Square",
+    "make_signal",
+    "layered_signal_spec",
+]
 
 
 class Signal(Protocol):
@@ -187,6 +197,20 @@ _SIGNALS: dict[str, type] = {
     "multisine": Multisine,
     "square": Square,
 }
+
+
+def layered_signal_spec(spec: Mapping[str, Any] | float | int) -> Mapping[str, Any] | float | int:
+    """Drop keys that belong only to another signal type, left over from a layered params file.
+
+    ROS merges params files per parameter, so ``type: sine`` over a file with ``level`` (a
+    ``constant``) keeps both; keys that belong to no signal type stay, so :func:`make_signal` still
+    reports typos.
+    """
+    if not isinstance(spec, Mapping) or spec.get("type") not in _SIGNALS:
+        return spec
+    own = {f.name for f in dataclasses.fields(_SIGNALS[spec["type"]])}
+    others = {f.name for cls in _SIGNALS.values() for f in dataclasses.fields(cls)} - own
+    return {k: v for k, v in spec.items() if k not in others}
 
 
 def make_signal(spec: Mapping[str, Any] | float | int) -> Signal:

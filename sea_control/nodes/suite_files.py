@@ -8,7 +8,9 @@ rules in bash. ROS-free, so they are tested without ``launch``, which is not on 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Mapping
+from typing import Iterable, Mapping
+
+import yaml
 
 __all__ = [
     "PROFILE_ENV",
@@ -18,6 +20,8 @@ __all__ = [
     "MULTIHOST_PROFILE",
     "ROLES",
     "params_file",
+    "suite_params_files",
+    "OverrideOnly",
     "fastdds_profile",
     "discovery_range",
     "roles",
@@ -43,10 +47,51 @@ def params_file(value: str, config_dir: Path) -> Path:
     shipped = config_dir / value
     if shipped.is_file():
         return shipped.resolve()
-    names = sorted(p.name for p in config_dir.glob("*.yaml"))
+    names = sorted(
+        str(p.relative_to(config_dir)) for p in config_dir.rglob("*.yaml") if p.parent.name != "scenarios"
+    )
     raise FileNotFoundError(
         f"no params file {value!r}: not a file, and not one of {config_dir}: {', '.join(names)}"
     )
+
+
+class OverrideOnly(ValueError):
+    """A params file that is an override (it sets no ``sea_driver`` plant) given as a whole suite's."""
+
+
+def _sets_the_plant(path: Path) -> bool:
+    """Whether ``path`` sets ``sea_driver``'s ``plant``: what a whole suite's params file does."""
+    doc = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(doc, Mapping):
+        return False
+    for key, section in doc.items():
+        if str(key).split("/")[-1] == "sea_driver" and isinstance(section, Mapping):
+            params = section.get("ros__parameters") or {}
+            if isinstance(params, Mapping) and (
+                "plant" in params or any(str(k).startswith("plant.") for k in params)
+            ):
+                return True
+    return False
+
+
+def suite_params_files(config: str, overrides: Iterable[str], config_dir: Path) -> list[Path]:
+    """The params files of a suite, in order: ``config`` (a whole suite's), then the ``overrides``.
+
+    Raises
+    ------
+    FileNotFoundError
+        A name is neither a file nor shipped (:func:`params_file`).
+    OverrideOnly
+        ``config`` sets no ``sea_driver`` plant: it is an override (``linear/pi.yaml``,
+        ``drives/cia402_cst.yaml``), and alone would leave the driver on its defaults.
+    """
+    first = params_file(config, config_dir)
+    if not _sets_the_plant(first):
+        raise OverrideOnly(
+            f"{config} sets no sea_driver plant: it is an override, not a whole suite; "
+            f"give it after a suite's params file, e.g. sea_linear_mrac_ipc.yaml {config}"
+        )
+    return [first, *(params_file(name, config_dir) for name in overrides)]
 
 
 def fastdds_profile(value: str, environ: Mapping[str, str], config_dir: Path) -> str | None:

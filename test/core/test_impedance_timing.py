@@ -20,6 +20,7 @@ from sea_control.core.controllers import make_controller
 from sea_control.core.impedance import ImpedanceConfig, ImpedanceController, PassivityObserver
 from sea_control.core.loads import make_load
 from sea_control.core.plant import PlantParams, SeaPlant
+from sea_control.core.scenario import params_file_nodes
 from sea_control.core.types import SeaState
 from sea_control.paths import config_dir
 
@@ -28,9 +29,10 @@ E_LOWER = 0.001
 
 def true_energy_minimum(law_params: dict, seed: int, seconds: float = 20.0) -> tuple[float, int]:
     """Minimum of the true E_P over the run, and the degraded intervals the law counted."""
-    doc = yaml.safe_load((config_dir() / "sea_table2_baseline.yaml").read_text())
-    drv, ctl = doc["/**/sea_driver"]["ros__parameters"], doc["/**/sea_torque_controller"]["ros__parameters"]
-    imp = {k: v for k, v in doc["/**/sea_impedance"]["ros__parameters"].items() if k != "realtime"}
+    files = ("sea_linear_mrac_ipc.yaml", "linear/table2_baseline.yaml")  # the test bed, then the override
+    nodes = params_file_nodes(*(yaml.safe_load((config_dir() / f).read_text()) for f in files))
+    drv, ctl = nodes["sea_driver"], nodes["sea_torque_controller"]
+    imp = {k: v for k, v in nodes["sea_impedance"].items() if k != "realtime"}
     plant = SeaPlant(PlantParams(**drv["plant"]), make_load(drv["load"]), 1e-3, 4)
     plant.reset()
     controller = make_controller("pi", ctl["pi"], 1e-3)

@@ -8,7 +8,8 @@ import pytest
 
 from sea_control.core.errors import ConfigError
 from sea_control.core.scenario import load_scenarios
-from sea_control.paths import scenario_dir
+from sea_control.core.signals import make_signal
+from sea_control.paths import config_dir, scenario_dir
 
 GOOD = """
 duration: 4.0
@@ -123,7 +124,8 @@ def test_command_delay_out_of_range_is_refused(tmp_path, bad):
 
 
 def test_a_params_files_mrac_block_is_a_scenarios_controller_block():
-    """The shipped live config's mrac block and the robustness scenario's controller block are the same keys."""
+    """The shipped live config's mrac block and the robustness scenario's controller block are the same
+    keys."""
     import yaml
 
     from sea_control.core.config import from_mapping
@@ -155,3 +157,21 @@ def test_sea_sim_runs_a_live_params_file_as_it_is():
     assert out.returncode == 0, out.stderr
     row = json.loads(out.stdout)[0]
     assert row["duration_s"] == 2.0 and row["bound_fraction"] == 0.0 and "energy_min" in row
+
+
+def test_a_live_params_file_with_an_override_simulates_the_layered_setup() -> None:
+    """``sea sim config/sea_linear_mrac_ipc.yaml --override config/linear/pi.yaml``: the PI on a fixed
+    load tracking a sine, the test bed's plant; the base's motion-load and constant-reference keys drop."""
+    from sea_control.core.loads import FixedLoad
+    from sea_control.core.signals import Sine
+
+    base = config_dir() / "sea_linear_mrac_ipc.yaml"
+    (sc,) = load_scenarios(base, duration=1.0, overrides=[config_dir() / "linear" / "pi.yaml"]).values()
+    (plain,) = load_scenarios(base, duration=1.0).values()
+    assert sc.controller_name == "pi" and isinstance(sc.load, FixedLoad)
+    assert sc.impedance is not None and isinstance(make_signal(sc.impedance.reference), Sine)
+    assert sc.plant == plain.plant
+    with pytest.raises(ConfigError, match="overrides apply to a live params file"):
+        load_scenarios(
+            scenario_dir() / "fig8_dob_vs_mrac.yaml", overrides=[config_dir() / "linear" / "pi.yaml"]
+        )

@@ -36,6 +36,7 @@ from std_srvs.srv import Trigger
 import sea_msgs_py as contract
 from ros_support import REPO, Proc, SpunNode, ros_environment, wait_for
 from sea_control.nodes.lifecycle_client import ATTEMPT_TIMEOUT, LifecycleClient
+from sea_control.nodes.suite_files import suite_params_files
 
 __all__ = [
     "REPO",
@@ -52,6 +53,11 @@ __all__ = [
 ]
 
 CONFIG = REPO / "config"
+LINEAR = "sea_linear_mrac_ipc.yaml"
+"""The linear test bed (MRAC + iPC); the other linear setups are overrides applied after it."""
+LINEAR_PI = (LINEAR, "linear/pi.yaml")
+LINEAR_DOB = (LINEAR, "linear/dob.yaml")
+TABLE2_BASELINE = (LINEAR, "linear/table2_baseline.yaml")
 READY_TIMEOUT = 90.0  # generous: the machine may be shared with other busy sessions
 SILENT_START_S = 30.0  # a node that printed nothing for this long is taken as hung (see Suite.wait_ready)
 MODULES = {"driver": "driver", "controller": "torque_controller", "impedance": "impedance"}
@@ -116,7 +122,8 @@ class Recorder:
 
 
 class Probe(SpunNode):
-    """The test-side node in namespace ``/sea``: records topics, publishes, calls services, keeps diagnostics."""
+    """The test-side node in namespace ``/sea``: records topics, publishes, calls services, keeps
+    diagnostics."""
 
     def __init__(self, domain_id: int) -> None:
         super().__init__("sea_test_probe", domain_id, contract.NAMESPACE)
@@ -261,7 +268,8 @@ class Commander:
 
 
 class NodeProcess(Proc):
-    """One node executable, started as ``ros2 run`` would, its output appended to ``<role>.log`` (kept over restarts)."""
+    """One node executable, started as ``ros2 run`` would, its output appended to ``<role>.log`` (kept
+    over restarts)."""
 
     def __init__(self, role: str, params_files: list[Path], env: dict[str, str], log_dir: Path) -> None:
         self.role = role
@@ -285,7 +293,7 @@ class Suite:
         self,
         probe: Probe,
         env: dict[str, str],
-        config: str,
+        config: str | tuple[str, ...],
         roles: Iterable[str] = ("driver", "controller", "impedance"),
         overrides: dict[str, dict[str, Any]] | None = None,
         activate: bool = True,
@@ -296,7 +304,9 @@ class Suite:
         self.env = env
         # Logs and override files: under the test's tmp_path (pytest keeps the last three runs).
         self.tmp = Path(tempfile.mkdtemp(prefix="suite_", dir=log_dir))
-        self.files = [CONFIG / config, *(CONFIG / f for f in extra_files)]  # later files override (ROS 2)
+        # A whole suite's file, then its overrides and extra_files: later files override (ROS 2).
+        first, *more = (config,) if isinstance(config, str) else config
+        self.files = suite_params_files(first, [*more, *extra_files], CONFIG)
         backend = os.environ.get("SEA_TEST_BACKEND")  # run the whole node suite on another backend
         if backend:
             overrides = {**(overrides or {})}

@@ -14,17 +14,17 @@ import numpy as np
 import pytest
 
 import sea_msgs_py as contract
-from sea_node_harness import wait_for
+from sea_node_harness import TABLE2_BASELINE, wait_for
 
 NODE = contract.IMPEDANCE_NODE
 K = 1075.0
-E_LOWER = 0.001  # e_lower in sea_table2_baseline.yaml [J]
+E_LOWER = 0.001  # e_lower of the linear test bed [J]
 LOAD_PERIOD_SAMPLES = 1800  # joint_states in one 2-s period of the load's 0.5 Hz cosine, allowing 10 % loss
 
 
 @pytest.fixture
 def baseline(make_suite, probe):
-    suite = make_suite("sea_table2_baseline.yaml")
+    suite = make_suite(TABLE2_BASELINE)
     passivity = probe.record(contract.PASSIVITY_STATE)
     states = probe.record(contract.JOINT_STATES)
     yield suite, passivity, states
@@ -67,7 +67,7 @@ def test_ipc_keeps_energy_above_bound_and_off_does_not(make_suite, probe) -> Non
     """
     skipped = []
     for _ in range(3):
-        suite = make_suite("sea_table2_baseline.yaml")
+        suite = make_suite(TABLE2_BASELINE)
         passivity = probe.record(contract.PASSIVITY_STATE)
         states = probe.record(contract.JOINT_STATES)
         stale_before = int(

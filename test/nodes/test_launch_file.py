@@ -18,11 +18,13 @@ from sea_control.nodes.suite_files import (
     MULTIHOST_PROFILE,
     PROFILE_ENV,
     ROLES,
+    OverrideOnly,
     discovery_range,
     fastdds_profile,
     flag,
     params_file,
     roles,
+    suite_params_files,
 )
 from sea_node_harness import CONFIG, REPO
 
@@ -62,12 +64,25 @@ def test_launch_arguments_are_declared_documented_and_safe_by_default() -> None:
 
 
 def test_bare_config_names_resolve_to_shipped_files_and_unknown_ones_fail_naming_them(tmp_path) -> None:
-    assert params_file("sea_linear_dob.yaml", CONFIG) == (CONFIG / "sea_linear_dob.yaml").resolve()
+    assert params_file("sea_rotary_knee.yaml", CONFIG) == (CONFIG / "sea_rotary_knee.yaml").resolve()
+    assert params_file("linear/dob.yaml", CONFIG) == (CONFIG / "linear" / "dob.yaml").resolve()
     own = tmp_path / "mine.yaml"
     own.write_text("{}")
     assert params_file(str(own), CONFIG) == own.resolve()
-    with pytest.raises(FileNotFoundError, match="sea_linear_pi.yaml"):
+    with pytest.raises(FileNotFoundError, match=r"linear/pi\.yaml.*sea_linear_mrac_ipc\.yaml"):
         params_file("sea_linear_dbo.yaml", CONFIG)
+
+
+def test_an_override_given_as_the_suite_config_is_refused_naming_the_fix() -> None:
+    """Alone, an override would leave the driver on its defaults (plant, limits, CAN): refused."""
+    files = suite_params_files("sea_linear_mrac_ipc.yaml", ["linear/pi.yaml"], CONFIG)
+    assert files == [
+        (CONFIG / "sea_linear_mrac_ipc.yaml").resolve(),
+        (CONFIG / "linear" / "pi.yaml").resolve(),
+    ]
+    for override in ("linear/pi.yaml", "drives/cia402_cst.yaml"):
+        with pytest.raises(OverrideOnly, match=f"sea_linear_mrac_ipc.yaml {override}"):
+            suite_params_files(override, [], CONFIG)
 
 
 def test_the_users_fastdds_profile_is_kept_unless_another_is_asked_for(tmp_path) -> None:

@@ -9,7 +9,7 @@ import time
 import pytest
 
 from ros_support import Proc
-from sea_node_harness import wait_for
+from sea_node_harness import LINEAR_PI, wait_for
 
 
 @pytest.mark.parametrize(
@@ -80,7 +80,7 @@ def test_a_prefixed_sea_closes_its_loop(make_suite, probe) -> None:
 
     left = {"joint_prefix": "left_"}
     make_suite(
-        "sea_linear_pi.yaml",
+        LINEAR_PI,
         roles=("driver", "controller"),
         overrides={"driver": {**left, "load.type": "fixed"}, "controller": {**left, **PROBE_SOURCE}},
     )
@@ -96,7 +96,7 @@ def test_a_prefixed_sea_closes_its_loop(make_suite, probe) -> None:
 def test_a_controller_with_another_prefix_rejects_the_states(make_suite, probe) -> None:
     """A controller without the driver's prefix takes its states for another SEA's: invalid, no command."""
     make_suite(
-        "sea_linear_pi.yaml",
+        LINEAR_PI,
         roles=("driver", "controller"),
         overrides={"driver": {"joint_prefix": "left_", "load.type": "fixed"}},
     )

@@ -1,4 +1,5 @@
-"""``scripts/run_suite.sh``: starts the suite, stops it in order and waits for every node, with or without ``ros2 run``.
+"""``scripts/run_suite.sh``: starts the suite, stops it in order and waits for every node, with or
+without ``ros2 run``.
 
 ``ros2 run`` is not on PyPI; ``test/tools/ros2`` stands in for it as ros2cli's
 ros2run behaves (the wrapper has no SIGTERM handler: it dies at once while its
@@ -110,7 +111,8 @@ def test_run_suite_script_starts_and_stops_cleanly(probe, ros_env, tmp_path) -> 
 
 
 def test_under_ros2_run_each_node_is_stopped_and_waited_for_in_order(probe, ros_env, tmp_path) -> None:
-    """The driver has zeroed its torque and exited before the controller is stopped; the recorder goes last."""
+    """The driver has zeroed its torque and exited before the controller is stopped; the recorder goes
+    last."""
     path = f"{STAND_IN}{os.pathsep}{VENV_BIN}{os.pathsep}{os.environ['PATH']}"
     script = _start(tmp_path, ros_env, PATH=path, SEA_RECORD_PATH=str(tmp_path / "run.mcap"))
     try:
@@ -187,6 +189,8 @@ def test_without_autostart_the_driver_is_configured_and_holds_zero_torque(probe,
         (["--dds", "multihost"], {"SEA_DDS_INTERFACE": "192.0.2.77"}, "not an IPv4 address of this host"),
         (["--dds", "nowhere.xml"], {}, "no Fast DDS profile 'nowhere.xml'"),
         (["--colour"], {}, "unknown option --colour"),
+        (["linear/pi.yaml"], {}, "it is an override, not a whole suite"),
+        (["sea_linear_pi.yaml"], {}, "no params file 'sea_linear_pi.yaml'"),
     ],
 )
 def test_bad_roles_or_profiles_stop_the_script_before_any_node_starts(args, env, says, ros_env) -> None:

@@ -24,7 +24,7 @@ from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
 from sea_control.core.controllers import make_controller
-from sea_node_harness import fresh_diag, wait_for
+from sea_node_harness import LINEAR, LINEAR_DOB, LINEAR_PI, fresh_diag, wait_for
 
 NODE = contract.TORQUE_CONTROLLER_NODE
 SETPOINT_LIMIT = 8.0
@@ -61,7 +61,8 @@ class SetpointSource:
 
 
 def spring_torque(internals, seconds: float = 0.3) -> float | None:
-    """Mean measured spring torque over the last ``seconds`` of controller_state (None before enough arrived)."""
+    """Mean measured spring torque over the last ``seconds`` of controller_state (None before enough
+    arrived)."""
     recent = internals.since(time.monotonic() - seconds)
     return (
         statistics.fmean(contract.msg_to_internals(m)["spring_torque"] for m in recent)
@@ -126,7 +127,7 @@ def step_at_change(internals, changed: Callable[[dict[str, float]], bool], after
     return abs(now["command"] - now["applied_torque"])
 
 
-@pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
+@pytest.mark.parametrize("config", [LINEAR, LINEAR_DOB, LINEAR_PI], ids=["mrac", "dob", "pi"])
 def test_closed_loop_tracks_setpoint(make_suite, probe, config) -> None:
     suite = make_suite(
         config,
@@ -154,7 +155,7 @@ def test_resume_after_an_estop_continues_from_zero_without_a_wound_up_step(make_
     clearing, control resumes from zero. Without the hold, the cascaded PI's integrators
     wind up over the 1.5 s and the first command is clamped at limits.torque (60 N)."""
     make_suite(
-        "sea_linear_pi.yaml",
+        LINEAR_PI,
         roles=("driver", "controller"),
         overrides={"driver": {"load.type": "fixed"}, "controller": PROBE_SOURCE},
     )
@@ -460,9 +461,11 @@ def _applied_after_fault(probe) -> str | None:
     return None if applied == {0.0} else f"the faulted driver applies {sorted(applied)[:3]} N, not zero"
 
 
-def _steps_once(make_suite, probe, config: str) -> tuple[Any, str | None, int, dict[str, str], str | None]:
-    """One fresh suite through the steps: (the suite, what went wrong or None, stalls in the steps, controller diag,
-    what was unsafe or None)."""
+def _steps_once(
+    make_suite, probe, config: str | tuple[str, ...]
+) -> tuple[Any, str | None, int, dict[str, str], str | None]:
+    """One fresh suite through the steps: (the suite, what went wrong or None, stalls in the steps,
+    controller diag, what was unsafe or None)."""
     suite = make_suite(
         config,
         roles=("driver", "controller"),
@@ -499,7 +502,7 @@ def _steps_once(make_suite, probe, config: str) -> tuple[Any, str | None, int, d
     return suite, problem, _stalls(diag) - stalls_before, diag, unsafe
 
 
-@pytest.mark.parametrize("config", ["sea_linear_mrac_ipc.yaml", "sea_linear_dob.yaml", "sea_linear_pi.yaml"])
+@pytest.mark.parametrize("config", [LINEAR, LINEAR_DOB, LINEAR_PI], ids=["mrac", "dob", "pi"])
 def test_setpoint_steps_of_the_whole_limit_stay_off_the_clamp(make_suite, probe, config) -> None:
     """0 -> +setpoint_limit -> -setpoint_limit, published as steps: the controller ramps tau_L,d at
     setpoint_rate_limit, so the driver clamps no command, nothing faults and tau_L tracks each level.

@@ -189,7 +189,8 @@ def test_replay_reproduces_the_recorded_messages(procs, tmp_path, publisher_scri
 
 
 def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dict[str, float]]:
-    """Start a fresh sea_impedance, replay ``path``'s joint_states into it, return its passivity_state by stamp."""
+    """Start a fresh sea_impedance, replay ``path``'s joint_states into it, return its passivity_state
+    by stamp."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
@@ -253,8 +254,9 @@ def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dic
             30.0,
             "the replay's publisher",
         )
-        # The node uses states only from its state_source, checked on the graph: resume once its own graph
-        # shows the replay by name (its diagnostics list the publishers it sees), or the first samples are dropped.
+        # The node uses states only from its state_source, checked on the graph: resume once its own
+        # graph shows the replay by name (its diagnostics list the publishers it sees), or the first
+        # samples are dropped.
         wait_for(
             lambda: any("/sea_replay" in st.get("state_publishers", "") for st in statuses),
             30.0,
@@ -271,12 +273,14 @@ def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dic
 
 
 def test_replaying_joint_states_into_the_impedance_node_reproduces_its_outputs(procs, tmp_path, probe):
-    """Simulator recording -> sea_replay -> the real sea_impedance node: the same passivity_state, sample by sample.
+    """Simulator recording -> sea_replay -> the real sea_impedance node: the same passivity_state, sample
+    by sample.
 
-    ``joint_states`` is best effort into a depth-1 queue in the node: on a loaded machine a late wake-up of the
-    replay publishes due samples back to back and the node keeps only the last, after which its observed energy
-    legitimately differs. So a difference is a failure unless a sample went unanswered before it; a run that
-    loses a sample within the first 100 is repeated (up to three runs), as that says nothing about the node.
+    ``joint_states`` is best effort into a depth-1 queue in the node: on a loaded machine a late wake-up
+    of the replay publishes due samples back to back and the node keeps only the last, after which its
+    observed energy legitimately differs. So a difference is a failure unless a sample went unanswered
+    before it; a run that loses a sample within the first 100 is repeated (up to three runs), as that says
+    nothing about the node.
     """
     import dataclasses
 
@@ -305,7 +309,8 @@ def test_replaying_joint_states_into_the_impedance_node_reproduces_its_outputs(p
             )
             first_diff = int(index[np.argmin(same)]) if not np.all(same) else n
             assert first_diff >= first_missing, (
-                f"{key} differs at sample {first_diff} though samples 0..{first_missing - 1} were all answered"
+                f"{key} differs at sample {first_diff} "
+                f"though samples 0..{first_missing - 1} were all answered"
             )
         if first_missing >= min(100, n):
             return
@@ -434,7 +439,9 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
         "-r",
         "__ns:=/sea",
         "--params-file",
-        str(config_dir() / "sea_table2_baseline.yaml"),
+        str(config_dir() / "sea_linear_mrac_ipc.yaml"),
+        "--params-file",
+        str(config_dir() / "linear" / "table2_baseline.yaml"),
         "-p",
         "command_source:=/recording_test_probe",
     )
@@ -446,7 +453,8 @@ def test_recording_shows_the_runs_transitions_faults_and_estop(procs, tmp_path, 
     lifecycle = "sea_control.nodes.lifecycle_client"
     up = procs(lifecycle, "--node", "/sea/sea_driver", "--timeout", "60", "configure", "activate")
     assert up.wait(90.0) == 0, up.output() + driver.output()
-    # Full torque answering every sample (a runaway controller): the spring passes its deflection or speed limit.
+    # Full torque answering every sample (a runaway controller): the spring passes its deflection or
+    # speed limit.
     pub = probe.node.create_publisher(JointState, "/sea/motor_command", contract.COMMAND_QOS)
     # The fault comes within a few ms of full torque: the recorder must have matched this publisher first.
     wait_for(
