@@ -66,7 +66,7 @@ class Backend(ABC):
 
     @property
     def velocity_pinned(self) -> bool:
-        """The last sample's velocity sat at the edge of what the device can report (the true speed is unknown)."""
+        """The last sample's velocity sat at the edge the device can report (the true speed is unknown)."""
         return False
 
     def _require(self, *allowed: Lifecycle, action: str) -> None:

@@ -36,7 +36,8 @@ N ticks lost/rejected in a row   fault: DeviceTimeout / SensorFault             
 encoder stuck (when enabled)     fault: SensorFault                              ``encoder.stuck_ticks``
 CiA 402 statusword: fault, or    fault: DriveFault                               ``drive.state``,
 left operation enabled                                                           ``drive.last_emcy``
-error frame, warning/passive     count, report the state, carry on               ``error_frames``, ``bus_state``
+error frame, warning/passive     count, report the state, carry on               ``error_frames``,
+                                                                                 ``bus_state``
 bus-off, policy ``fault``        fault: BusOffError                              ``bus_off_events``
 bus-off, policy ``restart``      zero torque, hold the sample, reopen the bus;   ``recovery_attempts``,
                                  resume when both devices answer; BusOffError    ``recoveries``, ``status``
@@ -116,6 +117,7 @@ def make_drive(config: CanBackendConfig) -> Drive:
         config.mit_reply_id,
         config.mit_reply_dlc,
         config.limits,
+        config.bitrate,
         config.torque_error_feedback,
         config.mit_reply_truncated,
         config.mit_model,
@@ -205,7 +207,7 @@ class CanBackend(Backend):
 
     @property
     def velocity_pinned(self) -> bool:
-        """The last drive reply's velocity sat at its range edge: the true speed is unknown (at or beyond it)."""
+        """The last drive reply's velocity sat at its range edge: the true speed is at or beyond it."""
         return self.drive.velocity_pinned
 
     # ================================================================ lifecycle
@@ -214,9 +216,9 @@ class CanBackend(Backend):
         encoder by SDO (``encoder_sdo_check``).
 
         The drive is sent its start frames (MIT: "exit motor mode"; CiA 402: NMT start and
-        "disable voltage"), safe whatever state a previous run left it in, and must answer; the encoder is put through NMT
-        pre-operational -> operational and must send its TPDO, as CiA 406
-        encoders do on entering Operational.
+        "disable voltage"), safe whatever state a previous run left it in, and must answer; the
+        encoder is put through NMT pre-operational -> operational and must send its TPDO, as
+        CiA 406 encoders do on entering Operational.
 
         Raises
         ------
@@ -234,12 +236,14 @@ class CanBackend(Backend):
             warning = self.budget.warning
             (log.warning if warning else log.info)(
                 warning
-                or f"CAN bus budget: {self.budget.frames_per_tick} frames, {self.budget.bits_per_tick} bits per tick, "
-                f"{self.budget.load_percent:.0f} % of {self.config.bitrate / 1000:g} kbit/s at {self.config.rate_hz:g} Hz"
+                or f"CAN bus budget: {self.budget.frames_per_tick} frames, "
+                f"{self.budget.bits_per_tick} bits per tick, {self.budget.load_percent:.0f} % of "
+                f"{self.config.bitrate / 1000:g} kbit/s at {self.config.rate_hz:g} Hz"
             )
             if self.config.reply_timeout_s * 1e6 < self.budget.bus_time_us:
                 log.warning(
-                    "reply_timeout_s = %g ms is shorter than the tick's %.0f µs on the wire: replies will time out",
+                    "reply_timeout_s = %g ms is shorter than the tick's %.0f µs on the wire: "
+                    "replies will time out",
                     self.config.reply_timeout_s * 1e3,
                     self.budget.bus_time_us,
                 )
@@ -258,7 +262,10 @@ class CanBackend(Backend):
             self._lifecycle = Lifecycle.OPEN
 
     def _start_devices(self, attempts: int = 3) -> None:
-        """Ask each device until it answers (a glitch at start-up must not fail configure); take their first readings."""
+        """Ask each device until it answers, then take their first readings.
+
+        A glitch at start-up must not fail configure.
+        """
         drive_ok = encoder_ok = False
         for _ in range(attempts):
             if not encoder_ok:
@@ -327,7 +334,7 @@ class CanBackend(Backend):
             self._require(Lifecycle.OPEN, Lifecycle.ENABLED, action="enable")
             if self._lifecycle is Lifecycle.ENABLED:
                 return
-            self._clamped(0.0)
+            self._pending_torque = 0.0
 
             def missing(step: Step) -> None:
                 self._safe_stop()
@@ -356,7 +363,7 @@ class CanBackend(Backend):
                 return  # the fault already sent zero torque and exit motor mode
             self._require(Lifecycle.OPEN, Lifecycle.ENABLED, action="disable")
             self._lifecycle = Lifecycle.OPEN
-            self._clamped(0.0)
+            self._pending_torque = 0.0
             self._applied = 0.0
 
             def missing(step: Step) -> None:
@@ -370,7 +377,7 @@ class CanBackend(Backend):
         with self._lock:
             self._counts["emergency_stops"] += 1
             if self._bus is not None:
-                self._clamped(0.0)
+                self._pending_torque = 0.0
                 for frame in self.drive.stop_frames(urgent=True):
                     self._send(frame)
             self._applied = 0.0
@@ -478,7 +485,10 @@ class CanBackend(Backend):
 
     # ================================================================ frames out
     def _clamped(self, tau: float) -> float:
-        """Motor torque for actuator torque ``tau``, clamped to the drive's range; recorded as the torque to report."""
+        """Motor torque for actuator torque ``tau``, clamped to the drive's range.
+
+        The clamped torque is recorded as the one to report.
+        """
         if not math.isfinite(tau):
             self._counts["rejected.non_finite"] += 1
             tau = 0.0
@@ -504,14 +514,14 @@ class CanBackend(Backend):
 
     def _safe_stop(self) -> None:
         """The drive's stop frames (zero torque, torque off), without waiting (their answers are consumed)."""
-        self._clamped(0.0)
+        self._pending_torque = 0.0
         for frame in self.drive.stop_frames(urgent=False):
             self._send(frame)
         self._applied = 0.0
 
     # ================================================================ frames in
     def _drain(self, late: bool = True) -> None:
-        """Handle every frame already received: error frames, heartbeats, and late replies (counted if ``late``)."""
+        """Handle the frames received so far: error frames, heartbeats, late replies (counted if ``late``)."""
         assert self._bus is not None
         while (msg := self._bus.recv(0.0)) is not None:
             device = self._dispatch(msg, 0.0)
@@ -678,14 +688,17 @@ class CanBackend(Backend):
                 self._trip(
                     SensorFault(
                         self._names[device],
-                        f"reading jumped by more than encoder_max_step = {cfg.encoder_max_step:g} for {n} ticks in a row",
-                        "an encoder glitch or a lost count: check the encoder's cable and shield, then re-home",
+                        f"reading jumped by more than encoder_max_step = {cfg.encoder_max_step:g} "
+                        f"for {n} ticks in a row",
+                        "an encoder glitch or a lost count: check the encoder's cable and shield, "
+                        "then re-home",
                     )
                 )
             self._trip(
                 DeviceTimeout(
                     self._names[device],
-                    f"no valid answer for {n} ticks in a row (reply timeout {cfg.reply_timeout_s * 1e3:g} ms)",
+                    f"no valid answer for {n} ticks in a row "
+                    f"(reply timeout {cfg.reply_timeout_s * 1e3:g} ms)",
                     "check power, wiring and ids; rising late.* counts mean the reply timeout is too short",
                 )
             )
@@ -753,7 +766,7 @@ class CanBackend(Backend):
         """The DeviceTimeout for ``device`` not answering ``what``, with what to check."""
         cfg = self.config
         if device == DRIVE:
-            hint = self.drive.hint(cfg.interface, cfg.channel, cfg.bitrate)
+            hint = self.drive.hint()
         else:
             hint = self.encoder.hint()
         return DeviceTimeout(
@@ -772,10 +785,11 @@ class CanBackend(Backend):
             )
         except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as err:
             raise BusOpenError(
-                f"cannot open the {cfg.interface!r} bus on channel {cfg.channel!r} at {cfg.bitrate} bit/s: {err}",
-                "check the interface name, channel and bus_options (socketcan: `ip link show`; the link must "
-                "be up with this bitrate; socketcand: the server, e.g. `sea twin`, listens on host:port), that "
-                "the adapter is plugged in and its driver installed",
+                f"cannot open the {cfg.interface!r} bus on channel {cfg.channel!r} "
+                f"at {cfg.bitrate} bit/s: {err}",
+                "check the interface name, channel and bus_options (socketcan: `ip link show`; "
+                "the link must be up with this bitrate; socketcand: the server, e.g. `sea twin`, "
+                "listens on host:port), that the adapter is plugged in and its driver installed",
             ) from err
 
     def _shutdown_bus(self) -> None:

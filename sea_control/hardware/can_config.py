@@ -319,7 +319,8 @@ class CanBackendConfig:
                 self.reply_timeout_s * 1e3 + c.heartbeat_period_ms < c.heartbeat_consumer_ms,
                 "cia402.heartbeat_consumer_ms",
                 f"{c.heartbeat_consumer_ms} ms is not above heartbeat_period_ms + reply_timeout_s "
-                f"({c.heartbeat_period_ms} + {self.reply_timeout_s * 1e3:g} ms): one lost reply would fault the drive",
+                f"({c.heartbeat_period_ms} + {self.reply_timeout_s * 1e3:g} ms): "
+                "one lost reply would fault the drive",
             )
         self._check_ids()
 
@@ -389,7 +390,7 @@ class CanBackendConfig:
 
     @property
     def measurable_speed(self) -> float:
-        """Largest actuator speed the drive's reply can report [rad/s or m/s]; beyond it the reading pins at the edge.
+        """Largest actuator speed the drive's reply can report [rad/s or m/s]; beyond, the reading pins.
 
         A CiA 402 drive reports an INTEGER32 velocity: no edge this package reaches.
         """

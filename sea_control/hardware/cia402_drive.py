@@ -31,6 +31,7 @@ from typing import Any, Iterator
 import can
 
 from .can_config import SYNC_COB_ID
+from .canopen_sdo import sdo_session
 from .cia402 import (
     CST_MODE,
     RPDO1,
@@ -128,28 +129,20 @@ class Cia402Drive(Drive):
         ------
         BackendError
             Naming the object that is wrong and what to do; a drive that does not answer SDO is
-            a :class:`~sea_control.hardware.errors.DeviceTimeout`-like BackendError with the hint.
+            a :class:`~sea_control.hardware.errors.DeviceTimeout` with the hint.
         """
-        import canopen  # configure-time only: keeps the import off the node's start when unused
-
         cfg = self.config
-        network = canopen.Network(bus)
-        notifier = can.Notifier(bus, network.listeners, 0.01)
-        try:
-            node = canopen.RemoteNode(cfg.node_id, canopen.import_od(cfg.eds or default_eds(), cfg.node_id))
-            network.add_node(node)
-            node.sdo.RESPONSE_TIMEOUT = max(timeout, 0.05)
-            network.send_message(0x000, bytes((NmtCommand.ENTER_PRE_OPERATIONAL, cfg.node_id)))
+        with sdo_session(
+            bus,
+            cfg.node_id,
+            cfg.eds or default_eds(),
+            timeout,
+            self.name,
+            self.hint(),
+            "the drive refused an object: compare its EDS with the one in can.cia402.eds",
+        ) as node:
+            node.network.send_message(0x000, bytes((NmtCommand.ENTER_PRE_OPERATIONAL, cfg.node_id)))
             self._configure_node(node)
-        except canopen.SdoCommunicationError as err:
-            raise DeviceTimeout(self.name, f"no SDO answer ({err})", self.hint("", "", 0)) from err
-        except canopen.SdoAbortedError as err:
-            raise BackendError(
-                f"{self.name}: SDO aborted: {err}",
-                "the drive refused an object: compare its EDS with the one in can.cia402.eds",
-            ) from err
-        finally:
-            notifier.stop(1.0)
 
     def _configure_node(self, node: Any) -> None:
         cfg, sdo = self.config, node.sdo
@@ -263,7 +256,7 @@ class Cia402Drive(Drive):
                 break
         if self._answers == heard:
             raise DeviceTimeout(
-                self.name, f"no answer to {what} within {self._timeout * 1e3:g} ms", self.hint("", "", 0)
+                self.name, f"no answer to {what} within {self._timeout * 1e3:g} ms", self.hint()
             )
         raise DriveFault(
             self.name,
@@ -356,17 +349,21 @@ class Cia402Drive(Drive):
         if self.state in _FAULT_STATES:
             return f"reports {self.state.value} (statusword 0x{self.statusword:04X}){self._emcy_text()}"
         if self.enabled and self.state is not State402.OPERATION_ENABLED:
-            return f"left operation enabled: {self.state.value} (statusword 0x{self.statusword:04X}){self._emcy_text()}"
+            return (
+                f"left operation enabled: {self.state.value} (statusword 0x{self.statusword:04X})"
+                f"{self._emcy_text()}"
+            )
         return ""
 
     def _emcy_text(self) -> str:
         return f", last {self.last_emcy}" if self.last_emcy is not None else ""
 
-    def hint(self, interface: str, channel: str, bitrate: int) -> str:
+    def hint(self) -> str:
         node = self.config.node_id
         return (
             f"check that the drive is powered, CANopen node id {node} (TPDO1 0x{tpdo1_cob_id(node):03X}, "
-            f"SDO 0x{0x600 + node:03X}), the bitrate and the termination, and that its EDS matches can.cia402.eds"
+            f"SDO 0x{0x600 + node:03X}), the bitrate and the termination, and that its EDS matches "
+            "can.cia402.eds"
         )
 
     def health(self) -> dict[str, int | float | str]:

@@ -1,4 +1,4 @@
-"""The CiA 406 encoder's configuration, checked by SDO at configure (canopen), and its twin's SDO server.
+"""The CiA 406 encoder's configuration, checked by SDO at configure (canopen) against what the decoder reads.
 
 What the backend's TPDO decoder assumes, read from the encoder before the loop runs:
 
@@ -11,20 +11,23 @@ What the backend's TPDO decoder assumes, read from the encoder before the loop r
   a linear encoder's resolution has no standard object).
 
 The object dictionary used is the twin encoder's EDS (standard CiA 301/406 objects only), so any
-CiA 406 encoder can be checked with it.
+CiA 406 encoder can be checked with it; the twin encoder
+(:class:`~sea_control.hardware.twin_cia406.Cia406TwinEncoder`) serves it holding what
+:func:`expected_mapping` says.
 """
 
 from __future__ import annotations
 
 from importlib import resources
-from typing import Any, Callable
+from typing import Any
 
 import can
 
+from .canopen_sdo import sdo_session
 from .cia406 import Cia406Config
-from .errors import BackendError, DeviceTimeout
+from .errors import BackendError
 
-__all__ = ["encoder_eds", "expected_mapping", "check_encoder", "twin_encoder_node"]
+__all__ = ["encoder_eds", "expected_mapping", "check_encoder"]
 
 _SYNCHRONOUS = 1
 
@@ -46,30 +49,20 @@ def check_encoder(bus: can.BusABC, config: Cia406Config, timeout: float) -> None
     Raises
     ------
     BackendError
-        Naming the object that differs and what to do, or that the encoder does not answer SDO.
+        Naming the object that differs and what to do, or that the encoder does not answer SDO
+        (a :class:`~sea_control.hardware.errors.DeviceTimeout`).
     """
-    import canopen
-
     name = f"encoder (CANopen node {config.node_id})"
-    network = canopen.Network(bus)
-    notifier = can.Notifier(bus, network.listeners, 0.01)
-    try:
-        node = canopen.RemoteNode(config.node_id, canopen.import_od(encoder_eds(), config.node_id))
-        network.add_node(node)
-        node.sdo.RESPONSE_TIMEOUT = max(timeout, 0.05)
+    with sdo_session(
+        bus,
+        config.node_id,
+        encoder_eds(),
+        timeout,
+        name,
+        f"check that the encoder is powered and node id {config.node_id}, and the bitrate",
+        "the encoder lacks a standard CiA 406 object",
+    ) as node:
         _check(node.sdo, config, name)
-    except canopen.SdoCommunicationError as err:
-        raise DeviceTimeout(
-            name,
-            f"no SDO answer ({err})",
-            f"check that the encoder is powered and node id {config.node_id}, and the bitrate",
-        ) from err
-    except canopen.SdoAbortedError as err:
-        raise BackendError(
-            f"{name}: SDO aborted: {err}", "the encoder lacks a standard CiA 406 object"
-        ) from err
-    finally:
-        notifier.stop(1.0)
 
 
 def _check(sdo: Any, config: Cia406Config, name: str) -> None:
@@ -85,7 +78,8 @@ def _check(sdo: Any, config: Cia406Config, name: str) -> None:
     want = expected_mapping(config)
     if got != want:
         raise BackendError(
-            f"{name}: TPDO{config.tpdo} maps {[f'{e:08X}' for e in got]}, the config reads {[f'{e:08X}' for e in want]}",
+            f"{name}: TPDO{config.tpdo} maps {[f'{e:08X}' for e in got]}, "
+            f"the config reads {[f'{e:08X}' for e in want]}",
             "set can.encoder.signed and velocity_lsb to what the encoder sends, or remap its TPDO",
         )
     if sdo[comm_index][2].raw != _SYNCHRONOUS:
@@ -99,29 +93,7 @@ def _check(sdo: Any, config: Cia406Config, name: str) -> None:
         per_rev = sdo[0x6001].raw
         if per_rev != config.counts_per_revolution:
             raise BackendError(
-                f"{name}: 6001h measuring units per revolution {per_rev}, config says {config.counts_per_revolution:g}",
+                f"{name}: 6001h measuring units per revolution {per_rev}, "
+                f"config says {config.counts_per_revolution:g}",
                 "set can.encoder.counts_per_revolution to the encoder's (a mismatch rescales the deflection)",
             )
-
-
-def twin_encoder_node(config: Cia406Config, transmit: Callable[[can.Message], None]) -> Any:
-    """A canopen ``LocalNode`` serving the twin encoder's SDO, holding what ``config`` describes."""
-    import canopen
-
-    class _Sender:
-        def send(self, msg: can.Message, timeout: float | None = None) -> None:
-            transmit(msg)
-
-    network = canopen.Network(_Sender())  # type: ignore[arg-type]
-    node: Any = canopen.LocalNode(config.node_id, canopen.import_od(encoder_eds(), config.node_id))
-    network.add_node(node)
-    node._write_callbacks.remove(node.nmt.on_write)  # the twin's NMT is its own (see twin_cia402)
-    mapping = expected_mapping(config)
-    index = 0x1A00 + config.tpdo - 1
-    if index in node.object_dictionary:
-        node.sdo[index][0].raw = len(mapping)
-        for i, entry in enumerate(mapping, 1):
-            node.sdo[index][i].raw = entry
-    if config.counts_per_revolution is not None:
-        node.sdo[0x6001].raw = round(config.counts_per_revolution)
-    return node

@@ -3,8 +3,9 @@
 :class:`~sea_control.hardware.can_backend.CanBackend` owns the bus, the tick's timing,
 the fault policy and the bus health; a :class:`Drive` owns its protocol: the frames of a
 tick, of enabling and of stopping, which received frames are its answers and what they
-mean. Adding a drive protocol is one adapter module, one simulated device for the twin
-(as :mod:`~sea_control.hardware.twin_cia402`) and a config. The encoder's counterpart is
+mean. Adding a drive protocol is one adapter module, one simulated device for the twin (a
+:class:`~sea_control.hardware.twin_device.TwinDrive`, as :mod:`~sea_control.hardware.twin_mit`
+and :mod:`~sea_control.hardware.twin_cia402`) and a config. The encoder's counterpart is
 :mod:`~sea_control.hardware.encoder`. Adapters:
 :class:`~sea_control.hardware.mit_drive.MitDrive` (MIT mode: mini-cheetah, CubeMars AK)
 and :class:`~sea_control.hardware.cia402_drive.Cia402Drive` (CANopen CiA 402, cyclic
@@ -42,8 +43,8 @@ class Step:
 class Drive(ABC):
     """A drive on the bus, as the backend's tick sees it.
 
-    Subclasses set :attr:`name`, :attr:`reply_ids` (the ids it answers on), :attr:`answers_per_tick`, :attr:`tx_dlcs` and
-    :attr:`rx_dlcs` (the tick's frames besides SYNC, for the bus budget) and
+    Subclasses set :attr:`name`, :attr:`reply_ids` (the ids it answers on), :attr:`answers_per_tick`,
+    :attr:`tx_dlcs` and :attr:`rx_dlcs` (the tick's frames besides SYNC, for the bus budget) and
     :attr:`t_min`/:attr:`t_max` (the torque range the wire carries, motor N·m).
     """
 
@@ -81,7 +82,10 @@ class Drive(ABC):
 
     @abstractmethod
     def start_frames(self) -> list[can.Message]:
-        """Frames that put the drive in a safe, answering state at ``open()``; it then answers ``answers_per_tick`` times."""
+        """Frames that put the drive in a safe, answering state at ``open()``.
+
+        The drive then answers ``answers_per_tick`` times.
+        """
 
     @abstractmethod
     def enable_steps(self) -> Iterator[Step]:
@@ -117,7 +121,10 @@ class Drive(ABC):
 
     @abstractmethod
     def accept(self) -> bool:
-        """After a tick's answers: take the newest into :attr:`position`/:attr:`velocity`; False if none arrived."""
+        """After a tick's answers: take the newest into :attr:`position` and :attr:`velocity`.
+
+        False if none arrived.
+        """
 
     @abstractmethod
     def discard(self) -> None:
@@ -136,7 +143,7 @@ class Drive(ABC):
         return float("inf")
 
     @abstractmethod
-    def hint(self, interface: str, channel: str, bitrate: int) -> str:
+    def hint(self) -> str:
         """What to check when the drive does not answer."""
 
     def health(self) -> dict[str, int | float | str]:

@@ -3,7 +3,8 @@
 The counterpart of :mod:`~sea_control.hardware.drive` for the sensor: the backend owns the bus,
 the tick and the fault policy; an :class:`Encoder` owns its frames, which received frames are its
 answers, and what a reading means (scaling, unwrapping, plausibility). Adapter:
-:class:`~sea_control.hardware.cia406_encoder.Cia406Encoder` (CANopen CiA 406).
+:class:`~sea_control.hardware.cia406_encoder.Cia406Encoder` (CANopen CiA 406; its twin device
+:class:`~sea_control.hardware.twin_cia406.Cia406TwinEncoder`).
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ class Encoder(ABC):
 
     @abstractmethod
     def accept(self, tick: int, period: float, actuator_position: float) -> str:
-        """After a tick's answers: ``"ok"`` (the reading taken), ``"lost"`` (none) or ``"jump"`` (rejected)."""
+        """After a tick's answers: ``"ok"`` (reading taken), ``"lost"`` (none) or ``"jump"`` (rejected)."""
 
     def fault(self, actuator_position: float) -> str:
         """A fault the readings show (e.g. stuck while the actuator moved); empty when none."""

@@ -168,7 +168,7 @@ class SensorFault(DeviceFault):
 
 
 class DriveFault(DeviceFault):
-    """The drive reports a fault of its own (CiA 402 statusword fault bit, an EMCY, or it left operation enabled)."""
+    """The drive reports a fault of its own (CiA 402: statusword fault bit, EMCY, left operation enabled)."""
 
 
 class WrongLengthError(MalformedFrameError):

@@ -42,6 +42,8 @@ class MitDrive(Drive):
         Command arbitration id (and byte 0 of the replies), reply id, reply length (6 or 8).
     limits
         The model's fixed-point ranges.
+    bitrate
+        The bus's bitrate [bit/s], for :meth:`hint`.
     torque_error_feedback, reply_truncated
         See the module docstring.
     """
@@ -52,12 +54,13 @@ class MitDrive(Drive):
         reply_id: int,
         reply_dlc: int,
         limits: MitLimits,
+        bitrate: int,
         torque_error_feedback: bool = True,
         reply_truncated: bool = True,
         model: str = "",
     ) -> None:
         super().__init__()
-        self.motor_id, self.reply_id, self.limits = motor_id, reply_id, limits
+        self.motor_id, self.reply_id, self.limits, self.bitrate = motor_id, reply_id, limits, bitrate
         self.name = f"drive (MIT motor id {motor_id})"
         self.model = model
         self.reply_ids = (reply_id,)
@@ -169,9 +172,9 @@ class MitDrive(Drive):
     def measurable_speed(self) -> float:
         return min(-self.limits.v_min, self.limits.v_max)
 
-    def hint(self, interface: str, channel: str, bitrate: int) -> str:
+    def hint(self) -> str:
         return (
             f"check that the drive is powered, that motor_id {self.motor_id} is its CAN id and "
-            f"mit_reply_id 0x{self.reply_id:03X} its master id, the bitrate ({bitrate} bit/s) "
+            f"mit_reply_id 0x{self.reply_id:03X} its master id, the bitrate ({self.bitrate} bit/s) "
             "and the 120 ohm termination at both ends"
         )

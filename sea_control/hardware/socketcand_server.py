@@ -159,11 +159,8 @@ class SocketcandServer(Running):
             conn.sendall(b"< hi >")
             opened = next(elements, "")
             if opened != f"< open {self.bus_name} >":
-                conn.sendall(
-                    f"< error could not open bus: expected '< open {self.bus_name} >', got {opened!r} >".encode(
-                        "ascii"
-                    )
-                )
+                refusal = f"< error could not open bus: expected '< open {self.bus_name} >', got {opened!r} >"
+                conn.sendall(refusal.encode("ascii"))
                 return
             conn.sendall(b"< ok >")
             if next(elements, "") != "< rawmode >":

@@ -20,7 +20,8 @@ from sea_control.core.types import SeaState
 __all__ = ["Command", "Decision", "Outcome", "SafetySupervisor", "StateTimes"]
 
 Command = tuple[float, int, int, int]
-"""``(τA, stamp of the state it answers [ns], sequence number, monotonic time that state was sampled [ns])``."""
+"""One command: ``(τA, stamp [ns], sequence number, sampled [ns])``, with the stamp of the state it answers
+and the monotonic time that state was sampled."""
 
 
 class Outcome(Enum):
@@ -148,7 +149,7 @@ class SafetySupervisor:
         self.estop = True
 
     def clear(self) -> str:
-        """Release the e-stop and the fault (the caller checked that the cause is gone); say what was latched."""
+        """Release the e-stop and the fault (the caller checked the cause is gone); say what was latched."""
         was = "e-stop" if self.estop else "nothing latched"
         if self.fault:
             was = f"{was}; fault '{self.fault}'"

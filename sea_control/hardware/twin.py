@@ -2,18 +2,17 @@
 
 The twin opens its own python-can bus on the backend's channel (normally the
 ``virtual`` interface) and answers exactly the frames a real setup answers,
-so the backend runs the same code against it as against hardware:
+so the backend runs the same code against it as against hardware. Each device
+is a :class:`~sea_control.hardware.twin_device.TwinDevice` of its own module;
+the twin runs the plant, the bus and its thread, the injected faults and the
+scheduled bus events, and routes each frame to the devices:
 
+- MIT drive (``drive: mit``): :class:`~sea_control.hardware.twin_mit.MitTwinDrive`
+  (motor mode, the latched command, a state reply to every frame, the CAN watchdog).
 - CiA 402 drive (``drive: cia402``): :class:`~sea_control.hardware.twin_cia402.Cia402TwinDrive`
   (state machine, CST torque at SYNC, SDO server from the EDS, heartbeat consumer).
-- MIT drive (arbitration id = ``motor_id``): every frame is answered with a state
-  reply on ``mit_reply_id`` (as the reference firmware does); the special
-  frames enter/exit motor mode or set the zero; an 8-byte command is latched,
-  and in motor mode the drive applies τ = kp(p − θ) + kd(v − θ̇) + τff, clamped
-  to the model's torque range; outside motor mode it applies zero torque.
-- encoder (CANopen node): NMT start -> Operational and one TPDO, stop,
-  pre-operational, reset (-> boot-up heartbeat); SYNC -> TPDO while Operational;
-  SDO from a canopen ``LocalNode`` holding its configuration (:mod:`.cia406_sdo`).
+- encoder: :class:`~sea_control.hardware.twin_cia406.Cia406TwinEncoder` (NMT, a TPDO
+  per SYNC while Operational, SDO server holding its configuration).
 - the plant: each SYNC is one tick of the driver's clock. The twin steps the
   core plant one period under the torque held since the last SYNC, then the
   encoder samples; the drive's reply to the command that follows reports the
@@ -29,7 +28,8 @@ python-can 4.x keeps as a list of ``queue.Queue`` per channel. *Threaded*
 (``synchronous=False``, any interface): a thread receives like a separate
 device would; answers then take a thread wake-up, ~0.1-0.3 ms, and now and
 then several ms on a loaded machine. Either way a small thread sends delayed
-frames when due, ends bus-off periods and runs the drive's CAN watchdog.
+frames when due, ends bus-off periods and runs the devices' time-driven work
+(the MIT drive's CAN watchdog, the CiA 402 drive's heartbeats).
 
 Positions go on the wire as the devices would send them: quantised to the
 encoder's counts and the MIT fixed-point fields, the MIT position wrapped into
@@ -50,8 +50,9 @@ import random
 import threading
 import time
 from dataclasses import dataclass
+from functools import partial
 from types import TracebackType
-from typing import Callable, Self
+from typing import TYPE_CHECKING, Callable, Self
 
 import can
 from can.interfaces.virtual import VirtualBus
@@ -62,20 +63,17 @@ from sea_control.core.plant import SeaPlant
 
 from .bus_health import CAN_ERR_BUSOFF, CAN_ERR_CRTL, CAN_ERR_RESTARTED, CRTL_ACTIVE, error_frame
 from .can_config import SYNC_COB_ID, CanBackendConfig
-from .cia406 import NMT_COB_ID, NmtCommand, NmtState, encode_tpdo, heartbeat_cob_id, tpdo_cob_id
+from .cia406 import NMT_COB_ID, NmtState
 from .errors import CanProtocolError
 from .frames import make_message, payload_of
-from .mit_protocol import (
-    COMMAND_DLC,
-    MitCommand,
-    MitReply,
-    MitSpecial,
-    decode_command,
-    encode_reply,
-    special_kind,
-)
-from .cia406_sdo import twin_encoder_node
+from .mit_protocol import MitCommand
 from .twin_cia402 import Cia402TwinDrive
+from .twin_cia406 import Cia406TwinEncoder
+from .twin_device import TwinDevice, TwinDrive
+from .twin_mit import ZERO_COMMAND, MitTwinDrive
+
+if TYPE_CHECKING:
+    from canopen import LocalNode
 
 __all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "Running", "deliver_in_senders_thread"]
 
@@ -85,7 +83,6 @@ CORRUPT_KINDS = ("wrong_length", "unknown_id")
 """How :attr:`TwinFaults.corrupt_rate` spoils a reply: truncated, or from an id nobody expects."""
 
 _IDLE_POLL_S = 0.005
-_ZERO_COMMAND = MitCommand(0.0, 0.0, 0.0, 0.0, 0.0)
 _CRTL_TX_PASSIVE = 0x20
 
 
@@ -179,7 +176,7 @@ class Running:
 
 
 class SeaTwin(Running):
-    """A simulated MIT drive and CiA 406 encoder on a python-can bus, with the core plant behind them.
+    """A simulated drive (MIT mode or CiA 402) and CiA 406 encoder on a python-can bus, the core plant behind.
 
     Parameters
     ----------
@@ -191,7 +188,7 @@ class SeaTwin(Running):
     faults
         Faults to inject from the start.
     drive_can_timeout_s
-        The drive's CAN watchdog [s]: in motor mode, a command older than this
+        The MIT drive's CAN watchdog [s]: in motor mode, a command older than this
         is replaced by zero torque (kp = kd = 0), as the reference firmware's
         ``CAN_TIMEOUT`` does. 0 (the firmware default) turns it off; None
         (default) takes ``config.drive_can_timeout_s``, what the driver states.
@@ -225,14 +222,6 @@ class SeaTwin(Running):
         self.drive_can_timeout_s = drive_can_timeout_s
         self.synchronous = synchronous
         self.config = config
-        self._limits = config.limits
-        self._enc = config.encoder
-        self._reply_8 = config.mit_reply_dlc == 8
-        self.set_faults(faults or TwinFaults())
-        self.motor_mode = False
-        self.command = _ZERO_COMMAND
-        self.nmt_state = NmtState.PRE_OPERATIONAL
-        self.zero_offset = 0.0
         names = (
             "received",
             "sent",
@@ -253,22 +242,31 @@ class SeaTwin(Running):
         self._lock = threading.RLock()
         self._pending: list[tuple[float, int, can.Message]] = []
         self._seq = 0
-        self._last_tpdo = b""
         self._bus_off_until = 0.0
         self._last_activity = time.perf_counter()
         # A silent device's transmitter is broken: its SDO answers are lost too.
-        self.cia402 = (
-            Cia402TwinDrive(config, self._transmitter("drive"), self._reply, self._motor_state)
-            if config.drive == "cia402"
-            else None
+        self.encoder = Cia406TwinEncoder(
+            config.encoder,
+            self._transmitter("encoder"),
+            self._transmit,  # the boot-up heartbeat, even from a silent encoder
+            partial(self._reply, "encoder"),
+            self._encoder_reading,
         )
-        """The simulated CiA 402 drive (``drive: cia402``), else None (the MIT drive)."""
-        self.encoder_sdo = twin_encoder_node(config.encoder, self._transmitter("encoder"))
-        """The encoder's SDO server (a canopen LocalNode): its object dictionary as the encoder holds it."""
-        self._encoder_sdo_id = 0x600 + config.encoder.node_id
-        # time.perf_counter() instants of the last command frame and the last CAN timeout (None: not yet).
-        self.last_command_at: float | None = None
-        self.last_can_timeout_at: float | None = None
+        """The simulated CiA 406 encoder."""
+        self._drive = self._make_drive()
+        self.cia402 = self._drive if isinstance(self._drive, Cia402TwinDrive) else None
+        """The simulated CiA 402 drive (``drive: cia402``), else None."""
+        self.mit = self._drive if isinstance(self._drive, MitTwinDrive) else None
+        """The simulated MIT drive (``drive: mit``), else None."""
+        self._devices: tuple[TwinDevice, ...] = (self.encoder, self._drive)
+        self.set_faults(faults or TwinFaults())
+
+    def _make_drive(self) -> TwinDrive:
+        """The simulated drive ``config.drive`` names."""
+        transmit, reply = self._transmitter("drive"), partial(self._reply, "drive")
+        if self.config.drive == "cia402":
+            return Cia402TwinDrive(self.config, transmit, reply, self._motor_state)
+        return MitTwinDrive(self.config, reply, self._motor_state, self.drive_can_timeout_s, self.counts)
 
     # ================================================================ control
     def set_faults(self, faults: TwinFaults) -> None:
@@ -276,6 +274,7 @@ class SeaTwin(Running):
         self.faults = faults
         self._rng = random.Random(faults.seed)
         self._fault_syncs = 0
+        self.encoder.stuck = faults.encoder_stuck
 
     def start(self) -> Self:
         """Open the twin's bus and start answering in a background thread."""
@@ -315,33 +314,74 @@ class SeaTwin(Running):
             time.sleep(quiet_s / 4)
         return False
 
-    # ================================================================ what the drive applies
-    @property
-    def motor_position(self) -> float:
-        """Drive output position as the firmware sees it [rad], before wrapping."""
-        return self.plant.x[0] / self.config.transmission - self.zero_offset
-
+    # ================================================================ the devices' state
     @property
     def motor_torque(self) -> float:
-        """Torque the drive applies now [N·m]: zero outside motor mode, clamped to the model's range."""
-        if self.cia402 is not None:
-            return self.cia402.torque
-        if not self.motor_mode:
-            return 0.0
-        c = self.command
-        omega = self.plant.x[1] / self.config.transmission
-        tau = c.kp * (c.position - self.motor_position) + c.kd * (c.velocity - omega) + c.torque
-        return min(max(tau, self._limits.t_min), self._limits.t_max)
+        """Torque the drive applies now [N·m] (MIT: zero outside motor mode, clamped to the model's range)."""
+        return self._drive.torque
 
-    def _motor_state(self) -> tuple[float, float]:
-        """Motor (position [rad], velocity [rad/s]) now, for the CiA 402 drive's answers."""
-        ratio = self.config.transmission
-        return self.plant.x[0] / ratio, self.plant.x[1] / ratio
+    @property
+    def motor_position(self) -> float:
+        """Drive output position as the drive sees it [rad] (MIT: less the zero offset), before wrapping."""
+        return self._motor_state()[0] - self.zero_offset
+
+    @property
+    def motor_mode(self) -> bool:
+        """Whether the MIT drive is in motor mode (a CiA 402 drive: False, see :attr:`cia402`)."""
+        return self.mit is not None and self.mit.motor_mode
+
+    @property
+    def command(self) -> MitCommand:
+        """The MIT drive's latched command (a CiA 402 drive: the zero command)."""
+        return ZERO_COMMAND if self.mit is None else self.mit.command
+
+    @property
+    def zero_offset(self) -> float:
+        """The MIT drive's zero ("set zero position") [rad]; 0 for a CiA 402 drive."""
+        return 0.0 if self.mit is None else self.mit.zero_offset
+
+    @property
+    def last_command_at(self) -> float | None:
+        """``time.perf_counter()`` of the MIT drive's last command frame (None: none yet, or CiA 402)."""
+        return None if self.mit is None else self.mit.last_command_at
+
+    @property
+    def last_can_timeout_at(self) -> float | None:
+        """``time.perf_counter()`` of the MIT drive's last CAN timeout (None: none yet, or CiA 402)."""
+        return None if self.mit is None else self.mit.last_can_timeout_at
+
+    @property
+    def nmt_state(self) -> NmtState:
+        """The encoder's NMT state."""
+        return self.encoder.nmt_state
+
+    @property
+    def encoder_sdo(self) -> LocalNode:
+        """The encoder's SDO server (a canopen LocalNode): its object dictionary as the encoder holds it."""
+        return self.encoder.node
 
     @property
     def bus_off(self) -> bool:
         """Whether the twin is in an injected bus-off period."""
         return self._bus_off_until > 0.0
+
+    # ================================================================ the plant, as the devices sense it
+    def _motor_state(self) -> tuple[float, float]:
+        """Motor (position [rad], velocity [rad/s]) now, for the drive's answers."""
+        ratio = self.config.transmission
+        return self.plant.x[0] / ratio, self.plant.x[1] / ratio
+
+    def _encoder_reading(self) -> tuple[float, float]:
+        """What the encoder senses now, (position, velocity), with an injected glitch (``encoder_jump_*``)."""
+        cfg, enc, faults = self.config, self.config.encoder, self.faults
+        s = self.plant.measure()
+        if cfg.encoder_measures == "deflection":
+            position, velocity = s.theta_a - s.theta_l, s.omega_a - s.omega_l
+        else:
+            position, velocity = s.theta_l, s.omega_l
+        if faults.encoder_jump_rate and self._rng.random() < faults.encoder_jump_rate:
+            position += enc.direction * faults.encoder_jump_counts * enc.position_lsb
+        return position, velocity
 
     # ================================================================ receiving and the thread
     def _receive(self, msg: can.Message) -> None:
@@ -374,13 +414,12 @@ class SeaTwin(Running):
                 log.exception("twin failed on %s", msg)
 
     def _service(self, now: float) -> None:
-        """Time-driven work: end a bus-off period, the drive's CAN watchdog, delayed frames now due."""
+        """Time-driven work: end a bus-off period, the devices' (watchdogs, heartbeats), frames now due."""
         if self._bus_off_until and now >= self._bus_off_until:
             self._bus_off_until = 0.0
             self._transmit(error_frame(CAN_ERR_RESTARTED))
-        self._watchdog(now)
-        if self.cia402 is not None:
-            self.cia402.service(now)
+        for device in self._devices:
+            device.service(now)
         while self._pending and self._pending[0][0] <= now:
             self._transmit(heapq.heappop(self._pending)[2])
 
@@ -411,7 +450,7 @@ class SeaTwin(Running):
                 self._service(time.perf_counter())
 
     def _handle(self, msg: can.Message) -> None:
-        """Route one received frame to the drive, the clock (SYNC) or the encoder's NMT."""
+        """Route one received frame: SYNC to the clock, NMT to every device, any other to its device."""
         if msg.is_error_frame or msg.is_extended_id or msg.is_remote_frame:
             return
         ident = msg.arbitration_id
@@ -423,120 +462,26 @@ class SeaTwin(Running):
         if ident == SYNC_COB_ID:
             self._on_sync()
         elif ident == NMT_COB_ID:
-            self._on_nmt(data)
-            if self.cia402 is not None:
-                self.cia402.handle(ident, data)
-        elif ident == self._encoder_sdo_id:
-            self.encoder_sdo.network.notify(ident, bytearray(data), time.time())
-        elif self.cia402 is not None:
-            self.cia402.handle(ident, data)
-        elif ident == self.config.motor_id:
-            self._on_drive_frame(data)
+            for device in self._devices:
+                device.handle(ident, data)
+        else:
+            for device in self._devices:
+                if device.handle(ident, data):
+                    break
 
-    # ================================================================ the drive
-    def _on_drive_frame(self, data: bytes) -> None:
-        """Obey a special frame or latch a command, then reply (the firmware answers every frame)."""
-        special = special_kind(data)
-        if special is MitSpecial.ENTER_MOTOR_MODE:
-            self.motor_mode = True
-        elif special is MitSpecial.EXIT_MOTOR_MODE:
-            self.motor_mode = False
-        elif special is MitSpecial.SET_ZERO_POSITION:
-            self.zero_offset += self.motor_position
-        elif len(data) == COMMAND_DLC:
-            self.command = decode_command(data, self._limits)
-            self.last_command_at = time.perf_counter()
-        self._reply("drive", self._drive_reply())
-
-    def _drive_reply(self) -> can.Message:
-        """The drive's state reply: position wrapped into ±P_MAX as the firmware sends it."""
-        lim = self._limits
-        position = (self.motor_position - lim.p_min) % (lim.p_max - lim.p_min) + lim.p_min
-        velocity = self.plant.x[1] / self.config.transmission
-        extras = (65, 0) if self._reply_8 else (None, None)  # 25 °C in CubeMars' +40 encoding, no error
-        reply = MitReply(self.config.motor_id, position, velocity, self.motor_torque, *extras)
-        return make_message(self.config.mit_reply_id, encode_reply(reply, lim).data)
-
-    def _watchdog(self, now: float) -> None:
-        """The drive's CAN timeout: no command for ``drive_can_timeout_s`` in motor mode -> zero torque."""
-        timeout = self.drive_can_timeout_s
-        last = self.last_command_at  # set with every non-zero command
-        if (
-            timeout
-            and self.motor_mode
-            and last is not None
-            and self.command != _ZERO_COMMAND
-            and now - last > timeout
-        ):
-            self.command = _ZERO_COMMAND
-            self.counts["can_timeouts"] += 1
-            self.last_can_timeout_at = now
-            log.info("twin: drive CAN timeout (%g s without a command): zero torque", timeout)
-
-    # ================================================================ the encoder and the clock
     def _on_sync(self) -> None:
-        """One tick of the driver's clock: scheduled bus events, one plant period, the encoder's TPDO."""
+        """One tick of the driver's clock: scheduled bus events, one plant period, the devices' answers."""
         self.counts["syncs"] += 1
         self._fault_syncs += 1
         self._scheduled_bus_events()
         if self._bus_off_until:
             return
-        self.plant.step(self.motor_torque / self.config.transmission)
-        if self.cia402 is not None:
-            at = self.faults.drive_fault_at
-            self.cia402.on_sync(bool(at) and self._fault_syncs == at)
-        if self.nmt_state is NmtState.OPERATIONAL:
-            self._reply("encoder", self._tpdo())
-
-    def _on_nmt(self, data: bytes) -> None:
-        """NMT node control addressed to the encoder (or to all nodes)."""
-        if len(data) != 2 or data[1] not in (0, self._enc.node_id):
-            return
-        command = data[0]
-        if command == NmtCommand.START_REMOTE_NODE:
-            if self.nmt_state is not NmtState.OPERATIONAL:
-                self.nmt_state = NmtState.OPERATIONAL
-                self._reply("encoder", self._tpdo())
-        elif command == NmtCommand.STOP_REMOTE_NODE:
-            self.nmt_state = NmtState.STOPPED
-        elif command == NmtCommand.ENTER_PRE_OPERATIONAL:
-            self.nmt_state = NmtState.PRE_OPERATIONAL
-        elif command in (NmtCommand.RESET_NODE, NmtCommand.RESET_COMMUNICATION):
-            self.nmt_state = NmtState.PRE_OPERATIONAL
-            self._transmit(make_message(heartbeat_cob_id(self._enc.node_id), bytes((NmtState.BOOT_UP,))))
-
-    def _tpdo(self) -> can.Message:
-        """The encoder's TPDO now: the plant's sensor reading, quantised, wrapped, with faults."""
-        cfg, enc, faults = self.config, self._enc, self.faults
-        if faults.encoder_stuck and self._last_tpdo:
-            return make_message(tpdo_cob_id(enc.node_id, enc.tpdo), self._last_tpdo)
-        s = self.plant.measure()
-        if cfg.encoder_measures == "deflection":
-            position, velocity = s.theta_a - s.theta_l, s.omega_a - s.omega_l
-        else:
-            position, velocity = s.theta_l, s.omega_l
-        if faults.encoder_jump_rate and self._rng.random() < faults.encoder_jump_rate:
-            position += enc.direction * faults.encoder_jump_counts * enc.position_lsb
-        data = encode_tpdo(self._wrapped(position), enc, self._saturated(velocity))
-        self._last_tpdo = data
-        return make_message(tpdo_cob_id(enc.node_id, enc.tpdo), data)
-
-    def _wrapped(self, position: float) -> float:
-        """An unsigned encoder's count wraps at its measuring range (a single-turn absolute encoder)."""
-        enc = self._enc
-        if enc.signed:
-            return position
-        modulus = enc.measuring_range or 1 << 32
-        raw = round(enc.direction * position / enc.position_lsb) + enc.offset_counts
-        return position - enc.direction * (raw // modulus) * modulus * enc.position_lsb
-
-    def _saturated(self, velocity: float) -> float | None:
-        """The INTEGER16 speed field saturates; ``None`` when the TPDO carries no speed."""
-        lsb = self._enc.velocity_lsb
-        if lsb is None:
-            return None
-        top = 32767 * lsb
-        return min(max(velocity, -top), top)
+        self.plant.step(self._drive.torque / self.config.transmission)
+        at = self.faults.drive_fault_at
+        if at and self._fault_syncs == at:
+            self._drive.inject_fault()
+        self._drive.on_sync()
+        self.encoder.on_sync()
 
     def _scheduled_bus_events(self) -> None:
         """Error-passive and bus-off periods due at this SYNC (counted since :meth:`set_faults`)."""
@@ -577,15 +522,9 @@ class SeaTwin(Running):
 
     def _corrupted(self, msg: can.Message, drive: bool) -> can.Message:
         """A spoilt copy of a reply, of the configured ``corrupt_kind``."""
-        data = bytes(msg.data)
         if self.faults.corrupt_kind == "wrong_length":
-            return make_message(msg.arbitration_id, data[:-1])
-        if drive and self.cia402 is not None:
-            return make_message(msg.arbitration_id + 0x40, data)  # another node's PDO
-        if drive:
-            return make_message(msg.arbitration_id, bytes((self.config.motor_id % 127 + 1,)) + data[1:])
-        other = self._enc.node_id % 127 + 1
-        return make_message(tpdo_cob_id(other, self._enc.tpdo), data)
+            return make_message(msg.arbitration_id, bytes(msg.data)[:-1])
+        return (self._drive if drive else self.encoder).misaddressed(msg)
 
     def _transmitter(self, device: str) -> Callable[[can.Message], None]:
         """Send for ``device`` now, unless it is injected silent."""

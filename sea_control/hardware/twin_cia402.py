@@ -22,6 +22,7 @@ from typing import Any, Callable
 import can
 
 from .can_config import CanBackendConfig
+from .canopen_sdo import serve_sdo, twin_local_node
 from .cia402 import (
     EMCY_HEARTBEAT,
     RPDO1,
@@ -42,6 +43,7 @@ from .cia402 import (
 from .cia402_drive import default_eds
 from .cia406 import NMT_COB_ID, NmtCommand, NmtState, heartbeat_cob_id
 from .frames import make_message
+from .twin_device import TwinDrive
 
 __all__ = ["Cia402TwinDrive", "EMCY_INJECTED_FAULT"]
 
@@ -54,17 +56,7 @@ _S = State402
 _ON_STATES = (_S.READY_TO_SWITCH_ON, _S.SWITCHED_ON, _S.OPERATION_ENABLED)
 
 
-class _Sender:
-    """The bus a canopen ``Network`` sends on: the twin's transmit function."""
-
-    def __init__(self, transmit: Callable[[can.Message], None]) -> None:
-        self._transmit = transmit
-
-    def send(self, msg: can.Message, timeout: float | None = None) -> None:
-        self._transmit(msg)
-
-
-class Cia402TwinDrive:
+class Cia402TwinDrive(TwinDrive):
     """A simulated CiA 402 drive on the twin's bus.
 
     Parameters
@@ -72,7 +64,7 @@ class Cia402TwinDrive:
     config
         The backend's configuration (``cia402`` block, transmission).
     transmit
-        Sends a frame now (the twin's, through which SDO answers and heartbeats go).
+        Sends a frame now unless the drive is injected silent (SDO answers, heartbeats, EMCYs).
     reply
         Sends a PDO answer through the twin's fault filters (drop, delay, corrupt, silent).
     motor_state
@@ -83,20 +75,13 @@ class Cia402TwinDrive:
         self,
         config: CanBackendConfig,
         transmit: Callable[[can.Message], None],
-        reply: Callable[[str, can.Message], None],
+        reply: Callable[[can.Message], None],
         motor_state: Callable[[], tuple[float, float]],
     ) -> None:
-        import canopen
-
         self.config = config.cia402
         node = self.config.node_id
         self._transmit, self._reply, self._motor_state = transmit, reply, motor_state
-        self._network = canopen.Network(_Sender(transmit))  # type: ignore[arg-type]
-        self.node = canopen.LocalNode(node, canopen.import_od(self.config.eds or default_eds(), node))
-        self._network.add_node(self.node)
-        # LocalNode hands 1017h writes to its NMT slave, which starts a python-can periodic task;
-        # the twin sends its heartbeat from service() on its own clock instead.
-        self.node._write_callbacks.remove(self.node.nmt.on_write)
+        self.node = twin_local_node(node, self.config.eds or default_eds(), transmit)
         self.node.add_read_callback(self._on_read)  # type: ignore[no-untyped-call]
         self.node.add_write_callback(self._on_write)  # type: ignore[no-untyped-call]
         self._ids = {0x600 + node: self._on_sdo, rpdo1_cob_id(node): self._on_rpdo, NMT_COB_ID: self._on_nmt}
@@ -133,7 +118,7 @@ class Cia402TwinDrive:
         return True
 
     def _on_sdo(self, data: bytes) -> None:
-        self._network.notify(0x600 + self.config.node_id, bytearray(data), time.time())
+        serve_sdo(self.node, data)
 
     def _on_rpdo(self, data: bytes) -> None:
         if self.nmt_state is NmtState.OPERATIONAL and self._mapped(0x1600, RPDO1) and len(data) == 4:
@@ -157,12 +142,14 @@ class Cia402TwinDrive:
             self._transmit(make_message(heartbeat_cob_id(self.config.node_id), bytes((NmtState.BOOT_UP,))))
 
     # ------------------------------------------------------------------ the clock
-    def on_sync(self, inject_fault: bool) -> None:
-        """A SYNC (after the plant stepped under the torque in force): latch the RPDO, answer TPDO1/TPDO2."""
+    def inject_fault(self) -> None:
+        """Fault by itself (EMCY 0x2310, fault reaction, zero torque)."""
+        self._fault(Emergency(EMCY_INJECTED_FAULT, 0x03), "injected fault")
+
+    def on_sync(self) -> None:
+        """A SYNC: latch the RPDO, answer TPDO1/TPDO2."""
         if self.state is _S.QUICK_STOP_ACTIVE:
             self.state = _S.SWITCH_ON_DISABLED  # quick stop option 2: stopped, then switch on disabled
-        if inject_fault:
-            self._fault(Emergency(EMCY_INJECTED_FAULT, 0x03), "injected fault")
         if self._latched is not None:
             controlword, self.target = self._latched
             self._latched = None
@@ -178,14 +165,17 @@ class Cia402TwinDrive:
                 round(position / cfg.position_lsb),
                 round(self.torque / cfg.torque_lsb),
             )
-            self._reply("drive", make_message(tpdo1_cob_id(node), data1))
+            self._reply(make_message(tpdo1_cob_id(node), data1))
             self._reply(
-                "drive",
-                make_message(tpdo2_cob_id(node), encode_tpdo2(round(velocity / cfg.velocity_unit_rad_s))),
+                make_message(tpdo2_cob_id(node), encode_tpdo2(round(velocity / cfg.velocity_unit_rad_s)))
             )
 
+    def misaddressed(self, msg: can.Message) -> can.Message:
+        """The PDO on another node's COB-ID."""
+        return make_message(msg.arbitration_id + 0x40, bytes(msg.data))
+
     def service(self, now: float) -> None:
-        """Time-driven work: the fault reaction's end, the heartbeat consumer and the drive's own heartbeat."""
+        """Time-driven work: the fault reaction's end, the heartbeat consumer, the drive's own heartbeat."""
         if self.state is _S.FAULT_REACTION_ACTIVE:  # torque is off already: the reaction ends at once
             self.state = _S.FAULT
         consumer = int(self.raw(0x1016, 1))
@@ -279,8 +269,8 @@ class Cia402TwinDrive:
         return None
 
     def _on_write(self, index: int, subindex: int, od: Any, data: bytes) -> None:
-        """A controlword written by SDO acts at once (the backend's quick stop); a new 1016h re-arms the consumer,
-        which starts with the next heartbeat received (CiA 301)."""
+        """A controlword written by SDO acts at once (the backend's quick stop); a new 1016h re-arms the
+        consumer, which starts with the next heartbeat received (CiA 301)."""
         if index == 0x6040:
             self._command(int(od.decode_raw(data)))
         elif index == 0x1016:

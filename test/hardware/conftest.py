@@ -13,7 +13,7 @@ from twin_rig import Rig, RigFactory, build_rig
 
 @pytest.fixture
 def make_rig() -> Iterator[RigFactory]:
-    """Build rigs with :func:`twin_rig.build_rig`; every backend is closed and every twin stopped afterwards."""
+    """Build rigs with :func:`twin_rig.build_rig`; every backend is closed, every twin stopped afterwards."""
     rigs: list[Rig] = []
 
     def factory(*args: Any, **kwargs: Any) -> Rig:

@@ -253,8 +253,9 @@ def test_enable_times_out_on_a_silent_drive_and_stays_open(make_rig: RigFactory)
     rig = make_rig(open_timeout_s=0.05)
     with rig.backend as backend:
         rig.twin.set_faults(TwinFaults(silent_drive=True))
-        with pytest.raises(DeviceTimeout, match="enter motor mode"):
+        with pytest.raises(DeviceTimeout, match="enter motor mode") as err:
             backend.enable()
+        assert "motor_id 1" in err.value.hint and "(1000000 bit/s)" in err.value.hint
         assert backend.lifecycle is Lifecycle.OPEN
         assert rig.twin.settle()
         assert not rig.twin.motor_mode, "the failed enable() sent exit motor mode after the enter"
@@ -347,7 +348,7 @@ def test_eight_byte_cubemars_replies_are_decoded(make_rig: RigFactory) -> None:
 
 
 def test_lifecycle_calls_from_another_thread_while_the_loop_ticks(make_rig: RigFactory) -> None:
-    """The driver's shape: a loop thread ticks at ~1 kHz; its lifecycle thread enables, stops, reads health."""
+    """The driver's shape: a loop thread ticks at ~1 kHz; a lifecycle thread enables, stops, reads health."""
     rig = make_rig(reply_timeout_s=0.05)
     backend = rig.backend
     backend.open()

@@ -220,7 +220,7 @@ def test_a_drive_fault_trips_the_backend_and_activate_resets_it() -> None:
 
 
 def test_the_drive_quick_stops_by_itself_when_the_driver_stops_its_heartbeat(rig: Rig) -> None:
-    """The driver dies or its loop freezes: no more ticks, no heartbeat; the drive's consumer (25 ms) faults it."""
+    """The driver dies or its loop freezes: no ticks, no heartbeat; the drive's consumer (25 ms) faults it."""
     b = rig.backend
     b.open()
     b.enable()

@@ -1,4 +1,4 @@
-"""The drive's own safety on the CAN path: its CAN timeout when the driver's frames stop, and readings at the range edge."""
+"""The drive's own safety on the CAN path: its CAN timeout when the driver's frames stop; the range edge."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from sea_control.hardware.can_config import CanBackendConfig
 
 
 def test_the_drive_zeroes_its_torque_when_the_driver_frames_stop_mid_run(make_rig: RigFactory) -> None:
-    """The driver dies or freezes mid-run: the twin keeps running, its CAN timeout (from the config) zeroes the torque."""
+    """The driver dies or freezes mid-run; the twin runs on, its CAN timeout (the config's) zeroes torque."""
     rig = make_rig(drive_can_timeout_s=0.025)
     assert rig.twin.drive_can_timeout_s == 0.025, "the twin runs the timeout the config states"
     backend = rig.backend

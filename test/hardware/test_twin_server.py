@@ -1,4 +1,4 @@
-"""The twin served over socketcand: python-can's own socketcand client against our server, over loopback TCP."""
+"""The twin served over socketcand: python-can's own socketcand client against our server, on loopback TCP."""
 
 from __future__ import annotations
 
