@@ -31,33 +31,33 @@ from pathlib import Path
 import numpy as np
 
 from sea_control.core.scenario import load_scenarios
-from sea_control.hardware import can_backend, twin
 from sea_control.hardware.lockstep import simulate_scenario
+from sea_control.hardware.mit_drive import MitDrive
 from sea_control.hardware.mit_protocol import MitCommand
+from sea_control.hardware.twin_mit import MitTwinDrive
 
 SWEEP = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "robustness_mrac.yaml"
 VARIANTS = ("shipped", "no_code", "exact_torque", "nearest", "truncated", "dz6.1")
 
-_frame = can_backend.CanBackend._command_frame
-_drive = twin.SeaTwin._on_drive_frame
+_frame = MitDrive._command  # the drive adapter's torque command, in motor N m
+_drive = MitTwinDrive._on_frame  # the twin drive's reception of a command frame
 _wanted: dict[str, float] = {}
 
 
-def _exact_frame(self: can_backend.CanBackend, tau: float):  # type: ignore[no-untyped-def]
-    msg = _frame(self, tau)
-    _wanted["tau"] = self._pending_torque * self.config.transmission  # motor N m, unquantised
-    return msg
+def _exact_frame(self: MitDrive, torque: float):  # type: ignore[no-untyped-def]
+    _wanted["tau"] = torque  # motor N m, unquantised
+    return _frame(self, torque)
 
 
-def _exact_drive(self: twin.SeaTwin, data: bytes) -> None:
+def _exact_drive(self: MitTwinDrive, data: bytes) -> None:
     _drive(self, data)
     if len(data) == 8 and self.command.torque != 0.0 and "tau" in _wanted:
         self.command = MitCommand(0.0, 0.0, 0.0, 0.0, _wanted["tau"])
 
 
-def _nearest_frame(self: can_backend.CanBackend, tau: float):  # type: ignore[no-untyped-def]
-    code = self._limits.step("torque") / self.config.transmission  # one code at the actuator [N]
-    return _frame(self, tau + 0.5 * code if tau else tau)  # the encoder floors: +1/2 code = nearest
+def _nearest_frame(self: MitDrive, torque: float):  # type: ignore[no-untyped-def]
+    code = self.limits.step("torque")  # one code [motor N m]
+    return _frame(self, torque + 0.5 * code if torque else torque)  # the encoder floors: +1/2 = nearest
 
 
 def run(name: str, duration: float) -> dict:
@@ -70,16 +70,14 @@ def run(name: str, duration: float) -> dict:
         ctrl["dead_zone_sigmas"] = float(name[2:])
     if name in ("exact_torque", "nearest", "truncated"):
         can["torque_error_feedback"] = False
-    can_backend.CanBackend._command_frame = {"exact_torque": _exact_frame, "nearest": _nearest_frame}.get(
-        name, _frame
-    )
-    twin.SeaTwin._on_drive_frame = _exact_drive if name == "exact_torque" else _drive
+    MitDrive._command = {"exact_torque": _exact_frame, "nearest": _nearest_frame}.get(name, _frame)
+    MitTwinDrive._on_frame = _exact_drive if name == "exact_torque" else _drive
     try:
         t0 = time.perf_counter()
         r = simulate_scenario(dataclasses.replace(sc, controller_params=ctrl, can=can))
         wall = time.perf_counter() - t0
     finally:
-        can_backend.CanBackend._command_frame, twin.SeaTwin._on_drive_frame = _frame, _drive
+        MitDrive._command, MitTwinDrive._on_frame = _frame, _drive
         _wanted.clear()
     b = r["ctrl.b_hat"]
     err = r["tau_l"] - r["tau_ld"]
