@@ -157,7 +157,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     report = reproduce(Path(args.out), Path(args.scenarios) if args.scenarios else None)
     print(format_report(report))
     print(
-        f"\nwrote {Path(args.out) / 'report.json'}, {Path(args.out) / 'report.md'} and {len(report['figures'])} figures"
+        f"\nwrote {Path(args.out) / 'report.json'}, {Path(args.out) / 'report.md'} "
+        f"and {len(report['figures'])} figures"
     )
     return 0
 

@@ -1,9 +1,10 @@
 """The message contract of sea_control: topic names, QoS, layouts and conversions.
 
 Every node and test imports names, QoS profiles and conversions from here, so
-the contract lives in one place; :data:`TOPICS` lists every topic with its type and QoS. It imports no other package of this repository:
-the nodes and the core depend on it, never the reverse. Standard message types only (sensor_msgs,
-std_msgs, diagnostic_msgs): no interface build step, every ROS tool reads them.
+the contract lives in one place; :data:`TOPICS` lists every topic with its type and QoS. It
+imports no other package of this repository: the nodes and the core depend on it, never the
+reverse. Standard message types only (sensor_msgs, std_msgs, diagnostic_msgs): no interface build
+step, every ROS tool reads them.
 """
 
 from .internals import CONTROLLER_STATE_LEADING, internals_to_msg, msg_to_internals

@@ -107,7 +107,8 @@ class JointStateLayout:
         self.template = _ENCAPSULATION + self._struct.pack(*defaults)
 
     def read(self, data: bytes) -> tuple[int, tuple[float, ...]] | None:
-        """``(stamp_ns, values)`` of a little-endian message of this layout (trailing bytes allowed), else None."""
+        """``(stamp_ns, values)`` of a little-endian message of this layout (trailing bytes allowed),
+        else None."""
         if len(data) < self.size or data[:2] != _LITTLE_ENDIAN:
             return None
         fields = self._struct.unpack_from(data, 4)
@@ -163,7 +164,8 @@ class StateWire(Generic[S]):
 
 
 class CommandWire:
-    """``motor_command`` as bytes: :meth:`encode` a torque, :meth:`decode` with the checks of ``msg_to_command``."""
+    """``motor_command`` as bytes: :meth:`encode` a torque, :meth:`decode` with the checks of
+    ``msg_to_command``."""
 
     def __init__(self, name: str) -> None:
         self.name = name

@@ -110,7 +110,8 @@ from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
 __all__ = ["SeaDriver", "DriverStats", "BACKENDS", "DEPRECATED_BACKENDS", "main"]
 
 BACKENDS = ("twin", "plant", "can")
-"""``twin``: CAN path against the twin on a virtual bus; ``plant``: the core plant directly; ``can``: hardware."""
+"""``twin``: CAN path against the twin on a virtual bus; ``plant``: the core plant directly;
+``can``: hardware."""
 
 DEPRECATED_BACKENDS = {"sim": "twin"}
 """Old backend names still accepted, with a warning at configure."""
@@ -211,7 +212,8 @@ class SeaDriver(LifecycleNode):
             "backend",
             "twin",
             "Hardware backend, read at configure: 'twin' (CAN path against the twin on a "
-            "virtual bus; 'sim' is its deprecated name), 'plant' (core plant directly), 'can' (hardware via can.*)",
+            "virtual bus; 'sim' is its deprecated name), 'plant' (core plant directly), "
+            "'can' (hardware via can.*)",
         )
         self._declare("rate_hz", 1000.0, "Loop rate [Hz]; read at configure", 1.0, 10000.0)
         self._declare("substeps", 4, "Plant integration substeps per tick (twin and plant backends)", 1, 1000)
@@ -292,7 +294,8 @@ class SeaDriver(LifecycleNode):
         )
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        """Accept a change only where it takes effect (:mod:`.driver_params`); apply tightened bounds at once."""
+        """Accept a change only where it takes effect (:mod:`.driver_params`); apply tightened bounds
+        at once."""
         configured = self._thread is not None
         for p in params:
             old = self.get_parameter(p.name).value if self.has_parameter(p.name) else None
@@ -450,7 +453,8 @@ class SeaDriver(LifecycleNode):
             )
 
     def _report_drive_timeout(self, config: CanBackendConfig, twin: SeaTwin | None) -> None:
-        """Say whether the drive's own CAN timeout is set; warn loudly when not (a dead driver leaves torque on)."""
+        """Say whether the drive's own CAN timeout is set; warn loudly when not (a dead driver leaves
+        torque on)."""
         if config.drive == "cia402":
             # Written to 1016h and read back at configure: the drive faults on its own without the heartbeat.
             self._drive_timeout = config.cia402.heartbeat_consumer_ms * 1e-3
@@ -587,7 +591,8 @@ class SeaDriver(LifecycleNode):
         return guarded
 
     def _check_commanders(self) -> None:
-        """Graph check: ``motor_command`` may only be published by the node ``command_source``; else latch a fault.
+        """Graph check: ``motor_command`` may only be published by the node ``command_source``; else
+        latch a fault.
 
         rclpy 7.1.6 does not give a taken message's publisher, so a stranger's
         commands cannot be told apart and dropped: any publisher of another

@@ -42,7 +42,7 @@ def refusal(name: str, old: Any, new: Any, configured: bool, backends: tuple[str
         if new <= old:
             return None
         return (
-            f"{name}: loosening a safety bound ({old:g} -> {new:g}) is refused while the driver is configured; "
-            "tightening applies at once (cleanup, set, configure to loosen it)"
+            f"{name}: loosening a safety bound ({old:g} -> {new:g}) is refused while the driver is "
+            "configured; tightening applies at once (cleanup, set, configure to loosen it)"
         )
     return f"{name} is read at configure: cleanup, set it, configure again (the driver is configured)"

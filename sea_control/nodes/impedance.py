@@ -100,7 +100,8 @@ class SeaImpedance(Node):
             "realtime.priority",
             0,
             descriptor(
-                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start",
+                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); "
+                "read at start",
                 0,
                 99,
                 int,
@@ -134,7 +135,10 @@ class SeaImpedance(Node):
             "state_source",
             contract.DRIVER_NODE,
             ParameterDescriptor(
-                description="Node name whose joint_states are accepted; while any other node publishes joint_states, no setpoint is published"
+                description=(
+                    "Node name whose joint_states are accepted; while any other node publishes "
+                    "joint_states, no setpoint is published"
+                )
             ),
         )
         config = from_mapping(
@@ -173,7 +177,8 @@ class SeaImpedance(Node):
         self._diag_pub = self.create_publisher(
             DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
         )
-        # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
+        # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message
+        # objects per sample.
         self._state_wire = contract.StateWire(self._joints, SeaState)
         states = self.create_subscription(
             JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True
@@ -286,11 +291,13 @@ class SeaImpedance(Node):
         self._output_guard.refresh()
         if self._output_guard.strangers:
             errors.append(
-                f"second torque_setpoint source {self._output_guard.last_stranger}: the controller accepts only one"
+                f"second torque_setpoint source {self._output_guard.last_stranger}: "
+                "the controller accepts only one"
             )
         if c["out_of_order_states"] > self._reported.get("out_of_order_states", 0):
             warnings.append(
-                f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})"
+                f"{c['out_of_order_states']} states not newer than the previous one dropped "
+                f"(last: {self._last_reason['state']})"
             )
         if c["invalid_states"]:
             warnings.append(
@@ -306,8 +313,9 @@ class SeaImpedance(Node):
         degraded = self._law.degraded_intervals
         if degraded > self._reported.get("degraded_intervals", 0):
             warnings.append(
-                f"degraded timing: {degraded - self._reported.get('degraded_intervals', 0)} sample intervals longer than "
-                f"{cfg.degraded_interval * 1e3:g} ms since the last report; rendering Z_d* meanwhile"
+                f"degraded timing: {degraded - self._reported.get('degraded_intervals', 0)} sample intervals "
+                f"longer than {cfg.degraded_interval * 1e3:g} ms since the last report; "
+                "rendering Z_d* meanwhile"
             )
         self._reported["degraded_intervals"] = degraded
         self._reported.update(

@@ -102,7 +102,8 @@ class LifecycleClient:
                 raise TimeoutError(f"{client.srv_name} did not answer within {timeout:g} s")
 
     def await_subscriber(self, timeout: float) -> bool:
-        """Wait until the target's own writer of ``transition_event`` has a subscriber; False after ``timeout``.
+        """Wait until the target's own writer of ``transition_event`` has a subscriber; False after
+        ``timeout``.
 
         ``transition_event`` is volatile: an event published before the target's writer
         matched a reader is lost to it. Seeing the subscriber in this process's graph is
@@ -134,7 +135,8 @@ class LifecycleClient:
         return self._watch_diagnostics(on_reports, done, timeout)
 
     def await_commander(self, timeout: float) -> bool:
-        """Wait until the target driver vets its ``command_source`` as a publisher of its commands; False after ``timeout``.
+        """Wait until the target driver vets its ``command_source`` as a publisher of its commands;
+        False after ``timeout``.
 
         Read from the driver's diagnostics (``commanders`` in ``sea_driver: commands``, beside the
         loop report naming the node). Activating before then runs the motor in zero-torque mode with
@@ -154,7 +156,8 @@ class LifecycleClient:
     def _watch_diagnostics(
         self, on_reports: Callable[[list[dict[str, str]]], None], done: Callable[[], bool], timeout: float
     ) -> bool:
-        """Feed each /diagnostics array (its statuses' key-values) to ``on_reports`` until ``done()``; False after ``timeout``."""
+        """Feed each /diagnostics array (its statuses' key-values) to ``on_reports`` until ``done()``;
+        False after ``timeout``."""
         deadline = time.monotonic() + timeout
 
         def on_diagnostics(msg: DiagnosticArray) -> None:
@@ -254,8 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if opts.await_subscriber > 0 and not client.await_subscriber(opts.await_subscriber):
             print(
-                f"sea_lifecycle: no subscriber of {opts.node}/transition_event after {opts.await_subscriber:g} s; "
-                "going on (the recording may miss these transitions)",
+                f"sea_lifecycle: no subscriber of {opts.node}/transition_event after "
+                f"{opts.await_subscriber:g} s; going on (the recording may miss these transitions)",
                 file=sys.stderr,
             )
         if (
@@ -264,8 +267,8 @@ def main(argv: list[str] | None = None) -> int:
             and not client.await_commander(opts.await_commander)
         ):
             print(
-                f"sea_lifecycle: {opts.node} saw no publisher of its command_source after {opts.await_commander:g} s; "
-                "activating anyway (zero torque until commands arrive)",
+                f"sea_lifecycle: {opts.node} saw no publisher of its command_source after "
+                f"{opts.await_commander:g} s; activating anyway (zero torque until commands arrive)",
                 file=sys.stderr,
             )
         for step in opts.steps:

@@ -81,7 +81,8 @@ def declare_config(node: Node, cls: type, prefix: str, defaults: Any = None) -> 
         meta = f.metadata
         if "description" not in meta:
             raise TypeError(
-                f"{cls.__name__}.{f.name} has no param() metadata: declare it with param(default, description)"
+                f"{cls.__name__}.{f.name} has no param() metadata: "
+                "declare it with param(default, description)"
             )
         kind = bool if isinstance(default, bool) else type(default)
         desc = descriptor(meta["description"], meta.get("min"), meta.get("max"), kind)
@@ -116,14 +117,17 @@ def nested_by_prefix(node: Node, prefix: str) -> dict[str, Any] | None:
 
 
 def joint_names(node: Node) -> tuple[str, str]:
-    """The node's ``(actuator, load)`` joint names from its ``joint_prefix`` parameter (declared as read at start)."""
+    """The node's ``(actuator, load)`` joint names from its ``joint_prefix`` parameter (declared as
+    read at start)."""
     if not node.has_parameter("joint_prefix"):
         node.declare_parameter(
             "joint_prefix",
             "",
             ParameterDescriptor(
-                description="Prefix of the joint names (e.g. 'left_': left_actuator, left_load), so several SEAs share a "
-                "graph; the same on the three nodes of one SEA; read at start",
+                description=(
+                    "Prefix of the joint names (e.g. 'left_': left_actuator, left_load), so several SEAs "
+                    "share a graph; the same on the three nodes of one SEA; read at start"
+                ),
                 read_only=True,
             ),
         )

@@ -88,7 +88,8 @@ def spin_until(node: Node, executor: Executor, stopping: threading.Event, period
 
 
 def realtime(node: Node, priority: int, cpu: int = -1) -> str:
-    """Put the calling thread under SCHED_FIFO ``priority`` (0: leave it) and pin it to ``cpu`` (-1: leave it).
+    """Put the calling thread under SCHED_FIFO ``priority`` (0: leave it) and pin it to ``cpu``
+    (-1: leave it).
 
     Where the OS refuses (no privilege, no such CPU) the node logs a warning
     and goes on with normal scheduling. Returns a short note for diagnostics.
@@ -165,7 +166,8 @@ def run_node(
     cpu: str | None = "realtime.cpu",
     on_stop: Callable[[N], None] | None = None,
 ) -> None:
-    """Create a node, put the executor thread under the ``priority``/``cpu`` parameters, spin until SIGINT/SIGTERM.
+    """Create a node, put the executor thread under the ``priority``/``cpu`` parameters, spin until
+    SIGINT/SIGTERM.
 
     ``on_stop(node)`` runs after spinning, before the node is destroyed (the
     driver applies zero torque there), also when an exception ends the

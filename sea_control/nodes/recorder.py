@@ -99,7 +99,8 @@ _ROSOUT = "/rosout"
 
 
 def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
-    """An rclpy QoS profile in rosbag2's version 9 layout (:func:`~sea_control.recording.rosbag2.qos_profile`)."""
+    """An rclpy QoS profile in rosbag2's version 9 layout
+    (:func:`~sea_control.recording.rosbag2.qos_profile`)."""
     return qos_profile(
         qos.history.name.lower(),
         int(qos.depth),
@@ -369,7 +370,8 @@ class SeaRecorder(Node):
         return on_message
 
     def take_all(self) -> int:
-        """Take every queued message of every subscription and write them in log-time order; returns how many."""
+        """Take every queued message of every subscription and write them in log-time order; returns
+        how many."""
         batch = self._batch
         for sub in list(self._subs.values()):
             if sub is None:
@@ -434,7 +436,10 @@ class SeaRecorder(Node):
         elif lost:
             level, message = (
                 DiagnosticStatus.WARN,
-                f"recording; {lost} samples missing from periodic topics (lost, or never published: see the driver's skipped_ticks)",
+                (
+                    f"recording; {lost} samples missing from periodic topics "
+                    "(lost, or never published: see the driver's skipped_ticks)"
+                ),
             )
         else:
             level, message = DiagnosticStatus.OK, f"recording {len(self.counts)} topics"
@@ -476,7 +481,10 @@ class SeaRecorder(Node):
         for topic, s in self.report().items():
             line = f"{topic}: received {s['received']}"
             if "expected" in s:
-                line += f" of {s['expected']} expected ({s['lost']} lost; {s['gaps']} stamp steps over 1.8 periods)"
+                line += (
+                    f" of {s['expected']} expected ({s['lost']} lost; "
+                    f"{s['gaps']} stamp steps over 1.8 periods)"
+                )
             print(f"sea_recorder: {line}", flush=True)
         if self.failed:
             print(f"sea_recorder: error: {self.failed}", file=sys.stderr, flush=True)

@@ -102,7 +102,8 @@ class SeaReplay(Node):
     def __init__(self) -> None:
         super().__init__("sea_replay")
         d = ParameterDescriptor
-        # dynamic_typing: a string or a string array, so -p input:=run.mcap and input:=[a.mcap, b.mcap] both work
+        # dynamic_typing: a string or a string array, so -p input:=run.mcap and input:=[a.mcap, b.mcap]
+        # both work
         self.declare_parameter(
             "input",
             [""],

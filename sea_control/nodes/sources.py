@@ -133,9 +133,15 @@ class SourceGuard:
     def describe(self) -> str:
         """One line for diagnostics: the strangers and the accepted node, or '' when trusted."""
         if self.strangers:
-            return f"{self.topic} from {', '.join(sorted(set(self.strangers)))} besides the accepted {self.accepted}: samples dropped"
+            return (
+                f"{self.topic} from {', '.join(sorted(set(self.strangers)))} "
+                f"besides the accepted {self.accepted}: samples dropped"
+            )
         if self.unidentified:
-            return f"{self.unidentified} publisher(s) of {self.topic} not identified yet (discovery): samples dropped"
+            return (
+                f"{self.unidentified} publisher(s) of {self.topic} not identified yet (discovery): "
+                "samples dropped"
+            )
         if not self.publishers:
             return f"no publisher on {self.topic} (accepted: {self.accepted})"
         return ""

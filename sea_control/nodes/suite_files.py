@@ -109,13 +109,15 @@ def fastdds_profile(value: str, environ: Mapping[str, str], config_dir: Path) ->
     if value == "multihost":
         if not environ.get(INTERFACE_ENV):
             raise ValueError(
-                f"the multihost Fast DDS profile needs ${INTERFACE_ENV}, this host's address on the control network"
+                f"the multihost Fast DDS profile needs ${INTERFACE_ENV}, "
+                "this host's address on the control network"
             )
         return str((config_dir / MULTIHOST_PROFILE).resolve())
     path = Path(value).expanduser()
     if not path.is_file():
         raise FileNotFoundError(
-            f"no Fast DDS profile {value!r} (use '' to keep ${PROFILE_ENV}, 'localhost', 'multihost', or a path)"
+            f"no Fast DDS profile {value!r} "
+            f"(use '' to keep ${PROFILE_ENV}, 'localhost', 'multihost', or a path)"
         )
     return str(path.resolve())
 

@@ -7,8 +7,9 @@ the law once per missed driver tick with the newest measurement, so the
 controller's clock stays the driver's (counted as ``missed_states``); those
 catch-up steps do not adapt (``adapt=False``): each measurement is adapted on once. Runs of
 ``STALL_TICKS`` or more are counted as ``stalls``; ``longest_missed_run`` is the longest since the
-last report. The desired load torque τL,d is the newest ``torque_setpoint`` (counted as ``setpoints``; a sample stepped with no new
-setpoint since the previous one, lost or late, as ``setpoint_misses``).
+last report. The desired load torque τL,d is the newest ``torque_setpoint`` (counted as
+``setpoints``; a sample stepped with no new setpoint since the previous one, lost or late, as
+``setpoint_misses``).
 
 Parameters: ``controller`` (``mrac``, ``dob`` or ``pi``) and, for every
 controller, ``<name>.<field>`` for each field of its core config dataclass
@@ -103,7 +104,8 @@ STATES_STALE_AFTER = 0.2
 #: is counted as a stall (``stalls``): the drive held an old torque meanwhile. The cascaded PI can
 #: reach the torque clamp after one during a whole-range ramp (docs/controller_safety.md).
 STALL_TICKS = 3
-#: Period [s] of the graph check of the input topics' publishers (the window a stranger's samples may get through).
+#: Period [s] of the graph check of the input topics' publishers (the window a stranger's samples
+#: may get through).
 SOURCE_CHECK_PERIOD = 0.02
 
 
@@ -128,7 +130,8 @@ class SeaTorqueController(Node):
             "realtime.priority",
             0,
             descriptor(
-                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start",
+                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); "
+                "read at start",
                 0,
                 99,
                 int,
@@ -159,7 +162,8 @@ class SeaTorqueController(Node):
             "state_timeout",
             0.02,
             descriptor(
-                "A gap between states longer than this [s] (set it to the driver's watchdog_timeout) re-aligns the controller to the measured state and the applied torque",
+                "A gap between states longer than this [s] (set it to the driver's watchdog_timeout) "
+                "re-aligns the controller to the measured state and the applied torque",
                 1e-4,
                 10.0,
             ),
@@ -180,7 +184,8 @@ class SeaTorqueController(Node):
             "setpoint_rate_limit",
             500.0,
             descriptor(
-                "Slew limit on tau_L,d [N/s or N m/s]: a setpoint step is ramped at this rate (docs/controller_safety.md sizes it)",
+                "Slew limit on tau_L,d [N/s or N m/s]: a setpoint step is ramped at this rate "
+                "(docs/controller_safety.md sizes it)",
                 1.0,
                 1e9,
             ),
@@ -190,7 +195,10 @@ class SeaTorqueController(Node):
             "state_source",
             contract.DRIVER_NODE,
             ParameterDescriptor(
-                description="Node name whose joint_states are accepted; while any other node publishes joint_states, no sample is used (no command: the driver's watchdog zeroes the torque)"
+                description=(
+                    "Node name whose joint_states are accepted; while any other node publishes "
+                    "joint_states, no sample is used (no command: the driver's watchdog zeroes the torque)"
+                )
             ),
         )
         declare(
@@ -198,7 +206,10 @@ class SeaTorqueController(Node):
             "setpoint_source",
             contract.IMPEDANCE_NODE,
             ParameterDescriptor(
-                description="Node name whose torque_setpoint is accepted (e.g. the -n name of ros2 topic pub); while any other node publishes on it, tau_L,d = 0"
+                description=(
+                    "Node name whose torque_setpoint is accepted (e.g. the -n name of ros2 topic pub); "
+                    "while any other node publishes on it, tau_L,d = 0"
+                )
             ),
         )
         declare(
@@ -275,7 +286,8 @@ class SeaTorqueController(Node):
         self._diag_pub = self.create_publisher(
             DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
         )
-        # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message objects per sample.
+        # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message
+        # objects per sample.
         self._state_wire = contract.StateWire(self._joints, SeaState)
         self._command_wire = contract.CommandWire(self._joints[0])
         states = self.create_subscription(
@@ -394,7 +406,8 @@ class SeaTorqueController(Node):
         self._setpoint_fresh = True
 
     def _current_setpoint(self) -> float:
-        """τL,d for this sample; a sample with no setpoint since the previous one is a miss (lost or late: counted)."""
+        """τL,d for this sample; a sample with no setpoint since the previous one is a miss (lost or
+        late: counted)."""
         if not self._setpoint_fresh:
             self._count["setpoint_misses"] += 1
         self._setpoint_fresh = False
@@ -510,7 +523,8 @@ class SeaTorqueController(Node):
                 (errors if entry[0] else warnings).append(entry[1])
         if c["out_of_order_states"] > self._reported.get("out_of_order_states", 0):
             warnings.append(
-                f"{c['out_of_order_states']} states not newer than the previous one dropped (last: {self._last_reason['state']})"
+                f"{c['out_of_order_states']} states not newer than the previous one dropped "
+                f"(last: {self._last_reason['state']})"
             )
         self._reported["out_of_order_states"] = c["out_of_order_states"]
         if c["invalid_states"]:
@@ -519,7 +533,8 @@ class SeaTorqueController(Node):
             )
         if c["invalid_setpoints"] or c["clamped_setpoints"]:
             warnings.append(
-                f"{c['invalid_setpoints']} invalid / {c['clamped_setpoints']} clamped setpoints (last: {self._last_reason['setpoint']})"
+                f"{c['invalid_setpoints']} invalid / {c['clamped_setpoints']} clamped setpoints "
+                f"(last: {self._last_reason['setpoint']})"
             )
         if self._setpoint_stale:
             warnings.append("setpoint stale or missing: using 0")
