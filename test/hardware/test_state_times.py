@@ -1,4 +1,4 @@
-"""The driver's command ageing on the monotonic clock (:class:`StateTimes`), across steps of the wall clock.
+"""The supervisor's command ageing on the monotonic clock (``StateTimes``), across wall-clock steps.
 
 No processes: the ageing is the driver's own arithmetic, run here with a
 simulated wall clock that steps while the monotonic clock runs on.
