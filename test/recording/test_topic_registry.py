@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import subprocess
+import sys
 
 from rclpy.qos import ReliabilityPolicy
 
@@ -41,3 +43,10 @@ def test_a_simulator_recording_offers_each_topic_as_the_registry_says(tmp_path) 
         (offered,) = parse_qos_yaml(rec.channel_metadata[name]["offered_qos_profiles"])
         want = "reliable" if t.qos.reliability == ReliabilityPolicy.RELIABLE else "best_effort"
         assert (offered["reliability"], offered["depth"]) == (want, t.qos.depth), name
+
+
+def test_the_recording_package_imports_no_rclpy() -> None:
+    """What its docstring promises: writer, reader, repair and codecs run without ROS 2's Python client."""
+    code = "import sys, sea_control.recording; print('rclpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "False"
