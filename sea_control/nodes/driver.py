@@ -1,61 +1,18 @@
 """``sea_driver``: the lifecycle node that owns the 1 kHz clock and the actuator.
 
-States (rclpy.lifecycle):
+It runs the lifecycle, the loop thread, ``~/estop``/``~/clear_estop`` and the parameter rules, and wires
+the clock (:class:`~.loop_timing.DeadlineLoop`) and the statuses (:mod:`.driver_diagnostics`) to the
+supervisor and the backend built at configure: :class:`~sea_control.hardware.twin.SeaTwin` behind
+:class:`~sea_control.hardware.can_backend.CanBackend` (``twin``), ``CanBackend`` on hardware (``can``)
+or :class:`~sea_control.hardware.plant_backend.PlantBackend` (``plant``).
 
-- *unconfigured*: no backend, nothing published but diagnostics.
-- configure: reads the parameters, builds the backend and opens it
-  (:meth:`Backend.open`), then starts the loop thread, which publishes
-  ``joint_states`` and applies **zero torque**. ``backend`` chooses it:
-  ``twin`` (default; ``sim`` is its deprecated name) is the CAN path against the simulated twin: a
-  :class:`~sea_control.hardware.twin.SeaTwin` (core plant + load from the
-  params) on a python-can ``virtual`` channel of this process, driven by
-  :class:`~sea_control.hardware.can_backend.CanBackend` with the ``can.*``
-  parameters and the ``twin.*`` faults; ``plant`` is
-  :class:`~sea_control.hardware.plant_backend.PlantBackend` (the core plant
-  stepped directly, one tick less delay); ``can`` is real hardware through
-  ``CanBackend`` on ``can.interface``/``can.channel``.
-- *inactive*: the loop runs, zero torque, commands are ignored.
-- activate: ``enable()`` (motor mode), commands are applied (through the limits and the watchdog).
-- deactivate: ``disable()``, zero torque; cleanup: stops the loop, ``close()``.
-- a transition that raises or fails on the backend goes to *ErrorProcessing*;
-  ``on_error`` closes the backend and returns to *unconfigured*, from where
-  configure recovers. A backend fault in the loop (``BackendFault``: a device
-  silent for N ticks, bus-off, an implausible encoder) latches zero torque,
-  is named in ``/diagnostics`` and takes the same error path (the node
-  deactivates or cleans up with an error).
+- The loop thread takes ``motor_command`` itself, each tick, from a hidden helper node
+  (``_<driver name>_commands``) that no executor spins: no hand-off to the executor at 1 kHz.
+- Every safety decision is the ROS-free :class:`~sea_control.hardware.supervisor.SafetySupervisor`'s:
+  the node feeds it commands and states and applies the torque it decides.
+- A fault the loop catches is handed to the executor, which leaves through the lifecycle error path.
 
-Safety that holds whatever the controller sends: the motor torque is clamped
-to ``limits.torque`` (counted); a spring deflection beyond
-``limits.deflection`` or a velocity beyond ``limits.velocity`` latches a
-*fault* (zero torque), as does a speed reading pinned at the drive's range
-edge (configure refuses a ``limits.velocity`` the drive cannot report); a
-command older than ``watchdog_timeout`` gives zero torque, aged on the
-monotonic clock from the sampling of the state it answers (found by its
-stamp: a stamp of no recent state is never applied, and an answer to an older
-state never replaces the command in force); only ``command_source`` may
-publish ``motor_command`` (another publisher is a latched fault); ``~/estop``
-latches zero torque until ``~/clear_estop``, which also clears a fault once
-the state is back within the limits. These decisions are the ROS-free
-:class:`~sea_control.hardware.supervisor.SafetySupervisor`'s; the node feeds it and
-applies what it decides. Invalid commands (NaN/inf, wrong layout)
-are rejected and counted, never applied. A lifecycle request the current
-state does not allow is refused; whatever ends the process's spinning, the
-backend gets zero torque before it is released. docs/safety.md is the
-reference (including the drive's own CAN timeout, ``can.drive_can_timeout_s``).
-
-Everything is traced and reported on ``/diagnostics`` at ~2 Hz: loop period
-error and wake-up lateness, state->command latency (command arrival minus the
-stamp it answers), sample->apply latency, on-time/late/missing/invalid
-command counts, overruns, clamps, watchdog trips. The clock is
-:class:`~.loop_timing.DeadlineLoop`; the statuses are built by
-:mod:`.driver_diagnostics`; this node wires them to the supervisor and the backend.
-
-``motor_command`` is taken by the loop thread itself, at each tick, from a
-subscription of a hidden helper node (``_<driver name>_commands``) that no
-executor spins; the arrival time is the DDS reception stamp. Through the
-executor, every command cost a thread hand-off and the GIL at 1 kHz in the
-process that owns the clock (docs/performance.md, "The live suite"). Commands are
-taken while the loop runs (configured); before that, none are read.
+Reference: docs/nodes.md, "Driver"; docs/safety.md (the drive's own CAN timeout included).
 """
 
 from __future__ import annotations

@@ -1,32 +1,13 @@
 """``sea_impedance``: impedance law (Eq. 22) with passivity observer (Eq. 27) and iPC (Eq. 30).
 
-On each ``joint_states`` sample it calls the core
-:class:`~sea_control.core.impedance.ImpedanceController` and publishes the
-desired load torque τL,d on ``torque_setpoint`` (std_msgs/Float64) and its
-passivity state on ``passivity_state`` (``energy`` = E_P, ``f`` = f(E_P),
-``stiffness_rendered``, ``damping_rendered``, ``tau_ld``, ``tau_l_prime``, ``e_lower``, ``e_upper``;
-layout in :mod:`sea_msgs_py.internals`).
+On each ``joint_states`` sample it steps the core
+:class:`~sea_control.core.impedance.ImpedanceController` and publishes τL,d on ``torque_setpoint``
+and its passivity state on ``passivity_state`` (layout in :mod:`sea_msgs_py.internals`). Parameters
+are the fields of :class:`ImpedanceConfig` and the ``reference.*`` path; the core validates a live
+change as a whole new config. States are used only from ``state_source``
+(:class:`~sea_control.nodes.sources.SourceGuard`) and only if newer than the previous one.
 
-Parameters are the fields of :class:`ImpedanceConfig` (``stiffness`` K_d,
-``damping`` B_d, ``stiffness_star`` K_d*, ``damping_star`` B_d*, ``e_lower``
-E_L, ``e_upper`` E_U, ``e_initial`` E_P(0), ``ipc_enabled``) and the
-reference path ``reference.type`` (``constant``, ``sine``, ``offset_cosine``,
-``multisine``) with that signal's fields (``reference.level``,
-``reference.amplitude``, ...). Live changes are validated by the core as a
-whole new config (E_L < E_U, ranges); a refused change leaves the running law
-and its observed energy untouched. The reference time starts at the first
-state received.
-
-An invalid state (layout, NaN/inf) is rejected and counted; no setpoint is
-published for it (the torque controller then holds the last setpoint until its
-``setpoint_timeout``). States are used only while every publisher of
-``joint_states`` is the node ``state_source`` (the driver; see
-:class:`~sea_control.nodes.sources.SourceGuard`) and only if newer than the
-previous one; diagnostics report ERROR when a stranger publishes states, when
-no state came for ``STATES_STALE_AFTER`` (driver stopped or dead) and when a
-second node publishes on ``torque_setpoint``, and WARN for each gap between states
-longer than ``STATES_STALE_AFTER`` since the last report (``state_gaps``: an outage
-shorter than the report period is said too).
+Reference: docs/nodes.md, "Impedance node"; docs/controller_safety.md.
 """
 
 from __future__ import annotations

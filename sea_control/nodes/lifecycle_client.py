@@ -5,21 +5,12 @@ Usage::
     sea_lifecycle [--node /sea/sea_driver] [--timeout 30] configure activate
     sea_lifecycle --node /sea/sea_driver get
 
-As ``ros2 lifecycle set`` does, a label is resolved through the node's
-``get_available_transitions`` service, so ``shutdown`` works from every
-primary state and a transition that is not available from the current state
-is refused here, naming the ones that are, without being sent.
+A label is resolved through the node's ``get_available_transitions``, as ``ros2 lifecycle set`` does.
+A service answer can be lost (Fast DDS, ros2/rmw_fastrtps#467): each call is tried with a short
+timeout and ``get_state`` asked again, but ``change_state`` is sent once and a missing answer is
+recovered by reading the state.
 
-A service answer can be lost: Fast DDS drops a response when the server has
-not yet matched the client's fresh response reader within 100 ms
-(ros2/rmw_fastrtps#467), which on a loaded machine happens to the first call
-of a new client. Each call is therefore attempted with a short per-attempt
-timeout, and the idempotent ``get_state`` is asked again. A ``change_state``
-request is sent once (a request is not lost once the service is ready; a
-slow node may simply not have taken it yet): while its answer is missing the
-state is read, and reaching the transition's goal state counts as success.
-The exit status is non-zero if a service never appears or does not answer
-(2) or a transition is refused (1).
+Reference: docs/nodes.md, "Driver"; docs/safety.md, "Lifecycle requests".
 """
 
 from __future__ import annotations

@@ -1,63 +1,18 @@
 """``sea_recorder``: records the suite's topics into an MCAP file that rosbag2 and MCAP tools open.
 
-Subscriptions are *raw* (``create_subscription(..., raw=True)``): the CDR bytes
-DDS delivers go into the file as they are, never deserialized. They sit in a
-callback group the executor never runs; the recorder takes their queued
-messages itself, in batches, every ``poll_period`` s (the ``queue_depth``-deep
-queues hold them meanwhile) and writes each batch in log-time order. Taking
-one message per executor callback would cost about half a core at the suite's
-~3,000 messages/s; batches cost ~15 %. The executor still serves the timers
-and the parameter services. Log time is the DDS reception time, publish time
-the source timestamp, as rosbag2 records them. The file layout is that of
-:mod:`sea_control.recording` (profile ``ros2``, ``ros2msg`` schemas with full
-definitions, ``cdr`` messages, channel QoS and type hash metadata, the
-``rosbag2`` metadata record, zstd/lz4 chunks with indexes, optional split by
-size or duration).
+Key decisions:
 
-Parameters
-----------
-output
-    File to write (default ``sea_<UTC time>.mcap`` in the working directory).
-topics
-    Topics to record; empty (default): every topic under ``namespace`` plus
-    ``/diagnostics`` and ``/rosout``, discovered every ``discovery_period`` s
-    while recording. A discovered topic is subscribed once it has a publisher,
-    reliable only if every publisher offers reliable (as rosbag2 does). The
-    suite's own topics (:data:`sea_msgs_py` contract: joint_states,
-    motor_command, torque_setpoint, the internals, the driver's lifecycle
-    ``transition_event``, /diagnostics, /rosout) are subscribed at start, before
-    any publisher exists, with the contract's QoS: the recorder is started first,
-    so it has the driver's configure/activate transitions, which are published
-    once, volatile, right after the driver appears, usually before a discovery
-    pass would have seen the topic. Each channel stores its publishers' QoS as
-    ``offered_qos_profiles``, looked up when its first message arrives.
-namespace
-    Namespace whose topics are recorded when ``topics`` is empty (``/sea``).
-expected_rates
-    ``topic=Hz`` entries of stamped periodic topics whose gaps are counted
-    (default ``joint_states=1000``; relative names are in ``namespace``).
-compression, chunk_size, split_size, split_duration
-    ``zstd``/``lz4``/``none``; uncompressed chunk bytes (the most a SIGKILL
-    loses); new file after this many bytes / seconds (0: never).
-queue_depth
-    Depth of each subscription's queue (absorbs a chunk write's pause).
-poll_period
-    How often queued messages are taken [s].
-diagnostics_period
-    Period of the recorder's own status on ``/diagnostics`` [s].
+- subscriptions are raw (``raw=True``): the CDR bytes DDS delivers go into the file, never deserialized;
+- they sit in a callback group the executor never runs: every ``poll_period`` the recorder takes the
+  queued messages itself, in batches (one callback per message cost about half a core); the executor
+  serves only the timers and the parameter services;
+- the suite's own topics are subscribed at start, before any publisher exists, the rest by discovery;
+- every thread of the recorder is put back to normal scheduling, off the control nodes' real-time budget.
 
-Stopping: SIGINT/SIGTERM stop the spinning, take what is still queued (until
-0.1 s pass without a message), finish the file (last chunk, summary, rosbag2
-metadata) and print received vs expected per topic. A SIGKILL leaves every
-completed chunk readable (:mod:`sea_control.recording.writer`). An unwritable
-path or a full disk is reported as one clear error line; the recorder stops recording
-and exits with status 1 (2 if the file could not even be created), touching
-nothing else: it only ever subscribes, so the control loop is unaffected.
+The file layout is :mod:`sea_control.recording`'s; a SIGKILL leaves the completed chunks readable
+(:mod:`sea_control.recording.writer`).
 
-Scheduling: every thread of the recorder runs with normal scheduling. The Fast DDS profiles start
-each process's reception threads under SCHED_FIFO 45 (for the control nodes); the recorder puts its
-own back at start and at each diagnostics report (``demoted_threads``), because at ~3,000
-messages/s they used up the kernel's real-time budget and the control loop was throttled.
+Reference: docs/recording.md, "What a recording holds" and "Recording".
 """
 
 from __future__ import annotations

@@ -1,42 +1,10 @@
 """``sea_replay``: publishes a recording's messages on their topics with their original timing.
 
-Messages are published as the serialized bytes stored in the file (nothing is
-deserialized), in log-time order (a 0.5 s reorder window absorbs the small
-disorder of recordings written in batches), each at ``start + (log_time − first − offset) /
-rate`` on the monotonic clock (absolute deadlines, so no drift accumulates).
-Each topic is offered with the reliability, durability and depth its
-publishers offered when it was recorded (``offered_qos_profiles``), so a
-best-effort recording is replayed best effort, as ``ros2 bag play`` does.
+The stored bytes are published as they are (never deserialized), in log-time order through a 0.5 s
+reorder window, on absolute deadlines of the monotonic clock, each topic with the QoS its publishers
+offered when it was recorded (``offered_qos_profiles``), as ``ros2 bag play`` does.
 
-Parameters
-----------
-input
-    The recording: one file (``-p input:=run.mcap``), a bag directory as
-    ``ros2 bag record`` writes it, or a list of files (``-p
-    "input:=[run.mcap, run_1.mcap]"``, the files of a split recording in order).
-rate
-    Playback speed factor (2.0: twice as fast).
-start_offset
-    Skip the first ``start_offset`` s of the recording.
-loop
-    Start again at the end, until stopped.
-topics
-    Replay only these topics (empty: all).
-remap
-    ``from=to`` topic renames, e.g. ``/sea/joint_states=/replay/joint_states``.
-clock
-    Also publish ``/clock`` (rosgraph_msgs/Clock) with the recorded log time,
-    at most every ``clock_period`` s, for nodes with ``use_sim_time``.
-wait_for_subscribers
-    Before starting, wait (by discovery, up to ``wait_timeout`` s) until every
-    replayed topic has at least this many subscribers.
-start_paused
-    Wait for a call of the ``~/resume`` service (std_srvs/Trigger) before
-    starting, as ``ros2 bag play --start-paused`` does: a subscriber that must
-    not miss the first messages calls it once it sees the replay's publishers.
-
-Exits 0 at the end of the recording (or on SIGINT/SIGTERM), 2 on a missing or
-unreadable file.
+Reference: docs/recording.md, "Replay" (parameters, ``~/resume``, exit status).
 """
 
 from __future__ import annotations

@@ -1,67 +1,18 @@
 """``sea_torque_controller``: runs one core torque controller on every ``joint_states`` sample.
 
-On each valid state it calls ``controller.step(state, tau_ld)`` and publishes
-``motor_command`` at once, stamped with the state's stamp. Samples it missed
-(the state subscription keeps only the newest) are made up for by stepping
-the law once per missed driver tick with the newest measurement, so the
-controller's clock stays the driver's (counted as ``missed_states``); those
-catch-up steps do not adapt (``adapt=False``): each measurement is adapted on once. Runs of
-``STALL_TICKS`` or more are counted as ``stalls``; ``longest_missed_run`` is the longest since the
-last report. The desired load torque τL,d is the newest ``torque_setpoint`` (counted as
-``setpoints``; a sample stepped with no new setpoint since the previous one, lost or late, as
-``setpoint_misses``).
+Each valid state goes through ``controller.step(state, tau_ld)`` and is answered at once on
+``motor_command``, stamped with the state's stamp; τL,d is the newest ``torque_setpoint``, ramped by
+:class:`~sea_control.core.setpoint.SlewLimiter`. Parameters are ``controller`` and ``<name>.<field>``
+of each core config dataclass; the core validates live changes (``reconfigure``, :class:`ConfigError`)
+and a ``controller`` switch takes over bumplessly (``continue_from``). Key decisions:
 
-Parameters: ``controller`` (``mrac``, ``dob`` or ``pi``) and, for every
-controller, ``<name>.<field>`` for each field of its core config dataclass
-(description and range from the field's metadata). Live changes are checked by
-rclpy (type, range), then by the core (``reconfigure`` builds a whole new
-config; a :class:`ConfigError` refuses the change with its reason and leaves
-the running controller untouched). A valid change applies at the next sample,
-bumplessly (the core keeps adapted estimates and offsets the command so it
-does not jump).
+- the node keeps the driver's clock: a missed sample is stepped with the newest measurement (``adapt=False``);
+- inputs are used only from ``state_source`` / ``setpoint_source``
+  (:class:`~sea_control.nodes.sources.SourceGuard`);
+- a torque the driver applies of its own (:class:`~sea_control.core.controllers.SubstitutionDetector`)
+  holds the law (``controller.hold``) instead of winding it up.
 
-Switching ``controller`` while running is **bumpless**: the new controller is
-built (and validated) from its declared gains, then at the next sample it
-takes over with ``continue_from(last command, state)``, so the command stays
-continuous and decays onto the new law.
-
-Stale and bad inputs, defined safe outputs:
-
-- strangers: ``joint_states`` are used only while every publisher on the topic
-  is the node named ``state_source`` (the driver), ``torque_setpoint`` only
-  while every publisher is ``setpoint_source`` (the impedance node; ``ros2
-  param set`` it to the ``-n`` name of ``ros2 topic pub`` to take over).
-  rclpy cannot attribute a sample to its publisher, so while a stranger
-  publishes all samples are dropped: no command (the driver's watchdog zeroes
-  the torque), or τL,d = 0 (ramped). Reported as ERROR naming the node
-  (:class:`~sea_control.nodes.sources.SourceGuard`).
-- a state whose stamp is not newer than the previous one's: dropped, counted.
-- no accepted state for ``STATES_STALE_AFTER`` (driver stopped or dead): ERROR.
-
-- invalid state (wrong joints, wrong lengths, NaN/inf): rejected and counted;
-  no command is sent, so the driver's watchdog zeroes the torque.
-- no state for longer than ``state_timeout`` (a gap in the stamps): no command
-  is sent meanwhile (driver watchdog); on the first state after the gap the
-  controller re-aligns to the measured state and continues from the torque the
-  driver actually applied (``effort[0]``, zero after a watchdog trip).
-- setpoint older than ``setpoint_timeout`` (0 disables), or none yet: τL,d = 0
-  (zero interaction torque: the SEA follows the load), reported as WARN.
-- setpoint NaN/inf: rejected, counted, the previous one is kept; beyond
-  ``setpoint_limit``: clamped and counted.
-- setpoint steps (and the drop to 0 of a stale one): τL,d is ramped at
-  ``setpoint_rate_limit`` (:class:`~sea_control.core.setpoint.SlewLimiter`,
-  counted as ``rate_limited_samples``), so a step inside ``setpoint_limit``
-  stays off the driver's torque clamp. The ramp runs on through holds and gaps
-  (resuming is the bumpless transfer's job). Sizing: ``docs/controller_safety.md``.
-- the driver applying a torque of its own (zero while inactive, e-stopped, after
-  its watchdog or a fault; the clamped value at ``limits.torque``): recognised
-  because the applied torque in ``effort[0]`` matches none of the last 8
-  commands (:class:`~sea_control.core.controllers.SubstitutionDetector`). The
-  law is then *held* (``controller.hold``: dynamic states aligned to the
-  measurement, MRAC estimates kept and not adapted, PI integrators cleared) and
-  the command continues from the applied torque, so that on activation or
-  e-stop clearing control resumes from it without a step; counted as
-  ``held_samples``.
+Reference: docs/nodes.md, "Torque controller"; docs/controller_safety.md.
 """
 
 from __future__ import annotations
