@@ -121,6 +121,7 @@ def make_drive(config: CanBackendConfig) -> Drive:
         config.torque_error_feedback,
         config.mit_reply_truncated,
         config.mit_model,
+        config.drive_can_timeout_s,
     )
 
 
@@ -740,7 +741,7 @@ class CanBackend(Backend):
             self._trip(BusOffError(f"bus restart failed: {err.message}", err.hint))
 
     def _finish_restart(self) -> None:
-        """Both devices answer again: bus active, motor mode restored if it was enabled."""
+        """Both devices answer again: bus active, the drive re-enabled (resume frames) if it was enabled."""
         self._recovering = False
         self._frame_state = self._polled_state = BusHealthState.ACTIVE
         self._consecutive = dict.fromkeys(_DEVICES, 0)

@@ -83,6 +83,7 @@ class Cia402Drive(Drive):
         self.config = config
         node = config.node_id
         self.name = f"drive (CiA 402 node {node})"
+        self.label = f"CiA 402 node {node}"
         self.answers_per_tick = 2
         self.tx_dlcs, self.rx_dlcs = (4,), (8, 4)
         self._ids = {
@@ -365,6 +366,10 @@ class Cia402Drive(Drive):
             f"SDO 0x{0x600 + node:03X}), the bitrate and the termination, and that its EDS matches "
             "can.cia402.eds"
         )
+
+    def own_timeout(self) -> tuple[float, str]:
+        ms = self.config.heartbeat_consumer_ms
+        return ms * 1e-3, f"its heartbeat consumer (1016h, {ms} ms, set and read back by SDO) faults it"
 
     def health(self) -> dict[str, int | float | str]:
         return {

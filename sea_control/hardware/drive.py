@@ -43,12 +43,14 @@ class Step:
 class Drive(ABC):
     """A drive on the bus, as the backend's tick sees it.
 
-    Subclasses set :attr:`name`, :attr:`reply_ids` (the ids it answers on), :attr:`answers_per_tick`,
+    Subclasses set :attr:`name`, :attr:`label` (the drive in the diagnostics' ``hardware_id``, e.g.
+    ``MIT AK80-9 id 1``), :attr:`reply_ids` (the ids it answers on), :attr:`answers_per_tick`,
     :attr:`tx_dlcs` and :attr:`rx_dlcs` (the tick's frames besides SYNC, for the bus budget) and
     :attr:`t_min`/:attr:`t_max` (the torque range the wire carries, motor N·m).
     """
 
     name: str
+    label: str
     reply_ids: tuple[int, ...]
     answers_per_tick: int
     tx_dlcs: tuple[int, ...]
@@ -145,6 +147,13 @@ class Drive(ABC):
     @abstractmethod
     def hint(self) -> str:
         """What to check when the drive does not answer."""
+
+    def own_timeout(self) -> tuple[float, str]:
+        """How the drive stops by itself when the driver's frames stop (the driver dies or freezes).
+
+        ``(timeout [s], how it is known)``; a timeout of 0: the driver knows of none, and warns.
+        """
+        return 0.0, "unknown"
 
     def health(self) -> dict[str, int | float | str]:
         """The drive's own diagnostics entries (its counters by default)."""

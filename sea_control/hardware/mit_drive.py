@@ -46,6 +46,10 @@ class MitDrive(Drive):
         The bus's bitrate [bit/s], for :meth:`hint`.
     torque_error_feedback, reply_truncated
         See the module docstring.
+    model
+        The model's name (``AK80-9``), for :attr:`label`.
+    can_timeout_s
+        The CAN timeout set in the drive, as the config states it (the protocol cannot read it).
     """
 
     def __init__(
@@ -58,10 +62,13 @@ class MitDrive(Drive):
         torque_error_feedback: bool = True,
         reply_truncated: bool = True,
         model: str = "",
+        can_timeout_s: float = 0.0,
     ) -> None:
         super().__init__()
         self.motor_id, self.reply_id, self.limits, self.bitrate = motor_id, reply_id, limits, bitrate
         self.name = f"drive (MIT motor id {motor_id})"
+        self.label = f"MIT {model} id {motor_id}" if model else f"MIT id {motor_id}"
+        self._can_timeout_s = can_timeout_s
         self.model = model
         self.reply_ids = (reply_id,)
         self.answers_per_tick = 1
@@ -177,4 +184,10 @@ class MitDrive(Drive):
             f"check that the drive is powered, that motor_id {self.motor_id} is its CAN id and "
             f"mit_reply_id 0x{self.reply_id:03X} its master id, the bitrate ({self.bitrate} bit/s) "
             "and the 120 ohm termination at both ends"
+        )
+
+    def own_timeout(self) -> tuple[float, str]:
+        return (
+            self._can_timeout_s,
+            "as stated by can.drive_can_timeout_s; the MIT protocol cannot read it back",
         )

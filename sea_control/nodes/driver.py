@@ -64,7 +64,7 @@ from .params import (
 )
 from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
 
-__all__ = ["SeaDriver", "DriverStats", "BACKENDS", "DEPRECATED_BACKENDS", "main"]
+__all__ = ["SeaDriver", "BACKENDS", "DEPRECATED_BACKENDS", "main"]
 
 BACKENDS = ("twin", "plant", "can")
 """``twin``: CAN path against the twin on a virtual bus; ``plant``: the core plant directly;
@@ -285,12 +285,10 @@ class SeaDriver(LifecycleNode):
         if isinstance(backend, CanBackend):
             c = backend.config
             bus = "twin" if kind == "twin" else f"{c.interface}:{c.channel}"
-            drive = (
-                f"CiA 402 node {c.cia402.node_id}"
-                if c.drive == "cia402"
-                else f"MIT {c.mit_model} id {c.motor_id}"
+            return (
+                f"{bus} {backend.drive.label}, CiA 406 node {c.encoder.node_id} "
+                f"({self.get_fully_qualified_name()})"
             )
-            return f"{bus} {drive}, CiA 406 node {c.encoder.node_id} ({self.get_fully_qualified_name()})"
         return f"plant ({self.get_fully_qualified_name()})"
 
     def _can_config(self, kind: str, stiffness: float, rate: float) -> CanBackendConfig:
@@ -366,7 +364,7 @@ class SeaDriver(LifecycleNode):
             )
             if b.warning:
                 self.get_logger().warning(b.warning)
-            self._report_drive_timeout(backend.config, twin)
+            self._report_drive_timeout(backend, twin)
         self._plant = plant if kind != "can" else None
         self._period_ns = int(round(1e9 / rate))
         safety = self._safety
@@ -409,25 +407,15 @@ class SeaDriver(LifecycleNode):
                 f"reports at can.transmission {ratio:g}: the limit could never trip; set it below {edge:g}",
             )
 
-    def _report_drive_timeout(self, config: CanBackendConfig, twin: SeaTwin | None) -> None:
-        """Say whether the drive's own CAN timeout is set; warn loudly when not (a dead driver leaves
-        torque on)."""
-        if config.drive == "cia402":
-            # Written to 1016h and read back at configure: the drive faults on its own without the heartbeat.
-            self._drive_timeout = config.cia402.heartbeat_consumer_ms * 1e-3
-            self.get_logger().info(
-                f"drive heartbeat consumer {config.cia402.heartbeat_consumer_ms} ms (1016h, set and "
-                f"read back by SDO): the drive faults by itself if this loop stops"
-            )
-            return
-        timeout = self._drive_timeout = config.drive_can_timeout_s
+    def _report_drive_timeout(self, backend: CanBackend, twin: SeaTwin | None) -> None:
+        """Say how the drive stops by itself if this loop stops; warn loudly when it does not (a dead
+        driver would leave the torque on)."""
+        timeout, how = backend.drive.own_timeout()
+        self._drive_timeout = timeout
         if timeout > 0:
-            where = (
-                "run by the twin"
-                if twin is not None
-                else "as stated by can.drive_can_timeout_s; the MIT protocol cannot read it back"
+            self.get_logger().info(
+                f"drive CAN timeout {timeout * 1e3:g} ms ({'run by the twin' if twin is not None else how})"
             )
-            self.get_logger().info(f"drive CAN timeout {timeout * 1e3:g} ms ({where})")
             if timeout < float(self.get_parameter("watchdog_timeout").value):
                 self.get_logger().warning(
                     f"drive CAN timeout {timeout * 1e3:g} ms is shorter than watchdog_timeout: "
