@@ -14,7 +14,7 @@ from typing import Any, Mapping
 
 from sea_control.core.config import from_mapping, require, require_finite
 from sea_control.core.errors import ConfigError
-from sea_control.core.params import param, unset_value
+from sea_control.core.params import check_ranges, param, unset_value
 
 from .cia402 import Cia402Config, emcy_cob_id, rpdo1_cob_id, tpdo1_cob_id, tpdo2_cob_id
 from .cia406 import Cia406Config, heartbeat_cob_id, tpdo_cob_id
@@ -229,7 +229,7 @@ class CanBackendConfig:
         0.0,
         "CAN timeout set in the drive's firmware [s] (AK: 'CAN Timeout' "
         "setting, docs/safety.md); the MIT protocol cannot read it back, "
-        "so this states it; the sim twin runs it. 0: not set (warned at "
+        "so this states it; the twin runs it. 0: not set (warned at "
         "configure)",
     )
     torque_error_feedback: bool = param(
@@ -323,6 +323,7 @@ class CanBackendConfig:
                 "one lost reply would fault the drive",
             )
         self._check_ids()
+        check_ranges(self)  # what the checks above leave: every field within its declared range
 
     @property
     def bus_kwargs(self) -> dict[str, Any]:

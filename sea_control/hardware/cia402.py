@@ -42,7 +42,7 @@ from dataclasses import dataclass
 from enum import Enum, IntEnum
 
 from sea_control.core.config import require, require_finite
-from sea_control.core.params import param
+from sea_control.core.params import check_ranges, param
 
 from .errors import MalformedFrameError, WrongLengthError
 
@@ -216,6 +216,7 @@ class Cia402Config:
             "heartbeat faults the drive",
         )
         require_finite(self.velocity_unit_rad_s, "velocity_unit_rad_s", positive=True)
+        check_ranges(self)
 
     @property
     def position_lsb(self) -> float:

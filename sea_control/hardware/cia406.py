@@ -37,7 +37,7 @@ from enum import IntEnum
 import can
 
 from sea_control.core.config import require, require_finite
-from sea_control.core.params import param
+from sea_control.core.params import check_ranges, param
 
 from .errors import (
     MalformedFrameError,
@@ -189,6 +189,7 @@ class Cia406Config:
                 f"must be an integer in 1..2**32, got {self.measuring_range!r}",
             )
         require(self.tpdo in (1, 2, 3, 4), "tpdo", f"must be 1, 2, 3 or 4, got {self.tpdo!r}")
+        check_ranges(self)
 
     @property
     def position_lsb(self) -> float:

@@ -58,7 +58,7 @@ import can
 from can.interfaces.virtual import VirtualBus
 
 from sea_control.core.config import require, require_finite
-from sea_control.core.params import param
+from sea_control.core.params import check_ranges, param
 from sea_control.core.plant import SeaPlant
 
 from .bus_health import CAN_ERR_BUSOFF, CAN_ERR_CRTL, CAN_ERR_RESTARTED, CRTL_ACTIVE, error_frame
@@ -155,6 +155,7 @@ class TwinFaults:
                 name,
                 f"must be an integer, got {value!r}",
             )
+        check_ranges(self)
 
 
 class Running:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 
@@ -46,13 +47,16 @@ def _declared(cls: type) -> list[dataclasses.Field]:  # type: ignore[type-arg]
     return [f for f in dataclasses.fields(cls) if f.name not in nested]
 
 
-def _instance(cls: type) -> object:
-    required = {
-        f.name: 1.0
+def _required(cls: type) -> dict[str, float]:
+    return {
+        f.name: 1
         for f in dataclasses.fields(cls)
         if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
     }
-    return cls(**required)
+
+
+def _instance(cls: type) -> object:
+    return cls(**_required(cls))
 
 
 @pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)
@@ -61,7 +65,36 @@ def test_every_field_is_declared_with_a_description_and_a_range(cls: type) -> No
     assert not undeclared, f"{cls.__name__}: fields without param(): {undeclared}"
     for f in _declared(cls):
         assert f.metadata["description"].strip(), f"{cls.__name__}.{f.name}: empty description"
-        assert f.metadata["min"] <= f.metadata["max"], f"{cls.__name__}.{f.name}: empty range"
+        default = f.default
+        if isinstance(default, (int, float)) and not isinstance(default, bool):
+            lo, hi = f.metadata["min"], f.metadata["max"]
+            assert lo <= default <= hi, f"{cls.__name__}.{f.name}: default {default} outside [{lo}, {hi}]"
+
+
+VALID: dict[type, dict[str, object]] = {
+    Cia402Config: {},
+    Cia406Config: {"node_id": 2, "counts_per_revolution": 16384.0},
+    TwinFaults: {},
+}
+"""A valid instance of each hardware config that declares bounded numbers."""
+
+
+@pytest.mark.parametrize("cls", list(VALID), ids=lambda c: c.__name__)
+def test_a_hardware_config_refuses_a_value_outside_its_declared_range(cls: type) -> None:
+    """The core enforces the declared ranges, not only the ROS descriptors (a params file's value)."""
+    cls(**VALID[cls])
+    bounded = [
+        f
+        for f in _declared(cls)
+        if isinstance(f.default, (int, float))
+        and not isinstance(f.default, bool)
+        and f.metadata["max"] < math.inf
+    ]
+    assert bounded, f"{cls.__name__} declares no bounded number"
+    for f in bounded:
+        beyond = f.metadata["max"] * 2 + 1
+        with pytest.raises(ValueError, match=f.name):
+            cls(**{**VALID[cls], f.name: type(f.default)(beyond)})
 
 
 def test_a_load_out_of_its_declared_range_is_refused_with_the_field_named() -> None:
