@@ -35,7 +35,7 @@ lint: setup
 	$(VENV)/bin/mypy --strict sea_control/core sea_control/hardware
 	$(VENV)/bin/mypy sea_control sea_msgs_py
 
-# Lint, then the whole suite (every shipped config drives the CAN twin, backend: sim), then the driver,
+# Lint, then the whole suite (every shipped config drives the CAN twin, backend: twin), then the driver,
 # whole-suite and closed-loop node tests again with every driver on the bus-less plant backend.
 PLANT_PASS := test/nodes/test_driver.py test/nodes/test_suite.py test/nodes/test_torque_controller.py test/nodes/test_impedance.py
 test: lint

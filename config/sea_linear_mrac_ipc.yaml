@@ -30,7 +30,7 @@
       # backend twin: the twin on a virtual bus of this process; backend can: this bus.
       # The drive's own CAN timeout (5 ticks above watchdog_timeout): if the driver dies or
       # freezes, the drive zeroes its torque by itself. Set it in the drive (docs/safety.md);
-      # the MIT protocol cannot read it back, so this line states it (the sim twin runs it).
+      # the MIT protocol cannot read it back, so this line states it (the twin runs it).
       drive_can_timeout_s: 0.025
       interface: socketcan
       channel: can0

@@ -85,11 +85,12 @@ ARGUMENTS = {
 def _suite(context, *_):
     arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
     config_dir = Path(get_package_share_directory("sea_control")) / "config"
+    here = set(roles(arg["roles"]))
     overrides = [name.strip() for name in arg["overrides"].split(",") if name.strip()]
-    files = [str(f) for f in suite_params_files(arg["config"].strip(), overrides, config_dir)]
+    config = arg["config"].strip()
+    files = [str(f) for f in suite_params_files(config, overrides, config_dir, driver="driver" in here)]
     profile = fastdds_profile(arg["fastdds_profile"], os.environ, config_dir)
     dds_range = discovery_range(arg["fastdds_profile"])
-    here = set(roles(arg["roles"]))
     if flag(arg["record"], "record"):
         here.add("recorder")
     ros_args = ["--log-level", arg["log_level"]]

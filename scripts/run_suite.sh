@@ -75,12 +75,6 @@ for config in "$@"; do
     params_files+=(--params-file "$config")
 done
 config="${params_files[1]}"
-# The first file must be a whole suite's (the rule of sea_control.nodes.suite_files.suite_params_files):
-# an override alone would leave the driver on its defaults.
-if ! grep -Eq '^[[:space:]]+plant(:|\.)' "$config"; then
-    echo "run_suite: $1 sets no sea_driver plant: it is an override, not a whole suite; give it after a suite's params file, e.g. run_suite.sh sea_linear_mrac_ipc.yaml $1" >&2
-    exit 2
-fi
 
 # Which nodes run here (the rules of sea_control.nodes.suite_files.roles).
 declare -A local_role=()
@@ -98,6 +92,12 @@ for role in "${role_list[@]}"; do
     esac
 done
 [[ ${#local_role[@]} -gt 0 ]] || { echo "run_suite: --roles names no role" >&2; exit 2; }
+# Where the driver runs, the first file must be a whole suite's (the rule of
+# sea_control.nodes.suite_files.suite_params_files): an override alone would leave it on its defaults.
+if [[ -n "${local_role[driver]:-}" ]] && ! grep -Eq '^[[:space:]]+plant(:|\.)' "$config"; then
+    echo "run_suite: $1 sets no sea_driver plant: it is an override, not a whole suite; give it after a suite's params file, e.g. run_suite.sh sea_linear_mrac_ipc.yaml $1" >&2
+    exit 2
+fi
 
 # The Fast DDS profile and discovery range (the rules of sea_control.nodes.suite_files.fastdds_profile).
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"

@@ -74,8 +74,13 @@ def _sets_the_plant(path: Path) -> bool:
     return False
 
 
-def suite_params_files(config: str, overrides: Iterable[str], config_dir: Path) -> list[Path]:
+def suite_params_files(
+    config: str, overrides: Iterable[str], config_dir: Path, driver: bool = True
+) -> list[Path]:
     """The params files of a suite, in order: ``config`` (a whole suite's), then the ``overrides``.
+
+    ``driver``: the driver is among the nodes started with them, so ``config`` must set its plant
+    (a host without the driver may start from any file, e.g. a node's own ``ros2 param dump``).
 
     Raises
     ------
@@ -86,7 +91,7 @@ def suite_params_files(config: str, overrides: Iterable[str], config_dir: Path) 
         ``drives/cia402_cst.yaml``), and alone would leave the driver on its defaults.
     """
     first = params_file(config, config_dir)
-    if not _sets_the_plant(first):
+    if driver and not _sets_the_plant(first):
         raise OverrideOnly(
             f"{config} sets no sea_driver plant: it is an override, not a whole suite; "
             f"give it after a suite's params file, e.g. sea_linear_mrac_ipc.yaml {config}"

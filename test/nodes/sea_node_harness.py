@@ -306,7 +306,8 @@ class Suite:
         self.tmp = Path(tempfile.mkdtemp(prefix="suite_", dir=log_dir))
         # A whole suite's file, then its overrides and extra_files: later files override (ROS 2).
         first, *more = (config,) if isinstance(config, str) else config
-        self.files = suite_params_files(first, [*more, *extra_files], CONFIG)
+        roles = tuple(roles)
+        self.files = suite_params_files(first, [*more, *extra_files], CONFIG, driver="driver" in roles)
         backend = os.environ.get("SEA_TEST_BACKEND")  # run the whole node suite on another backend
         if backend:
             overrides = {**(overrides or {})}

@@ -83,6 +83,10 @@ def test_an_override_given_as_the_suite_config_is_refused_naming_the_fix() -> No
     for override in ("linear/pi.yaml", "drives/cia402_cst.yaml"):
         with pytest.raises(OverrideOnly, match=f"sea_linear_mrac_ipc.yaml {override}"):
             suite_params_files(override, [], CONFIG)
+    # A host without the driver may start from any file (a node's own `ros2 param dump`).
+    assert suite_params_files("linear/pi.yaml", [], CONFIG, driver=False) == [
+        (CONFIG / "linear" / "pi.yaml").resolve()
+    ]
 
 
 def test_the_users_fastdds_profile_is_kept_unless_another_is_asked_for(tmp_path) -> None:
