@@ -284,8 +284,3 @@ class SeaPlant:
             om_a = _quantise(om_a, p.resolution_velocity)
             om_l = _quantise(om_l, p.resolution_velocity)
         return SeaState(self.t, th_a, om_a, th_l, om_l, self.tau_applied, p.stiffness * (th_a - th_l))
-
-    @property
-    def spring_deflection(self) -> float:
-        """True θA − θL (for safety limits and energy bookkeeping)."""
-        return self.x[0] - self.x[2]

@@ -5,7 +5,7 @@ and layouts the live nodes publish in namespace ``/sea`` (the joint names of
 :mod:`sea_msgs_py`, the field order of its conversions), encoded with the exact
 CDR encoders of :mod:`.cdr`: zero padding and no stray bytes, so two runs of one
 scenario give byte-identical files and strict readers (rosbags) accept every
-message. No rclpy and no ROS graph are involved:
+message. No ROS graph is involved (rclpy only for the contract's QoS types):
 
 =============================  =====================  ==================================
 topic                          per tick               content

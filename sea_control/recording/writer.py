@@ -233,9 +233,6 @@ class RecordingWriter:
         self._topics[name] = topic
         self._register(topic)
 
-    def has_topic(self, name: str) -> bool:
-        return name in self._topics
-
     def write(self, topic: str, data: bytes, log_time: int, publish_time: int, sequence: int = 0) -> None:
         """Append one serialized message (times in ns since the epoch).
 

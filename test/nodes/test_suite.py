@@ -106,3 +106,28 @@ def test_rotary_knee_setup_runs_closed_loop_without_fault(make_suite, probe) -> 
         )
     finally:
         states.close()
+
+
+def test_every_node_publishes_its_topics_as_the_registry_says(make_suite, probe) -> None:
+    """``sea_msgs_py.TOPICS`` is what the recorder and the simulator's recordings take as the suite's
+    topics: the live publishers must offer exactly those types and QoS."""
+    make_suite()
+    nodes = {contract.DRIVER_NODE, contract.TORQUE_CONTROLLER_NODE, contract.IMPEDANCE_NODE}
+    for t in contract.TOPICS:
+        name = t.qualified()
+        wait_for(
+            lambda: any(i.node_name in nodes for i in probe.node.get_publishers_info_by_topic(name)),
+            20.0,
+            f"a publisher of {name}",
+        )
+        for info in probe.node.get_publishers_info_by_topic(name):
+            if info.node_name not in nodes:
+                continue  # the probe's own, or a ROS tool's
+            assert not t.publisher or info.node_name == t.publisher, (name, info.node_name)
+            assert info.topic_type == t.type_name, (name, info.topic_type)
+            assert (info.qos_profile.reliability, info.qos_profile.durability) == (
+                t.qos.reliability,
+                t.qos.durability,
+            ), (name, info.node_name, info.qos_profile)
+            # the depth is the writer's own history, not part of the match: rmw reports it as offered
+            assert info.qos_profile.depth in (0, t.qos.depth), (name, info.qos_profile.depth)
