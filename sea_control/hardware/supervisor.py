@@ -144,6 +144,17 @@ class SafetySupervisor:
         self.fault = reason
         return True
 
+    def latch_backend_fault(self, reason: str) -> None:
+        """Latch a fault of the backend itself, over any latched before: the backend has stopped, and
+        only the error path (configure again) leads out."""
+        self.fault = reason
+
+    def rearm(self) -> None:
+        """A fresh start (configure; activate once the backend is enabled): no fault, watchdog not
+        tripped. An e-stop stays latched until :meth:`clear`."""
+        self.fault = None
+        self.watchdog_tripped = False
+
     def emergency_stop(self) -> None:
         """Latch the e-stop: zero torque until :meth:`clear`."""
         self.estop = True

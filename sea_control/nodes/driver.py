@@ -332,7 +332,7 @@ class SeaDriver(LifecycleNode):
             self.get_logger().error(f"backend: unknown backend {kind!r} (available: {', '.join(BACKENDS)})")
             return TransitionCallbackReturn.FAILURE
         rate = float(self.get_parameter("rate_hz").value)
-        self._safety.fault = None
+        self._safety.rearm()
         self._backend_fault = None
         try:
             params = PlantParams(**config_values(self, "plant", self._plant_fields))
@@ -430,7 +430,7 @@ class SeaDriver(LifecycleNode):
 
     def _backend_failed(self, what: str, err: BackendError) -> TransitionCallbackReturn:
         """A backend call of a transition failed: record the fault, take the error path."""
-        self._safety.fault = f"backend fault ({type(err).__name__}) at {what}: {err.message}"
+        self._safety.latch_backend_fault(f"backend fault ({type(err).__name__}) at {what}: {err.message}")
         self._backend_fault = err
         self.get_logger().error(f"{self._safety.fault}; {err.hint}" if err.hint else self._safety.fault)
         return TransitionCallbackReturn.ERROR
@@ -452,8 +452,7 @@ class SeaDriver(LifecycleNode):
             self._backend.enable()
         except BackendError as err:
             return self._backend_failed("activate", err)
-        self._safety.fault = None
-        self._safety.watchdog_tripped = False
+        self._safety.rearm()
         self._stats = DriverStats(started_ns=time.monotonic_ns())
         self._loop.reset()
         self._active = True
@@ -697,7 +696,7 @@ class SeaDriver(LifecycleNode):
 
     def _backend_fault_in_loop(self, err: BackendError) -> None:
         """The backend faulted in a tick (it already commanded zero torque): latch, report, error path."""
-        self._safety.fault = f"backend fault ({type(err).__name__}): {err.message}"
+        self._safety.latch_backend_fault(f"backend fault ({type(err).__name__}): {err.message}")
         self._backend_fault = err
         self._active = False
         self.get_logger().error(f"FAULT: {self._safety.fault}; {err.hint}: zero torque, error path")

@@ -87,3 +87,15 @@ def test_a_state_beyond_a_limit_latches_a_fault_once_until_cleared(state: SeaSta
 def test_a_speed_reading_pinned_at_the_drives_range_edge_is_a_fault() -> None:
     reason = _supervisor().check(_state(omega_a=0.5), velocity_pinned=True)
     assert reason and "pinned at the drive's range edge +-1" in reason
+
+
+def test_a_backend_fault_replaces_a_latched_fault_and_a_rearm_keeps_the_estop() -> None:
+    s = SafetySupervisor(torque_limit=10.0, watchdog_ns=20_000_000)
+    assert s.latch_fault("deflection beyond the limit") and not s.latch_fault("a second commander")
+    s.latch_backend_fault("backend fault (DeviceTimeout): drive silent")
+    assert s.fault == "backend fault (DeviceTimeout): drive silent"  # the backend's is what stopped
+    s.emergency_stop()
+    s.watchdog_tripped = True
+    s.rearm()
+    assert s.fault is None and not s.watchdog_tripped
+    assert s.estop and s.decide(True, (5.0, 1, 1, 0), 1, 0).torque == 0.0  # the e-stop outlives a rearm
