@@ -53,6 +53,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import can
+from can.interfaces.virtual import VirtualBus
 import numpy as np
 
 from sea_control.core.loads import FixedLoad
@@ -70,6 +71,7 @@ from sea_control.hardware.mit_protocol import (
 )
 from sea_control.hardware.plant_backend import PlantBackend
 from sea_control.hardware.twin import SeaTwin
+from sea_control.hardware.virtual_bus import LeanVirtualBus
 from sea_control.hardware.twin_server import TwinServer
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -275,6 +277,28 @@ def print_table(result: dict[str, Any]) -> None:
     )
 
 
+def bench_virtual_copy(ticks: int, rounds: int) -> dict[str, Any]:
+    """CPU per back-to-back tick with the twin's :class:`LeanVirtualBus` against python-can's own
+    ``VirtualBus.send`` (deepcopy per receiver), alternated ``rounds`` times in this process."""
+    lean_send = LeanVirtualBus.send
+    cpu: dict[str, list[float]] = {"lean": [], "python-can": []}
+    try:
+        for _ in range(rounds):
+            for name, send in (("python-can", VirtualBus.send), ("lean", lean_send)):
+                LeanVirtualBus.send = send  # type: ignore[method-assign]
+                run, _ = bench_exchange(ticks, 200, paced=False, twin="synchronous")
+                cpu[name].append(run["cpu"]["p50_us"])
+    finally:
+        LeanVirtualBus.send = lean_send  # type: ignore[method-assign]
+    lean, plain = min(cpu["lean"]), min(cpu["python-can"])
+    return {
+        "rounds": rounds,
+        "ticks": ticks,
+        "cpu_p50_us": cpu,
+        "best_ratio_lean_to_python_can": lean / plain,
+    }
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smoke run: fewer calls and ticks")
@@ -286,6 +310,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     codecs = bench_codecs(calls, warmup)
     back_to_back, health = bench_exchange(ticks, 200, paced=False, twin="synchronous")
     runs = [back_to_back] + [bench_exchange(paced_ticks, 200, paced=True, twin=kind)[0] for kind in TWINS]
+    copy = bench_virtual_copy(ticks // 2, 2 if args.quick else 3)
     environment = {
         "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "quick": args.quick,
@@ -301,9 +326,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         "codecs": codecs,
         "exchange": runs,
         "bus_load": bus_load(health),
+        "virtual_copy": copy,
     }
     print(f"load average {environment['load_average_1min']:.2f} on {os.cpu_count()} CPUs")
     print_table(result)
+    print(
+        "\ntwin's virtual bus, CPU p50 per back-to-back tick, best of "
+        f"{copy['rounds']} alternated runs: lean {min(copy['cpu_p50_us']['lean']):.0f} µs, "
+        f"python-can deepcopy {min(copy['cpu_p50_us']['python-can']):.0f} µs "
+        f"(ratio {copy['best_ratio_lean_to_python_can']:.2f})"
+    )
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=2) + "\n")
     print(f"\nwrote {args.json}")

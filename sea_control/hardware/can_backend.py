@@ -90,6 +90,7 @@ from .errors import (
 )
 from .frames import make_message, payload_of
 from .mit_drive import MitDrive
+from .virtual_bus import open_bus
 
 __all__ = ["CanBackend", "make_drive"]
 
@@ -781,9 +782,7 @@ class CanBackend(Backend):
         """A python-can bus from the config, or a BusOpenError that says what to check."""
         cfg = self.config
         try:
-            return can.Bus(
-                interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate, **cfg.bus_kwargs
-            )
+            return open_bus(cfg.interface, cfg.channel, cfg.bitrate, **cfg.bus_kwargs)
         except (can.CanError, OSError, ImportError, ValueError, NotImplementedError) as err:
             raise BusOpenError(
                 f"cannot open the {cfg.interface!r} bus on channel {cfg.channel!r} "

@@ -33,6 +33,7 @@ from typing import Self
 import can
 
 from .twin import Running, deliver_in_senders_thread
+from .virtual_bus import open_bus
 
 __all__ = ["SocketcandServer", "format_frame", "parse_send"]
 
@@ -166,7 +167,7 @@ class SocketcandServer(Running):
             if next(elements, "") != "< rawmode >":
                 conn.sendall(b"< error only rawmode is served >")
                 return
-            bus = can.Bus(interface="virtual", channel=self.channel)
+            bus = open_bus("virtual", self.channel, 1_000_000)
             send_lock = threading.Lock()
 
             def to_client(msg: can.Message) -> None:

@@ -71,6 +71,7 @@ from .twin_cia402 import Cia402TwinDrive
 from .twin_cia406 import Cia406TwinEncoder
 from .twin_device import TwinDevice, TwinDrive
 from .twin_mit import ZERO_COMMAND, MitTwinDrive
+from .virtual_bus import open_bus
 
 if TYPE_CHECKING:
     from canopen import LocalNode
@@ -282,7 +283,7 @@ class SeaTwin(Running):
         if self._thread is not None:
             return self
         cfg = self.config
-        self._bus = can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
+        self._bus = open_bus(cfg.interface, cfg.channel, cfg.bitrate)
         if self.synchronous:
             deliver_in_senders_thread(self._bus, self._receive)
         self._stop.clear()
