@@ -40,7 +40,7 @@ Sources checked (all agree on the layouts above):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from types import MappingProxyType
 from typing import Mapping
@@ -137,6 +137,10 @@ class MitLimits:
     kd_max: float
     t_min: float
     t_max: float
+    _codes: Mapping[str, tuple[float, float, float, int]] = field(
+        init=False, repr=False, compare=False, hash=False
+    )
+    """Per wire field ``(lo, hi, hi - lo, top code)``, built once: the codec's per-frame lookups."""
 
     def __post_init__(self) -> None:
         for prefix in ("p", "v", "kp", "kd", "t"):
@@ -145,6 +149,11 @@ class MitLimits:
             require_finite(lo, f"{prefix}_min")
             require_finite(hi, f"{prefix}_max")
             require(lo < hi, f"{prefix}_min", f"must be < {prefix}_max, got {lo!r} >= {hi!r}")
+        codes = {}
+        for name, (low, high) in _RANGE_ATTRIBUTES.items():
+            lo, hi = getattr(self, low), getattr(self, high)
+            codes[name] = (lo, hi, hi - lo, (1 << FIELD_BITS[name]) - 1)
+        object.__setattr__(self, "_codes", MappingProxyType(codes))
 
     @classmethod
     def for_model(cls, model: str) -> MitLimits:
@@ -239,35 +248,34 @@ class EncodedFrame:
     clamped: tuple[str, ...] = ()
 
 
-def _to_uint(value: float, lo: float, hi: float, bits: int) -> int:
-    """Map ``value`` in [lo, hi] to [0, 2**bits - 1] by truncation, like the reference."""
-    top = (1 << bits) - 1
-    if value <= lo:
-        return 0
-    if value >= hi:
-        return top
-    return min(top, int((value - lo) * top / (hi - lo)))
-
-
-def _to_float(raw: int, lo: float, hi: float, bits: int) -> float:
-    """Inverse of :func:`_to_uint` (exact at both edges)."""
-    return lo + raw * (hi - lo) / ((1 << bits) - 1)
-
-
 def _quantise(
     names: tuple[str, ...], values: tuple[float, ...], limits: MitLimits
 ) -> tuple[list[int], tuple[str, ...]]:
     """Check, clamp and quantise fields; return the raw ints and the names that were clamped."""
     raws: list[int] = []
     clamped: list[str] = []
+    codes = limits._codes
     for name, value in zip(names, values):
         if not math.isfinite(value):
             raise NonFiniteValueError(name, value)
-        lo, hi = limits.range_of(name)
-        if value < lo or value > hi:
-            clamped.append(name)
-        raws.append(_to_uint(value, lo, hi, FIELD_BITS[name]))
+        lo, hi, span, top = codes[name]
+        if value <= lo:
+            if value < lo:
+                clamped.append(name)
+            raws.append(0)
+        elif value >= hi:
+            if value > hi:
+                clamped.append(name)
+            raws.append(top)
+        else:  # the reference's float_to_uint: [lo, hi] onto [0, top] by truncation
+            raws.append(min(top, int((value - lo) * top / span)))
     return raws, tuple(clamped)
+
+
+def _decoded(limits: MitLimits, name: str, raw: int) -> float:
+    """Field ``name`` of ``raw``: the reference's uint_to_float (exact at both edges)."""
+    lo, _, span, top = limits._codes[name]
+    return lo + raw * span / top
 
 
 def special_kind(data: bytes) -> MitSpecial | None:
@@ -330,9 +338,7 @@ def decode_command(data: bytes, limits: MitLimits) -> MitCommand:
         (data[5] << 4) | (data[6] >> 4),
         ((data[6] & 0xF) << 8) | data[7],
     )
-    p, v, kp, kd, t = (
-        _to_float(raw, *limits.range_of(name), FIELD_BITS[name]) for name, raw in zip(_COMMAND_FIELDS, raws)
-    )
+    p, v, kp, kd, t = (_decoded(limits, name, raw) for name, raw in zip(_COMMAND_FIELDS, raws))
     return MitCommand(position=p, velocity=v, kp=kp, kd=kd, torque=t)
 
 
@@ -382,8 +388,16 @@ def decode_reply(data: bytes, limits: MitLimits, expected_id: int | None = None)
     if expected_id is not None and data[0] != expected_id:
         raise UnexpectedIdError("motor id", data[0], (expected_id,))
     raws = ((data[1] << 8) | data[2], (data[3] << 4) | (data[4] >> 4), ((data[4] & 0xF) << 8) | data[5])
+    codes = limits._codes
+    (p_lo, _, p_span, p_top), (v_lo, _, v_span, v_top), (t_lo, _, t_span, t_top) = (
+        codes["position"],
+        codes["velocity"],
+        codes["torque"],
+    )  # the reference's uint_to_float, as _decoded
     p, v, t = (
-        _to_float(raw, *limits.range_of(name), FIELD_BITS[name]) for name, raw in zip(_REPLY_FIELDS, raws)
+        p_lo + raws[0] * p_span / p_top,
+        v_lo + raws[1] * v_span / v_top,
+        t_lo + raws[2] * t_span / t_top,
     )
     temperature, error = (data[6], data[7]) if len(data) == 8 else (None, None)
     return MitReply(data[0], p, v, t, temperature, error)
