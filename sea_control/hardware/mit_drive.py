@@ -24,7 +24,7 @@ from .mit_protocol import (
     MitReply,
     MitSpecial,
     command_message,
-    decode_command,
+    command_torque,
     decode_reply,
     encode_command,
     special_message,
@@ -127,7 +127,7 @@ class MitDrive(Drive):
         dropped at a zero command and at the clamp."""
         sent = torque + self._residual if self._feedback and torque != 0.0 else torque
         encoded = encode_command(MitCommand(0.0, 0.0, 0.0, 0.0, sent), self.limits)
-        on_wire = decode_command(encoded.data, self.limits).torque
+        on_wire = command_torque(encoded.data, self.limits)
         self._residual = sent - on_wire if torque != 0.0 and not encoded.clamped else 0.0
         return command_message(self.motor_id, encoded)
 

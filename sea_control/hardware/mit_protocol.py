@@ -66,6 +66,7 @@ __all__ = [
     "special_kind",
     "encode_command",
     "decode_command",
+    "command_torque",
     "encode_reply",
     "decode_reply",
     "command_message",
@@ -340,6 +341,11 @@ def decode_command(data: bytes, limits: MitLimits) -> MitCommand:
     )
     p, v, kp, kd, t = (_decoded(limits, name, raw) for name, raw in zip(_COMMAND_FIELDS, raws))
     return MitCommand(position=p, velocity=v, kp=kp, kd=kd, torque=t)
+
+
+def command_torque(data: bytes, limits: MitLimits) -> float:
+    """The feed-forward torque an 8-byte command payload carries, as :func:`decode_command` gives it."""
+    return _decoded(limits, "torque", ((data[6] & 0xF) << 8) | data[7])
 
 
 def encode_reply(reply: MitReply, limits: MitLimits) -> EncodedFrame:

@@ -26,6 +26,7 @@ from sea_control.hardware.mit_protocol import (
     MitReply,
     MitSpecial,
     command_message,
+    command_torque,
     decode_command,
     decode_reply,
     encode_command,
@@ -402,3 +403,10 @@ def test_round_trip_through_a_virtual_bus(bus_pair: tuple[can.BusABC, can.BusABC
     assert reply.motor_id == motor_id
     for name in ("position", "velocity", "torque"):
         assert_within_one_step(getattr(state, name), getattr(reply, name), AK80_9.step(name))
+
+
+@given(st.floats(-20.0, 20.0))
+def test_command_torque_reads_what_decode_command_reads(torque: float) -> None:
+    limits = MitLimits.for_model("AK80-9")
+    data = encode_command(MitCommand(0.0, 0.0, 0.0, 0.0, torque), limits).data
+    assert command_torque(data, limits) == decode_command(data, limits).torque
