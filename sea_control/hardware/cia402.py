@@ -17,8 +17,9 @@ TPDO2      0x280 + id   606Ch velocity actual (I32)                         4
 all with transmission type 1 (synchronous: an RPDO takes effect at the next
 SYNC, the TPDOs are sampled at each SYNC). Torques are in per mille of the motor
 rated torque 6076h (mN·m); positions in increments (608Fh: increments per motor
-revolution); velocities in the drive's velocity unit (60A9h; the shipped twin and
-config use 0.001 rpm, as EPOS4 allows).
+revolution); velocities in the drive's velocity unit, 60A9h "SI unit velocity" (checked at
+configure against ``Cia402Config.velocity_unit_rad_s``; the shipped twin and config use 0.001 rpm,
+0xFDB44700; EPOS4 ships rpm, 0x00B44700, and takes the power-of-ten prefixes down to milli-rpm).
 
 Sources checked:
 
@@ -29,6 +30,11 @@ Sources checked:
 - maxon EPOS4 Firmware Specification (2023), objects 0x6040/0x6041/0x6060/0x6071/
   0x6072/0x6076/0x6077/0x606C/0x608F and 0x1016 (heartbeat consumer: node id in
   bits 16-23, time in ms in bits 0-15); CST mode 10.
+- CiA 402 60A9h SI unit velocity, UNSIGNED32 in the CiA 303-2 unit encoding: byte 3 a power-of-ten
+  prefix (INTEGER8: 0xFD = 10^-3), byte 2 the numerator unit (0xB4 revolution, 0x10 radian, 0x41
+  degree), byte 1 the denominator unit (0x03 second, 0x47 minute, 0x48 hour), byte 0 reserved (0);
+  checked against Nanotec's (PD6-C, "60A9h SI Unit Velocity", "Units") and Synapticon's (SOMANET
+  "0x60A9 SI unit velocity": 0x00B44700 rpm ... 0xFDB44700 0.001 rpm) object references.
 - CiA 301: EMCY on ``0x080 + id``, 8 bytes: error code (U16), error register (U8),
   manufacturer bytes; 0x8130 "life guard error or heartbeat error", 0x0000 "error
   reset or no error".
@@ -71,6 +77,10 @@ __all__ = [
     "decode_emcy",
     "EMCY_HEARTBEAT",
     "EMCY_NO_ERROR",
+    "SI_UNIT_MILLI_RPM",
+    "velocity_unit_of",
+    "velocity_unit_code",
+    "describe_velocity_unit",
 ]
 
 CST_MODE = 10
@@ -79,6 +89,14 @@ CST_MODE = 10
 EMCY_NO_ERROR = 0x0000
 EMCY_HEARTBEAT = 0x8130
 """CiA 301 emergency error code "life guard error or heartbeat error"."""
+
+SI_UNIT_MILLI_RPM = 0xFDB44700
+"""60A9h SI unit velocity of 0.001 rpm (10^-3 revolution per minute): the twin's and the shipped config's."""
+
+# CiA 303-2 unit codes of 60A9h: numerator (angle, in rad) and denominator (time, in s).
+_ANGLE_UNITS = {0xB4: ("rev", 2.0 * math.pi), 0x10: ("rad", 1.0), 0x41: ("°", math.pi / 180.0)}
+_TIME_UNITS = {0x03: ("s", 1.0), 0x47: ("min", 60.0), 0x48: ("h", 3600.0)}
+_RPM = 0xB44700  # bytes 2..0 of an rpm code: revolution / minute, reserved 0
 
 
 class Controlword(IntEnum):
@@ -150,8 +168,8 @@ def state_of(statusword: int) -> State402:
 class Cia402Config:
     """One CiA 402 drive in CST mode: node ids, scalings the SDO check compares, heartbeat times.
 
-    The scalings are stated here and checked against the drive at configure (a wrong
-    rated torque silently rescales every torque), never taken on trust from the wire.
+    The scalings (608Fh, 6076h, 60A9h) are stated here and checked against the drive at configure (a
+    wrong rated torque silently rescales every torque), never taken on trust from the wire.
     """
 
     node_id: int = param(3, "CANopen node id of the drive (1..127)", 1, 127)
@@ -168,7 +186,11 @@ class Cia402Config:
         2**31 - 1,
     )
     velocity_unit_rad_s: float = param(
-        2 * math.pi / 60000.0, "rad/s per unit of 606Ch velocity actual (0.001 rpm: 2π/60000)", 1e-12, 1e6
+        2 * math.pi / 60000.0,
+        "rad/s per unit of 606Ch velocity actual, the drive's 60A9h SI unit velocity (checked at "
+        "configure; 0.001 rpm, 60A9h = 0xFDB44700: 2π/60000)",
+        1e-12,
+        1e6,
     )
     heartbeat_period_ms: int = param(
         10, "Period of the driver's heartbeat [ms], sent from the loop: a frozen loop stops it", 1, 1000
@@ -326,6 +348,50 @@ def decode_emcy(data: bytes) -> Emergency:
     _need(data, _EMCY.size, "EMCY")
     code, register, vendor = _EMCY.unpack(data)
     return Emergency(code, register, vendor)
+
+
+def _velocity_unit_parts(code: int) -> tuple[int, tuple[str, float], tuple[str, float]] | None:
+    """(power of ten, numerator, denominator) of a 60A9h value; None if it is no angle per time."""
+    if not 0 <= code <= 0xFFFFFFFF or code & 0xFF:
+        return None
+    prefix = code >> 24
+    angle = _ANGLE_UNITS.get(code >> 16 & 0xFF)
+    time_unit = _TIME_UNITS.get(code >> 8 & 0xFF)
+    if angle is None or time_unit is None:
+        return None
+    return prefix - 256 if prefix >= 128 else prefix, angle, time_unit
+
+
+def velocity_unit_of(code: int) -> float | None:
+    """rad/s per unit of a velocity in the unit a 60A9h value (SI unit velocity) states.
+
+    None for a value that is no angular velocity this package knows (another unit, the reserved
+    byte not 0). ``velocity_unit_of(SI_UNIT_MILLI_RPM) == 2π/60000``.
+    """
+    parts = _velocity_unit_parts(code)
+    if parts is None:
+        return None
+    exponent, (_, rad), (_, seconds) = parts
+    return 10.0**exponent * rad / seconds
+
+
+def velocity_unit_code(rad_s: float) -> int | None:
+    """The 60A9h value of a power of ten of rpm (EPOS4's units) that is ``rad_s`` rad/s; None if none is."""
+    for exponent in range(-9, 10):
+        code = (exponent & 0xFF) << 24 | _RPM
+        unit = velocity_unit_of(code)
+        if unit is not None and math.isclose(unit, rad_s, rel_tol=1e-6):
+            return code
+    return None
+
+
+def describe_velocity_unit(code: int) -> str:
+    """A 60A9h value for a message: ``0xFDB44700 (0.001 rev/min)``."""
+    parts = _velocity_unit_parts(code)
+    if parts is None:
+        return f"0x{code:08X} (no angular velocity unit)"
+    exponent, (angle, _), (time_unit, _) = parts
+    return f"0x{code:08X} ({10.0**exponent:g} {angle}/{time_unit})"
 
 
 def _need(data: bytes, size: int, what: str) -> None:

@@ -3,11 +3,11 @@
 At configure (:meth:`Cia402Drive.configure`) the `canopen` library does the acyclic work by SDO,
 with the drive's EDS: NMT pre-operational; device type 402 (1000h); mode 10 (6060h, read back
 in 6061h); the scalings this package was told (608Fh increments per revolution, 6076h rated
-torque) compared with the drive's, 6072h max torque read; the heartbeat consumer 1016h set to
-the driver's heartbeat and read back, so the drive faults on its own when the driver dies or
-its loop freezes (6007h abort connection option = 1, fault); the producer heartbeat 1017h; and
-the PDO mapping of :mod:`~sea_control.hardware.cia402` written and read back. The 1 kHz path
-keeps the hand codec: the PDO payloads are three fixed ``struct`` layouts.
+torque, 60A9h SI unit velocity) compared with the drive's, 6072h max torque read; the heartbeat
+consumer 1016h set to the driver's heartbeat and read back, so the drive faults on its own when
+the driver dies or its loop freezes (6007h abort connection option = 1, fault); the producer
+heartbeat 1017h; and the PDO mapping of :mod:`~sea_control.hardware.cia402` written and read back.
+The 1 kHz path keeps the hand codec: the PDO payloads are three fixed ``struct`` layouts.
 
 A tick is RPDO1 (controlword, target torque), then SYNC: the drive applies the RPDO at the
 SYNC and answers with TPDO1 (statusword, position, torque) and TPDO2 (velocity); once
@@ -17,12 +17,16 @@ sent with a paced SYNC (and the heartbeat, since the steps hold the loop) until 
 confirms it, for ``open_timeout_s`` at most. A stop writes "quick stop" to 6040h by expedited
 SDO, which acts at once (a PDO waits for the next SYNC), and the following ticks send
 "disable voltage". The statusword showing a fault, or leaving operation enabled while
-enabled, is a :class:`~sea_control.hardware.errors.DriveFault`.
+enabled, is a :class:`~sea_control.hardware.errors.DriveFault`; so is a drive that answers but does
+not reach a state of the enable path within ``open_timeout_s``. After a bus restart (bus-off policy
+``restart``) a drive still in operation enabled resumes; one that left it meanwhile (its heartbeat
+consumer faulted it) is not re-enabled: zero torque, then a DriveFault (:meth:`Cia402Drive.resume_frames`).
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import struct
 import time
 from importlib import resources
@@ -34,7 +38,9 @@ from .can_config import SYNC_COB_ID
 from .canopen_sdo import sdo_session
 from .cia402 import (
     CST_MODE,
+    EMCY_HEARTBEAT,
     RPDO1,
+    SI_UNIT_MILLI_RPM,
     TPDO1,
     TPDO2,
     Cia402Config,
@@ -45,12 +51,15 @@ from .cia402 import (
     decode_emcy,
     decode_tpdo1,
     decode_tpdo2,
+    describe_velocity_unit,
     emcy_cob_id,
     encode_rpdo1,
     rpdo1_cob_id,
     state_of,
     tpdo1_cob_id,
     tpdo2_cob_id,
+    velocity_unit_code,
+    velocity_unit_of,
 )
 from .cia406 import NmtCommand, NmtState, heartbeat_cob_id, nmt_message
 from .drive import Drive, Step
@@ -121,6 +130,7 @@ class Cia402Drive(Drive):
         self._answers = 0
         self._last_raw: int | None = None
         self._turns = 0
+        self._lost_at_restart = ""  # why the drive is not enabled after a bus restart (see resume_frames)
 
     # ------------------------------------------------------------------ configure (SDO, canopen)
     def configure(self, bus: can.BusABC, timeout: float) -> None:
@@ -176,6 +186,21 @@ class Cia402Drive(Drive):
             "6076h motor rated torque",
             f"{rated} mN·m, config says {cfg.rated_torque_mnm}",
             "set can.cia402.rated_torque_mnm to the drive's (a mismatch rescales every torque)",
+        )
+        unit = int(sdo[0x60A9].raw)
+        per_unit = velocity_unit_of(unit)
+        told = cfg.velocity_unit_rad_s
+        told_code = velocity_unit_code(told)
+        _expect(
+            per_unit is not None and math.isclose(per_unit, told, rel_tol=1e-6),
+            "60A9h SI unit velocity",
+            f"{describe_velocity_unit(unit)}"
+            + (f" = {per_unit:.6g} rad/s per unit" if per_unit is not None else "")
+            + f", config says velocity_unit_rad_s = {told:.6g} rad/s per unit"
+            + (f" ({describe_velocity_unit(told_code)})" if told_code is not None else ""),
+            "set can.cia402.velocity_unit_rad_s to the drive's unit, or 60A9h on the drive (EPOS4: "
+            f"0x{SI_UNIT_MILLI_RPM:08X}, 0.001 rpm); a mismatch rescales every velocity, and the "
+            "velocity limit (limits.velocity) with it",
         )
         self.max_torque_permille = int(sdo[0x6072].raw)
         self.t_max = self.max_torque_permille * self._lsb
@@ -261,9 +286,11 @@ class Cia402Drive(Drive):
             )
         raise DriveFault(
             self.name,
-            f"{what}: the drive is {self.state.value} (statusword 0x{self.statusword:04X}), "
-            f"not {' or '.join(s.value for s in states)}{self._emcy_text()}",
-            "read the drive's error code (603Fh) in its tool; clear the cause, then configure again",
+            f"{what}: the drive answers but is {self.state.value} (statusword 0x{self.statusword:04X}) "
+            f"after {self._timeout * 1e3:g} ms (open_timeout_s), not "
+            f"{' or '.join(s.value for s in states)}{self._emcy_text()}",
+            "the drive refuses the transition: check its enable inputs (STO) and power stage supply, read "
+            "its error code (603Fh) in its tool; clear the cause, then configure again",
         )
 
     def stop_frames(self, urgent: bool) -> list[can.Message]:
@@ -272,6 +299,31 @@ class Cia402Drive(Drive):
         node = self.config.node_id
         quick_stop = struct.pack("<BHBH2x", _SDO_DOWNLOAD_2, 0x6040, 0, Controlword.QUICK_STOP)
         return [make_message(0x600 + node, quick_stop), self._rpdo(0)]
+
+    def resume_frames(self) -> list[can.Message]:
+        """After a bus restart while enabled: none if the drive is still in operation enabled.
+
+        If it is not, it lost operation enabled while the bus was off: most often its heartbeat consumer
+        faulted it (1016h: a bus-off longer than ``heartbeat_consumer_ms``, EMCY 0x8130), which is what a
+        SocketCAN restart after ``restart-ms`` (100 ms) leads to. A restart does not re-enable it: a fault
+        reset belongs to activate, and a drive left in switched on would take the next RPDO's torque
+        without a zero-torque tick. The following ticks send zero torque and "disable voltage", and
+        :meth:`fault` says why, so the backend trips on its next tick with a DriveFault.
+        """
+        if self.state is State402.OPERATION_ENABLED:
+            return []
+        self.enabled = False
+        self._cw = int(Controlword.DISABLE_VOLTAGE)
+        cause = ""
+        if self.last_emcy is not None and self.last_emcy.code == EMCY_HEARTBEAT:
+            ms = self.config.heartbeat_consumer_ms
+            cause = f": its heartbeat consumer (1016h, {ms} ms) faulted it while the bus was off"
+        self._lost_at_restart = (
+            f"not in operation enabled after the bus restart: {self.state.value} (statusword "
+            f"0x{self.statusword:04X}){self._emcy_text()}{cause}; a bus restart does not re-enable a "
+            "CiA 402 drive"
+        )
+        return []
 
     # ------------------------------------------------------------------ the tick
     def tick_frames(self, sync: can.Message, torque: float, enabled: bool) -> list[can.Message]:
@@ -347,6 +399,8 @@ class Cia402Drive(Drive):
         return True
 
     def fault(self) -> str:
+        if self._lost_at_restart:
+            return self._lost_at_restart
         if self.state in _FAULT_STATES:
             return f"reports {self.state.value} (statusword 0x{self.statusword:04X}){self._emcy_text()}"
         if self.enabled and self.state is not State402.OPERATION_ENABLED:

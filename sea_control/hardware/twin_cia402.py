@@ -11,6 +11,13 @@ other state zero. The heartbeat consumer (1016h) faults the drive (EMCY 0x8130, 
 reaction, zero torque) when the driver's heartbeat stops for the consumer time while the
 drive is operational. The PDOs are sent only with the mapping this package writes; any other
 mapping leaves the drive silent (a master that mapped something else fails its start-up check).
+Velocities go out in the unit its 60A9h states (SI unit velocity, 0.001 rpm in the EDS); 6061h shows
+the mode of 6060h only if 6502h (supported drive modes) lists it, else 0.
+
+Faults a test injects on the drive itself, besides :class:`~sea_control.hardware.twin.TwinFaults`:
+:attr:`Cia402TwinDrive.read_overrides` (objects that read back a fixed value whatever was written:
+another device type, a fixed PDO mapping, a consumer time not kept) and
+:attr:`Cia402TwinDrive.refuse_enable` (the power stage does not enable).
 """
 
 from __future__ import annotations
@@ -39,6 +46,7 @@ from .cia402 import (
     rpdo1_cob_id,
     tpdo1_cob_id,
     tpdo2_cob_id,
+    velocity_unit_of,
 )
 from .cia402_drive import default_eds
 from .cia406 import NMT_COB_ID, NmtCommand, NmtState, heartbeat_cob_id
@@ -95,6 +103,11 @@ class Cia402TwinDrive(TwinDrive):
         self.last_fault_at: float | None = None  # time.perf_counter() of the last fault
         self.emcys: list[Emergency] = []
         self._next_heartbeat = 0.0
+        self.read_overrides: dict[tuple[int, int], int] = {}
+        """Injected: (index, subindex) -> the value an SDO read (and the drive itself) sees, whatever was
+        written (a drive that acknowledges a write it does not keep, another device type)."""
+        self.refuse_enable = False
+        """Injected: "enable operation" leaves the drive in switched on (STO open, DC bus low)."""
 
     # ------------------------------------------------------------------ what it applies
     @property
@@ -104,6 +117,12 @@ class Cia402TwinDrive(TwinDrive):
             return 0.0
         limit = int(self.raw(0x6072))
         return max(-limit, min(limit, self.target)) * self.config.torque_lsb
+
+    @property
+    def velocity_unit(self) -> float:
+        """rad/s per unit of its 606Ch: what its 60A9h states (the config's, for a 60A9h it cannot read)."""
+        unit = velocity_unit_of(int(self.raw(0x60A9)))
+        return self.config.velocity_unit_rad_s if unit is None else unit
 
     # ------------------------------------------------------------------ frames in
     def handle(self, ident: int, data: bytes) -> bool:
@@ -166,9 +185,7 @@ class Cia402TwinDrive(TwinDrive):
                 round(self.torque / cfg.torque_lsb),
             )
             self._reply(make_message(tpdo1_cob_id(node), data1))
-            self._reply(
-                make_message(tpdo2_cob_id(node), encode_tpdo2(round(velocity / cfg.velocity_unit_rad_s)))
-            )
+            self._reply(make_message(tpdo2_cob_id(node), encode_tpdo2(round(velocity / self.velocity_unit))))
 
     def misaddressed(self, msg: can.Message) -> can.Message:
         """The PDO on another node's COB-ID."""
@@ -221,7 +238,7 @@ class Cia402TwinDrive(TwinDrive):
         elif not controlword & 0x08:  # switch on / disable operation
             if s in (_S.READY_TO_SWITCH_ON, _S.OPERATION_ENABLED, _S.SWITCHED_ON):
                 self.state = _S.SWITCHED_ON
-        elif s in (_S.SWITCHED_ON, _S.OPERATION_ENABLED):  # enable operation
+        elif s is _S.OPERATION_ENABLED or (s is _S.SWITCHED_ON and not self.refuse_enable):  # enable op.
             self.state = _S.OPERATION_ENABLED
         if self.state is not _S.OPERATION_ENABLED:
             self.target = 0
@@ -251,18 +268,22 @@ class Cia402TwinDrive(TwinDrive):
         )
 
     def _on_read(self, index: int, subindex: int, od: Any) -> int | None:
-        """Live values for SDO reads: statusword, mode display, actual values."""
+        """Live values for SDO reads: injected overrides, statusword, mode display, actual values."""
+        override = self.read_overrides.get((index, subindex))
+        if override is not None:
+            return override
         if index == 0x6041:
             return STATUSWORD[self.state]
-        if index == 0x6061:
-            return int(self.raw(0x6060))
+        if index == 0x6061:  # 6502h bit m-1 lists mode m (bit 9: cyclic synchronous torque, 10)
+            mode = int(self.raw(0x6060))
+            return mode if 1 <= mode <= 32 and int(self.raw(0x6502)) >> (mode - 1) & 1 else 0
         if index in (0x6064, 0x606C, 0x6077):
             position, velocity = self._motor_state()
             cfg = self.config
             return round(
                 {
                     0x6064: position / cfg.position_lsb,
-                    0x606C: velocity / cfg.velocity_unit_rad_s,
+                    0x606C: velocity / self.velocity_unit,
                     0x6077: self.torque / cfg.torque_lsb,
                 }[index]
             )

@@ -1,75 +1,45 @@
-"""The CiA 402 drive: codec, SDO configuration, state machine, CST ticks and every fault, against the twin."""
+"""The CiA 402 drive: codec, SDO configuration, state machine, CST ticks, against the twin.
+
+The faults of the bus and of the drive (late, corrupted PDOs, bus-off, a drive that refuses or leaves
+operation enabled, configure refusals) are in test_cia402_faults.py.
+"""
 
 from __future__ import annotations
 
 import math
-import time
-from dataclasses import replace
-from typing import Any, Iterator
 
-import can
 import pytest
+from twin_rig import CIA402, LINEAR_PARAMS, Rig, RigFactory, run, wait_until
 
 from sea_control.core.errors import ConfigError
-from sea_control.core.plant import PlantParams, SeaPlant
-from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig
 from sea_control.hardware.cia402 import (
     EMCY_HEARTBEAT,
+    SI_UNIT_MILLI_RPM,
     STATUSWORD,
     Cia402Config,
     State402,
     decode_rpdo1,
     decode_tpdo1,
+    describe_velocity_unit,
     encode_rpdo1,
     encode_tpdo1,
     state_of,
+    velocity_unit_code,
+    velocity_unit_of,
 )
 from sea_control.hardware.errors import BackendError, DeviceTimeout, DriveFault, MalformedFrameError
-from sea_control.hardware.lockstep import twin_config
-from sea_control.hardware.twin import SeaTwin, TwinFaults
+from sea_control.hardware.twin import TwinFaults
 from sea_control.hardware.twin_cia402 import EMCY_INJECTED_FAULT
 
-LINEAR = {
-    "drive": "cia402",
-    "transmission": 0.02,
-    "encoder_measures": "deflection",
-    "encoder": {"node_id": 2, "counts_per_metre": 1e6, "signed": True},
-}
-PARAMS = PlantParams(inertia=0.5, damping=10.0, stiffness=1075.0, torque_limit=100.0)
-
-
-def _config(**cia402: Any) -> CanBackendConfig:
-    return twin_config({**LINEAR, "cia402": cia402}, 1075.0, 1000.0, 0.005)
-
-
-class Rig:
-    """The CiA 402 backend against the twin on a virtual bus; closed and stopped at the end."""
-
-    def __init__(
-        self,
-        config: CanBackendConfig,
-        faults: TwinFaults | None = None,
-        twin_config: CanBackendConfig | None = None,
-    ) -> None:
-        self.plant = SeaPlant(PARAMS, None, 1e-3)
-        self.twin = SeaTwin(self.plant, twin_config or config, faults).start()
-        self.backend = CanBackend(config)
-
-    @property
-    def drive(self) -> Any:
-        assert self.twin.cia402 is not None
-        return self.twin.cia402
+RPM = 2 * math.pi / 60
+"""rad/s per rpm."""
 
 
 @pytest.fixture
-def rig() -> Iterator[Rig]:
-    r = Rig(_config())
-    try:
-        yield r
-    finally:
-        r.backend.close()
-        r.twin.stop()
+def rig(make_rig: RigFactory) -> Rig:
+    """The CiA 402 backend against the twin on the linear bed; closed and stopped at the end."""
+    return make_rig(params=LINEAR_PARAMS, **CIA402)
 
 
 # ---------------------------------------------------------------- codec
@@ -95,63 +65,100 @@ def test_pdo_payloads_round_trip_and_saturate() -> None:
         decode_tpdo1(bytes(7))
 
 
+def test_si_unit_velocity_codes_decode_to_rad_per_second() -> None:
+    """60A9h: prefix (power of ten), numerator (B4h revolution, 10h radian), denominator (47h min, 03h s)."""
+    assert SI_UNIT_MILLI_RPM == 0xFDB44700
+    assert velocity_unit_of(0xFDB44700) == pytest.approx(1e-3 * RPM, rel=1e-12)
+    assert velocity_unit_of(0x00B44700) == pytest.approx(RPM, rel=1e-12)  # rpm, EPOS4's default
+    assert velocity_unit_of(0xFFB44700) == pytest.approx(0.1 * RPM, rel=1e-12)
+    assert velocity_unit_of(0x00100300) == 1.0  # rad/s
+    assert velocity_unit_of(0x00010300) is None  # m/s: no angular velocity
+    assert velocity_unit_of(0xFDB44701) is None  # the reserved byte is not 0
+    assert velocity_unit_code(2 * math.pi / 60000) == 0xFDB44700  # the config default, as the yaml writes it
+    assert velocity_unit_code(RPM) == 0x00B44700
+    assert velocity_unit_code(1.0) is None  # 1 rad/s is no power of ten of rpm
+    assert describe_velocity_unit(0xFDB44700) == "0xFDB44700 (0.001 rev/min)"
+    assert "no angular velocity unit" in describe_velocity_unit(0x00010300)
+
+
 def test_config_refuses_what_would_fault_or_collide() -> None:
     with pytest.raises(ConfigError, match="heartbeat_consumer_ms"):
         Cia402Config(heartbeat_period_ms=20, heartbeat_consumer_ms=30)
     with pytest.raises(ConfigError, match="master_node_id"):
         Cia402Config(node_id=5, master_node_id=5)
     with pytest.raises(ConfigError, match="cia402.node_id"):
-        CanBackendConfig.from_mapping({**LINEAR, "stiffness": 1.0, "cia402": {"node_id": 2}})
+        CanBackendConfig.from_mapping({**CIA402, "stiffness": 1.0, "cia402": {"node_id": 2}})
     with pytest.raises(ConfigError, match="cia402.heartbeat_consumer_ms"):
-        CanBackendConfig.from_mapping({**LINEAR, "stiffness": 1.0, "reply_timeout_s": 0.02})
+        CanBackendConfig.from_mapping({**CIA402, "stiffness": 1.0, "reply_timeout_s": 0.02})
     with pytest.raises(ConfigError, match="cia402.rated_torque_mnm"):
-        CanBackendConfig.from_mapping({**LINEAR, "stiffness": 1.0, "cia402": {"rated_torque_mnm": -1}})
+        CanBackendConfig.from_mapping({**CIA402, "stiffness": 1.0, "cia402": {"rated_torque_mnm": -1}})
 
 
 # ---------------------------------------------------------------- configure (SDO through canopen)
 def test_configure_writes_mode_heartbeat_and_mapping_by_sdo(rig: Rig) -> None:
     rig.backend.open()
-    node = rig.drive.node
-    assert node.sdo[0x6060].raw == 10  # read on the twin's own object dictionary
-    assert rig.drive.raw(0x1016, 1) == 127 << 16 | 25
-    assert rig.drive.raw(0x1017) == 100
-    assert rig.drive.raw(0x1A00, 0) == 3 and rig.drive.raw(0x1A01, 1) == 0x606C0020
+    drive = rig.cia402
+    assert drive.node.sdo[0x6060].raw == 10  # read on the twin's own object dictionary
+    assert drive.raw(0x1016, 1) == 127 << 16 | rig.config.cia402.heartbeat_consumer_ms
+    assert drive.raw(0x1017) == 100
+    assert drive.raw(0x1A00, 0) == 3 and drive.raw(0x1A01, 1) == 0x606C0020
+    assert drive.raw(0x60A9) == SI_UNIT_MILLI_RPM  # read and compared, not written
     assert rig.backend.drive.t_max == pytest.approx(2.0)  # 6072h 2000 per mille of 1 N·m
-    assert rig.drive.nmt_state.name == "OPERATIONAL" and rig.drive.state is State402.SWITCH_ON_DISABLED
+    assert drive.nmt_state.name == "OPERATIONAL" and drive.state is State402.SWITCH_ON_DISABLED
 
 
 @pytest.mark.parametrize(
-    ("cia402", "match"),
+    ("told", "match"),
     [
         ({"rated_torque_mnm": 500}, "6076h motor rated torque"),
         ({"counts_per_revolution": 4096}, "608Fh position encoder resolution"),
+        (
+            {"velocity_unit_rad_s": RPM},
+            r"60A9h SI unit velocity: 0xFDB44700 \(0.001 rev/min\) = 0.00010472 rad/s per unit, config says "
+            r"velocity_unit_rad_s = 0.10472 rad/s per unit \(0x00B44700 \(1 rev/min\)\)",
+        ),
     ],
+    ids=["6076h", "608Fh", "60A9h"],
 )
-def test_configure_refuses_scalings_the_drive_does_not_have(cia402: dict[str, int], match: str) -> None:
-    drive = _config()
-    told = replace(
-        drive, cia402=replace(drive.cia402, **cia402)
-    )  # what the driver was told, on the twin's channel
-    r = Rig(told, twin_config=drive)
-    try:
-        with pytest.raises(BackendError, match=match):
-            r.backend.open()
-        assert r.backend.lifecycle.value == "closed"
-    finally:
-        r.backend.close()
-        r.twin.stop()
+def test_configure_refuses_scalings_the_drive_does_not_have(
+    make_rig: RigFactory, told: dict[str, float], match: str
+) -> None:
+    rig = make_rig(params=LINEAR_PARAMS, **CIA402, told={"cia402": told})  # the driver was told otherwise
+    with pytest.raises(BackendError, match=match):
+        rig.backend.open()
+    assert rig.backend.lifecycle.value == "closed"
 
 
-def test_a_drive_that_does_not_answer_sdo_fails_configure_with_a_hint() -> None:
-    config = _config()
-    bus = can.Bus(interface="virtual", channel=config.channel)  # nobody answers on this channel
-    try:
-        backend = CanBackend(replace(config, open_timeout_s=0.05))
-        with pytest.raises(BackendError, match="no SDO answer") as err:
-            backend.open()
-        assert "node id 3" in err.value.hint
-    finally:
-        bus.shutdown()
+def test_configure_refuses_a_drive_whose_velocity_unit_differs(rig: Rig) -> None:
+    """The drive reports 606Ch in rpm (EPOS4's default 60A9h); the config says 0.001 rpm: 1000× off."""
+    rig.cia402.node.sdo[0x60A9].raw = 0x00B44700
+    with pytest.raises(BackendError) as err:
+        rig.backend.open()
+    message = str(err.value)
+    assert "CiA 402 drive 60A9h SI unit velocity: 0x00B44700 (1 rev/min)" in message  # the object, read
+    assert "config says velocity_unit_rad_s = 0.00010472 rad/s per unit (0xFDB44700" in message  # expected
+    assert "can.cia402.velocity_unit_rad_s" in err.value.hint
+    assert rig.backend.lifecycle.value == "closed" and rig.cia402.state is State402.SWITCH_ON_DISABLED
+
+
+def test_a_drive_in_rpm_is_accepted_when_the_config_says_so_and_reads_right(make_rig: RigFactory) -> None:
+    """The twin sends 606Ch in its 60A9h's unit: told that unit, the backend scales velocity by it."""
+    rig = make_rig(params=LINEAR_PARAMS, **CIA402, told={"cia402": {"velocity_unit_rad_s": RPM}})
+    rig.cia402.node.sdo[0x60A9].raw = 0x00B44700
+    rig.backend.open()
+    rig.backend.enable()
+    for _ in range(200):
+        state = rig.backend.exchange(30.0)
+    lsb = RPM * 0.02  # one rpm at the screw [m/s]
+    assert abs(state.omega_a) > 10 * lsb, "the bed must move for the check to mean something"
+    assert state.omega_a == pytest.approx(rig.twin.plant.x[1], abs=lsb)
+
+
+def test_a_drive_that_does_not_answer_sdo_fails_configure_with_a_hint(make_rig: RigFactory) -> None:
+    rig = make_rig(start=False, params=LINEAR_PARAMS, **CIA402, open_timeout_s=0.05)  # nobody answers
+    with pytest.raises(BackendError, match="no SDO answer") as err:
+        rig.backend.open()
+    assert "node id 3" in err.value.hint
 
 
 # ---------------------------------------------------------------- state machine and the tick
@@ -159,9 +166,8 @@ def test_enable_walks_the_state_machine_and_cst_applies_the_torque(rig: Rig) -> 
     b = rig.backend
     b.open()
     b.enable()
-    assert rig.drive.state is State402.OPERATION_ENABLED
-    for _ in range(50):
-        state = b.exchange(20.0)  # N at the screw: 0.4 N·m at the motor
+    assert rig.cia402.state is State402.OPERATION_ENABLED
+    state = run(b, [20.0] * 50)[-1]  # N at the screw: 0.4 N·m at the motor
     assert rig.twin.motor_torque == pytest.approx(0.4, abs=1e-3)
     assert state.tau_a == pytest.approx(20.0)
     assert state.theta_a > 0.0 and state.omega_a > 0.0
@@ -170,7 +176,7 @@ def test_enable_walks_the_state_machine_and_cst_applies_the_torque(rig: Rig) -> 
     assert health["late.drive"] == 0 and health["late.encoder"] == 0
     assert health["drive.heartbeats_sent"] >= 1  # every 10 ms of wall clock, from the tick
     b.disable()
-    assert rig.drive.state is State402.READY_TO_SWITCH_ON and rig.twin.motor_torque == 0.0
+    assert rig.cia402.state is State402.READY_TO_SWITCH_ON and rig.twin.motor_torque == 0.0
 
 
 def test_torque_is_clamped_to_the_drives_max_torque(rig: Rig) -> None:
@@ -185,90 +191,79 @@ def test_emergency_stop_quick_stops_at_once_by_sdo(rig: Rig) -> None:
     b = rig.backend
     b.open()
     b.enable()
-    b.exchange(20.0)
-    b.exchange(20.0)
+    run(b, [20.0] * 2)
     b.emergency_stop()
-    rig.twin.settle()
-    assert rig.twin.motor_torque == 0.0 and rig.drive.state is State402.QUICK_STOP_ACTIVE  # before any SYNC
+    assert rig.twin.settle()
+    assert rig.twin.motor_torque == 0.0 and rig.cia402.state is State402.QUICK_STOP_ACTIVE  # before any SYNC
     b.exchange(20.0)
-    assert rig.drive.state is State402.SWITCH_ON_DISABLED and rig.twin.motor_torque == 0.0
+    assert rig.cia402.state is State402.SWITCH_ON_DISABLED and rig.twin.motor_torque == 0.0
     b.enable()  # from switch on disabled again
-    assert rig.drive.state is State402.OPERATION_ENABLED
+    assert rig.cia402.state is State402.OPERATION_ENABLED
 
 
-# ---------------------------------------------------------------- faults
-def test_a_drive_fault_trips_the_backend_and_activate_resets_it() -> None:
-    r = Rig(_config(), TwinFaults(drive_fault_at=30))
-    try:
-        b = r.backend
-        b.open()
-        b.enable()
-        with pytest.raises(DriveFault, match="fault") as err:
-            for _ in range(40):
-                b.exchange(20.0)
-        assert f"0x{EMCY_INJECTED_FAULT:04X}" in str(err.value)
-        assert r.twin.motor_torque == 0.0
-        with pytest.raises(DriveFault):
-            b.exchange(0.0)  # latched until close
-        b.close()
-        b.open()
-        b.enable()  # fault reset, then the enable path
-        assert r.drive.state is State402.OPERATION_ENABLED
-    finally:
-        r.backend.close()
-        r.twin.stop()
-
-
-def test_the_drive_quick_stops_by_itself_when_the_driver_stops_its_heartbeat(rig: Rig) -> None:
-    """The driver dies or its loop freezes: no ticks, no heartbeat; the drive's consumer (25 ms) faults it."""
+# ---------------------------------------------------------------- the drive's own faults
+def test_a_drive_fault_trips_the_backend_and_activate_resets_it(make_rig: RigFactory) -> None:
+    rig = make_rig(TwinFaults(drive_fault_at=30), params=LINEAR_PARAMS, **CIA402)
     b = rig.backend
     b.open()
     b.enable()
-    for _ in range(30):
-        b.exchange(20.0)
-        time.sleep(0.001)
+    with pytest.raises(DriveFault, match="fault") as err:
+        run(b, [20.0] * 40)
+    assert f"0x{EMCY_INJECTED_FAULT:04X}" in str(err.value)
+    assert rig.twin.motor_torque == 0.0
+    with pytest.raises(DriveFault):
+        b.exchange(0.0)  # latched until close
+    b.close()
+    b.open()
+    b.enable()  # fault reset, then the enable path
+    assert rig.cia402.state is State402.OPERATION_ENABLED
+
+
+def test_the_drive_faults_by_itself_and_takes_its_torque_off_when_the_driver_stops_its_heartbeat(
+    make_rig: RigFactory,
+) -> None:
+    """The driver dies or its loop freezes: no ticks, no heartbeat; the drive's consumer (25 ms, the
+    shipped time) faults it (6007h = 1: abort connection is a fault), and the fault reaction takes the
+    torque off."""
+    rig = make_rig(
+        params=LINEAR_PARAMS, **CIA402, cia402=Cia402Config(heartbeat_consumer_ms=25), reply_timeout_s=0.005
+    )
+    b = rig.backend
+    b.open()
+    b.enable()
+    run(b, [20.0] * 30)
     assert rig.twin.motor_torque > 0.3
-    stopped = time.perf_counter()
-    deadline = stopped + 1.0
-    while rig.twin.motor_torque != 0.0 and time.perf_counter() < deadline:
-        time.sleep(0.001)
-    took = time.perf_counter() - stopped
-    assert rig.twin.motor_torque == 0.0, "the drive kept its torque without the driver's heartbeat"
-    assert took >= 0.015, f"torque off after {took * 1e3:.1f} ms: before the consumer time could pass"
-    assert rig.drive.heartbeat_faults == 1 and rig.drive.emcys[-1].code == EMCY_HEARTBEAT
+    wait_until(lambda: rig.twin.motor_torque == 0.0, 5.0, "the drive taking its torque off")
+    drive = rig.cia402
+    assert drive.last_fault_at is not None and drive.last_heartbeat_at is not None
+    silent = drive.last_fault_at - drive.last_heartbeat_at  # both the twin's own clock readings
+    assert silent > 0.025, f"faulted {silent * 1e3:.1f} ms after the last heartbeat: before its consumer time"
+    assert drive.heartbeat_faults == 1 and drive.emcys[-1].code == EMCY_HEARTBEAT
+    wait_until(lambda: drive.state is State402.FAULT, 5.0, "the end of the fault reaction")
     with pytest.raises(DriveFault, match="0x8130"):
         b.exchange(0.0)
 
 
-def test_lost_and_corrupted_pdos_are_counted_and_survived() -> None:
-    r = Rig(_config(), TwinFaults(seed=3, drop_drive=0.05, corrupt_rate=0.05, corrupt_kind="unknown_id"))
-    try:
-        b = r.backend
-        b.open()
-        b.enable()
-        for _ in range(300):
-            b.exchange(10.0)
-        h = b.health()
-        assert h["lost.drive"] > 0 and h["malformed.unknown_id"] > 0 and h["faults"] == 0
-    finally:
-        r.backend.close()
-        r.twin.stop()
+def test_lost_and_corrupted_pdos_are_counted_and_survived(make_rig: RigFactory) -> None:
+    faults = TwinFaults(seed=3, drop_drive=0.05, corrupt_rate=0.05, corrupt_kind="unknown_id")
+    rig = make_rig(faults, params=LINEAR_PARAMS, **CIA402, reply_timeout_s=0.01)
+    b = rig.backend
+    b.open()
+    b.enable()
+    run(b, [10.0] * 300)
+    h = b.health()
+    assert h["lost.drive"] > 0 and h["malformed.unknown_id"] > 0 and h["faults"] == 0
 
 
-def test_a_silent_drive_fails_the_start_up_check() -> None:
-    r = Rig(replace(_config(), open_timeout_s=0.05), TwinFaults(silent_drive=True))
-    try:
-        with pytest.raises(DeviceTimeout, match="CiA 402 node 3"):
-            r.backend.open()
-    finally:
-        r.backend.close()
-        r.twin.stop()
+def test_a_silent_drive_fails_the_start_up_check(make_rig: RigFactory) -> None:
+    rig = make_rig(TwinFaults(silent_drive=True), params=LINEAR_PARAMS, **CIA402, open_timeout_s=0.05)
+    with pytest.raises(DeviceTimeout, match="CiA 402 node 3"):
+        rig.backend.open()
 
 
 def test_the_velocity_reading_is_the_plants(rig: Rig) -> None:
     rig.backend.open()
     rig.backend.enable()
-    for _ in range(100):
-        state = rig.backend.exchange(30.0)
+    state = run(rig.backend, [30.0] * 100)[-1]
     lsb = 2 * math.pi / 60000 * 0.02  # one 0.001 rpm at the screw [m/s]
-    assert state.omega_a == pytest.approx(rig.plant.x[1], abs=lsb)
+    assert state.omega_a == pytest.approx(rig.twin.plant.x[1], abs=lsb)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 import pytest
-from twin_rig import RigFactory, run
+from twin_rig import RigFactory, run, wait_until
 
 from sea_control.hardware.can_config import CanBackendConfig
 
@@ -19,15 +19,13 @@ def test_the_drive_zeroes_its_torque_when_the_driver_frames_stop_mid_run(make_ri
     backend.enable()
     run(backend, [3.0] * 20)
     assert rig.twin.motor_torque == pytest.approx(3.0, abs=0.05), "torque applied while frames come"
-    cut = time.perf_counter()  # no frame from here on: the backend is not closed, as with a dead process
-    deadline = cut + 2.0
-    while rig.twin.motor_torque != 0.0 and time.perf_counter() < deadline:
-        time.sleep(0.001)
-    zero_after = time.perf_counter() - cut
-    assert rig.twin.motor_torque == 0.0, "the drive kept the torque on after the frames stopped"
+    # No frame from here on: the backend is not closed, as with a dead process.
+    wait_until(lambda: rig.twin.motor_torque == 0.0, 5.0, "the drive zeroing its torque")
     assert rig.twin.counts["can_timeouts"] == 1
-    # Not before its timeout (the last frame left within the last exchange, up to a tick before the cut).
-    assert zero_after >= 0.025 - 0.005, f"zeroed {zero_after * 1e3:.1f} ms after the cut, before its timeout"
+    # Not before its timeout: the twin's own clock readings of the last command and of the timeout.
+    last, zeroed = rig.twin.last_command_at, rig.twin.last_can_timeout_at
+    assert last is not None and zeroed is not None
+    assert zeroed - last >= 0.025, f"zeroed {(zeroed - last) * 1e3:.1f} ms after the last frame: too early"
     assert rig.twin.motor_mode, (
         "the timeout zeroes the command; the drive stays in motor mode (as the firmware does)"
     )
