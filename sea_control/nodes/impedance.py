@@ -33,7 +33,7 @@ from sea_control.core.signals import Constant, Multisine, OffsetCosine, Sine
 from sea_control.core.types import SeaState
 
 from .diagnostics import publish_statuses, status
-from .params import config_values, declare, declare_config, descriptor, joint_names
+from .params import config_values, declare, declare_config, declare_executor_realtime, descriptor, joint_names
 from .process import run_node
 from .sources import GraphAnnouncer, SourceGuard
 
@@ -76,29 +76,7 @@ class SeaImpedance(Node):
         )
         for name, (default, text) in _REFERENCE_FIELDS.items():
             declare(self, f"reference.{name}", default, descriptor(text))
-        declare(
-            self,
-            "realtime.priority",
-            0,
-            descriptor(
-                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); "
-                "read at start",
-                0,
-                99,
-                int,
-            ),
-        )
-        declare(
-            self,
-            "realtime.cpu",
-            -1,
-            descriptor(
-                "CPU to pin the executor thread to (-1: off; refused -> warning); read at start",
-                -1,
-                1023,
-                int,
-            ),
-        )
+        declare_executor_realtime(self)
         declare(
             self,
             "dt",

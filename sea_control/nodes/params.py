@@ -24,6 +24,7 @@ from sea_control.core.params import unset_value
 __all__ = [
     "declare",
     "declare_config",
+    "declare_executor_realtime",
     "declare_free_form",
     "check_overrides",
     "joint_names",
@@ -59,6 +60,29 @@ def declare(node: Node, name: str, default: Any, desc: ParameterDescriptor) -> N
     if node.has_parameter(name):
         node.undeclare_parameter(name)
     node.declare_parameter(name, default, desc)
+
+
+def declare_executor_realtime(node: Node) -> None:
+    """Declare ``realtime.priority`` and ``realtime.cpu`` of a node whose executor thread does the work."""
+    declare(
+        node,
+        "realtime.priority",
+        0,
+        descriptor(
+            "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); read at start",
+            0,
+            99,
+            int,
+        ),
+    )
+    declare(
+        node,
+        "realtime.cpu",
+        -1,
+        descriptor(
+            "CPU to pin the executor thread to (-1: off; refused -> warning); read at start", -1, 1023, int
+        ),
+    )
 
 
 def declare_config(node: Node, cls: type, prefix: str, defaults: Any = None) -> list[str]:

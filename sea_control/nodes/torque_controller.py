@@ -42,7 +42,7 @@ from sea_control.core.setpoint import SlewLimiter
 from sea_control.core.types import SeaState
 
 from .diagnostics import prefixed, publish_statuses, status
-from .params import config_values, declare, declare_config, descriptor, joint_names
+from .params import config_values, declare, declare_config, declare_executor_realtime, descriptor, joint_names
 from .process import run_node
 from .sources import GraphAnnouncer, SourceGuard
 from .stats import Histogram
@@ -76,29 +76,7 @@ class SeaTorqueController(Node):
                 description=f"Torque controller: one of {names}; switching while running is bumpless"
             ),
         )
-        declare(
-            self,
-            "realtime.priority",
-            0,
-            descriptor(
-                "SCHED_FIFO priority of the node's executor thread (0: off; refused -> warning); "
-                "read at start",
-                0,
-                99,
-                int,
-            ),
-        )
-        declare(
-            self,
-            "realtime.cpu",
-            -1,
-            descriptor(
-                "CPU to pin the executor thread to (-1: off; refused -> warning); read at start",
-                -1,
-                1023,
-                int,
-            ),
-        )
+        declare_executor_realtime(self)
         declare(
             self,
             "dt",

@@ -155,7 +155,7 @@ def test_a_drive_in_rpm_is_accepted_when_the_config_says_so_and_reads_right(make
 
 
 def test_a_drive_that_does_not_answer_sdo_fails_configure_with_a_hint(make_rig: RigFactory) -> None:
-    rig = make_rig(start=False, params=LINEAR_PARAMS, **CIA402, open_timeout_s=0.05)  # nobody answers
+    rig = make_rig(start=False, params=LINEAR_PARAMS, **{**CIA402, "open_timeout_s": 0.05})  # nobody answers
     with pytest.raises(BackendError, match="no SDO answer") as err:
         rig.backend.open()
     assert "node id 3" in err.value.hint
@@ -256,7 +256,7 @@ def test_lost_and_corrupted_pdos_are_counted_and_survived(make_rig: RigFactory) 
 
 
 def test_a_silent_drive_fails_the_start_up_check(make_rig: RigFactory) -> None:
-    rig = make_rig(TwinFaults(silent_drive=True), params=LINEAR_PARAMS, **CIA402, open_timeout_s=0.05)
+    rig = make_rig(TwinFaults(silent_drive=True), params=LINEAR_PARAMS, **{**CIA402, "open_timeout_s": 0.05})
     with pytest.raises(DeviceTimeout, match="CiA 402 node 3"):
         rig.backend.open()
 

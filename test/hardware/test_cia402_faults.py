@@ -16,7 +16,7 @@ from typing import Any
 
 import can
 import pytest
-from twin_rig import CIA402, LINEAR_PARAMS, Rig, RigFactory, run, wait_until
+from twin_rig import fault_within, CIA402, LINEAR_PARAMS, Rig, RigFactory, run, wait_until
 
 from sea_control.hardware.backend import Lifecycle
 from sea_control.hardware.bus_health import CAN_ERR_BUSOFF
@@ -32,7 +32,7 @@ TAU = 20.0
 """N at the screw: 0.4 N·m at the motor, 400 per mille of the twin's rated torque."""
 MOTOR_TORQUE = 0.4
 
-FAST = {"reply_timeout_s": 0.005, "open_timeout_s": 0.5}
+FAST = {"reply_timeout_s": 0.005}
 """For tests where PDOs go missing on purpose: each loss costs one reply timeout."""
 
 SCHEDULING_SLACK = 2
@@ -89,16 +89,6 @@ def is_bus_off(msg: can.Message) -> bool:
     return bool(msg.is_error_frame and msg.arbitration_id & CAN_ERR_BUSOFF)
 
 
-def fault_within(backend: CanBackend, ticks: int, tau: float = TAU) -> BackendFault:
-    """Exchange until a fault is raised (at most ``ticks`` ticks) and return it."""
-    for _ in range(ticks):
-        try:
-            backend.exchange(tau)
-        except BackendFault as fault:
-            return fault
-    raise AssertionError(f"no fault within {ticks} ticks")
-
-
 def assert_quick_stopped(rig: Rig) -> None:
     """The drive got the fault's quick stop (6040h by SDO) and applies no torque."""
     assert rig.twin.settle()
@@ -134,7 +124,7 @@ def enabled(rig: Rig) -> CanBackend:
 
 
 def test_pdos_delayed_within_the_timeout_are_absorbed_and_show_as_latency(make_rig: RigFactory) -> None:
-    rig = cia402_rig(make_rig, reply_timeout_s=0.2)
+    rig = cia402_rig(make_rig, reply_timeout_s=1.0)  # a loaded machine can stall the twin's thread 0.2 s
     backend = enabled(rig)
     rig.twin.set_faults(TwinFaults(delay_drive_s=0.003))
     run(backend, [TAU] * 20)
@@ -239,10 +229,16 @@ def test_bus_off_with_the_fault_policy_leaves_the_drive_to_its_heartbeat_consume
 
 
 def test_bus_off_restart_within_the_consumer_time_resumes_at_zero_torque_first(
-    make_rig: RigFactory,
+    make_rig: RigFactory, sniff: Callable[[Rig], Sniffer]
 ) -> None:
-    """A bus-off shorter than the drive's heartbeat consumer (2 s here): it stays in operation enabled."""
+    """A bus-off shorter than the drive's heartbeat consumer (2 s here): it stays in operation enabled.
+
+    Every RPDO from the bus-off until the restart has finished carries zero torque; the torque
+    resumes on the tick after. (What the twin's drive holds at the restart's last tick is not
+    checked: its zero-torque RPDO can fall into the end of the bus-off, as on a real bus, and the
+    drive then holds its last target until the next RPDO.)"""
     rig = cia402_rig(make_rig, **FAST, bus_off_policy="restart", max_restarts=2, restart_timeout_s=2.0)
+    sniffer = sniff(rig)
     backend = enabled(rig)
     rig.twin.set_faults(TwinFaults(bus_off_at=5, bus_off_s=0.03))
     statuses = []
@@ -255,10 +251,13 @@ def test_bus_off_restart_within_the_consumer_time_resumes_at_zero_torque_first(
     assert any(s.startswith("recovering") for s in statuses)
     assert health["recovery_attempts"] == 1 and health["recoveries"] == 1 and health["status"] == "ok"
     assert health["bus_state"] == "active" and health["faults"] == 0
+    during = sniffer.rpdos(after=is_bus_off)
+    assert during and all(torque == 0 for _, torque in during), f"torque during the restart: {during}"
     drive = rig.cia402
-    assert drive.target == 0 and rig.twin.motor_torque == 0.0, "the first tick after recovery: zero torque"
     assert drive.state is State402.OPERATION_ENABLED and drive.heartbeat_faults == 0
     run(backend, [TAU] * 2)
+    resumed = sniffer.rpdos(after=is_bus_off)[len(during) :]
+    assert len(resumed) == 2 and all(torque > 0 for _, torque in resumed), resumed
     assert rig.twin.motor_torque == pytest.approx(MOTOR_TORQUE, abs=1e-3)
     assert backend.health()["drive.state"] == "operation enabled"
 
@@ -280,7 +279,7 @@ def test_bus_off_restart_longer_than_the_consumer_time_faults_and_never_re_enabl
     sniffer = sniff(rig)
     backend = enabled(rig)
     rig.twin.set_faults(TwinFaults(bus_off_at=5, bus_off_s=0.4))
-    fault = fault_within(backend, 1000)
+    fault = fault_within(backend, 1000, TAU)
     assert isinstance(fault, DriveFault) and fault.device == DRIVE
     message = str(fault)
     assert "not in operation enabled after the bus restart: fault (statusword 0x0218)" in message
@@ -308,6 +307,7 @@ def test_a_drive_that_never_reaches_operation_enabled_times_out_with_zero_torque
     backend = rig.backend
     backend.open()
     rig.cia402.refuse_enable = True
+    timeout = backend.config.open_timeout_s
     started = time.perf_counter()
     with pytest.raises(DriveFault) as err:
         backend.enable()
@@ -315,9 +315,9 @@ def test_a_drive_that_never_reaches_operation_enabled_times_out_with_zero_torque
     message = str(err.value)
     assert err.value.device == DRIVE
     assert "enable operation: the drive answers but is switched on (statusword 0x0233)" in message
-    assert "after 500 ms (open_timeout_s), not operation enabled" in message
+    assert f"after {timeout * 1e3:g} ms (open_timeout_s), not operation enabled" in message
     assert "STO" in err.value.hint
-    assert took >= 0.5, f"gave up after {took * 1e3:.0f} ms, before open_timeout_s"
+    assert took >= timeout, f"gave up after {took * 1e3:.0f} ms, before open_timeout_s"
     assert backend.lifecycle is Lifecycle.OPEN, "a refused enable leaves the backend open, not enabled"
     assert_quick_stopped(rig)
     state = backend.exchange(TAU)  # not enabled: zero torque
@@ -352,7 +352,7 @@ def test_a_drive_leaving_operation_enabled_during_the_run_faults_the_backend(
         lambda: drive.state is not State402.OPERATION_ENABLED, 5.0, "the drive leaving operation enabled"
     )
     assert rig.twin.motor_torque == 0.0
-    fault = fault_within(backend, 5)
+    fault = fault_within(backend, 5, TAU)
     assert isinstance(fault, DriveFault) and fault.device == DRIVE
     assert f"left operation enabled: {state.value}" in str(fault)
     assert backend.health()["lifecycle"] == "faulted" and backend.health()["drive.state"] == state.value

@@ -13,11 +13,10 @@ import time
 
 import can
 import pytest
-from twin_rig import Rig, RigFactory, run, wait_until
+from twin_rig import fault_within, Rig, RigFactory, run, wait_until
 
 from sea_control.hardware.backend import Lifecycle
-from sea_control.hardware.can_backend import CanBackend
-from sea_control.hardware.errors import BackendError, BackendFault, BusOffError, DeviceTimeout, SensorFault
+from sea_control.hardware.errors import BackendError, BusOffError, DeviceTimeout, SensorFault
 from sea_control.hardware.twin import TwinFaults
 
 FAST = {"reply_timeout_s": 0.005, "open_timeout_s": 0.05}
@@ -32,16 +31,6 @@ def assert_left_safe(rig: Rig) -> None:
     assert rig.twin.settle()
     assert not rig.twin.motor_mode, "drive left in motor mode"
     assert rig.twin.motor_torque == 0.0
-
-
-def fault_within(backend: CanBackend, ticks: int, tau: float = 2.0) -> BackendFault:
-    """Exchange until a fault is raised (at most ``ticks`` ticks) and return it."""
-    for _ in range(ticks):
-        try:
-            backend.exchange(tau)
-        except BackendFault as fault:
-            return fault
-    raise AssertionError(f"no fault within {ticks} ticks")
 
 
 def recover(rig: Rig) -> None:
@@ -232,7 +221,7 @@ def test_a_persistent_encoder_jump_faults_as_a_sensor_fault(make_rig: RigFactory
     backend.enable()
     run(backend, [1.0] * 5)
     rig.twin.set_faults(TwinFaults(encoder_jump_counts=5000, encoder_jump_rate=1.0))
-    fault = fault_within(backend, 10)
+    fault = fault_within(backend, 10, 2.0)
     assert isinstance(fault, SensorFault) and fault.device == "encoder (CANopen node 2)"
     assert "jumped" in str(backend.health()["last_fault"]) and backend.health()["encoder.jumps"] == 5
     assert_left_safe(rig)
@@ -333,7 +322,7 @@ def test_bus_off_restart_gives_up_after_max_restarts(make_rig: RigFactory) -> No
     backend = rig.backend
     backend.open()
     backend.enable()
-    fault = fault_within(backend, 100)
+    fault = fault_within(backend, 100, 2.0)
     assert isinstance(fault, BusOffError) and "after 2 restart(s)" in str(fault)
     health = backend.health()
     assert health["recovery_attempts"] == 2 and health["lifecycle"] == "faulted"

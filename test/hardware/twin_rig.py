@@ -16,6 +16,7 @@ from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.can_config import CanBackendConfig
 from sea_control.hardware.cia402 import Cia402Config
 from sea_control.hardware.cia406 import Cia406Config
+from sea_control.hardware.errors import BackendFault
 from sea_control.hardware.twin import SeaTwin, TwinFaults
 from sea_control.hardware.twin_cia402 import Cia402TwinDrive
 
@@ -27,6 +28,7 @@ __all__ = [
     "Rig",
     "RigFactory",
     "build_rig",
+    "fault_within",
     "run",
     "wait_until",
 ]
@@ -42,9 +44,12 @@ CIA402: dict[str, Any] = {
     "transmission": 0.02,
     "encoder_measures": "deflection",
     "encoder": Cia406Config(node_id=2, counts_per_metre=1e6, signed=True),
+    "open_timeout_s": 2.0,
 }
 """Config fields of a CiA 402 drive (node 3) on the linear bed: 0.02 m per motor radian, a signed
-1 µm/count deflection encoder (node 2). ``build_rig(params=LINEAR_PARAMS, **CIA402)``."""
+1 µm/count deflection encoder (node 2). ``build_rig(params=LINEAR_PARAMS, **CIA402)``. Configure's
+SDO exchanges wait for canopen's listener thread and the twin's: on a loaded machine (two CPU hogs)
+0.5 s was not always enough for one answer, so the rig allows 2 s (a drive answers in ~1 ms)."""
 
 CIA402_CONSUMER_MS = 2000
 """The CiA 402 rig's heartbeat consumer time (1016h) unless a test sets ``cia402``: the driver's 25 ms
@@ -127,6 +132,16 @@ def _told(config: CanBackendConfig, told: Mapping[str, Any]) -> CanBackendConfig
 def run(backend: Backend, taus: list[float]) -> list[SeaState]:
     """Exchange each torque in turn; return the samples."""
     return [backend.exchange(tau) for tau in taus]
+
+
+def fault_within(backend: Backend, ticks: int, tau: float) -> BackendFault:
+    """Exchange ``tau`` until a fault is raised (at most ``ticks`` ticks) and return it."""
+    for _ in range(ticks):
+        try:
+            backend.exchange(tau)
+        except BackendFault as fault:
+            return fault
+    raise AssertionError(f"no fault within {ticks} ticks")
 
 
 def wait_until(condition: Callable[[], bool], timeout: float, what: str) -> None:
