@@ -91,8 +91,10 @@ def test_catch_up_matches_the_paper_law_adapting_once() -> None:
 
 
 def test_delay_aligned_history_restarts_after_catch_up_steps() -> None:
-    """robust: the errors that answer missed ticks answer a held command, so the d+1 real samples after
-    a catch-up do not adapt (their regressor w[k−d−1] would be a repeat's), the (d+2)-th does."""
+    """robust: the errors that answer missed ticks answer a held command, so Eq. (17) is frozen for the
+    settling time of the error dynamics after a catch-up (80 samples at 10 Hz, ζ = 1), and then the
+    d+1 real samples the history needs do not adapt (their regressor w[k−d−1] is unknown), the next
+    does."""
     c = make_controller(
         "mrac", {"robust": "sigma", "command_delay": 2, "leakage": 0.0, "dead_zone_sigmas": 0.0}
     )
@@ -101,7 +103,8 @@ def test_delay_aligned_history_restarts_after_catch_up_steps() -> None:
         c.step(s, 5.0)
     c.step(s, 5.0, adapt=False)
     phi = list(c.phi)
-    for _ in range(3):  # d + 1 = 3
+    assert c._catch_up_freeze == 80
+    for _ in range(80 + 3):  # frozen, then d + 1 = 3
         c.step(s, 5.0)
     assert c.phi == phi
     c.step(s, 5.0)

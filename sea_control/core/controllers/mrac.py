@@ -68,7 +68,15 @@ compared with the adaptation rate (docs/mrac_robustness.md).
 Irregular live sampling (every law): a state gap or take-over (``continue_from``)
 keeps φ̂ like a hold; after either, Eq. (17) is frozen while the command decays
 from the held torque; catch-up steps for missed ticks (``step(..., adapt=False)``)
-advance the reference model only, so each measurement is adapted on once.
+advance the reference model only, so each measurement is adapted on once. The robust
+laws also freeze Eq. (17) for the settling time of the error dynamics after a catch-up
+(5 time constants of the slowest pole of Am, 80 ticks at 10 Hz, ζ = 1): over the missed
+ticks the plant got the driver's repeated command, not w·φ, or (plant backend, lockstep
+twin after a loop overrun) no time at all while the model advanced, and the error this
+leaves decays with Am, not within the d+1 samples the history needs. Adapting on it is
+adapting on a known, unmodelled disturbance; freezing is the remedy of the dead zone
+(Ioannou & Sun 1996, Sec. 8.5.4). Without it, driver-loop overruns walked B̂ to its bound
+−50 N s/m on the live loop and in ``bench/bench_tick_loss.py`` (docs/mrac_robustness.md).
 """
 
 from __future__ import annotations
@@ -278,6 +286,10 @@ class Mrac(TorqueController[MracConfig]):
         )
         self._dt_gains = tuple(self.dt * gi for gi in self._gains)
         self._robust = config.robust != "none"
+        # Robust laws: samples frozen after a catch-up, 5 time constants of the slowest pole of Am.
+        am = ReferenceModel(config.omega_n, config.zeta, self.dt).am
+        slowest = float(min(-np.linalg.eigvals(am).real))
+        self._catch_up_freeze = int(math.ceil(5.0 / (slowest * self.dt))) if self._robust else 0
         # Dead zone s0: dead_zone_sigmas × rms of s = B̂ᵀPe caused by the sensor errors and the torque code.
         sensors = math.hypot(self._pe1 * config.sensor_position_rms, self._pe2 * config.sensor_velocity_rms)
         self._s0 = config.dead_zone_sigmas * math.hypot(sensors, torque_code_s_rms(config, self.dt))
@@ -389,8 +401,10 @@ class Mrac(TorqueController[MracConfig]):
             # Catch-up step (base.step): the measurement is a repeat, and no command of this
             # tick reaches the plant. Eq. (17) is not run, and the delay-aligned history
             # restarts: the errors that answer these ticks answer a command held by the driver,
-            # not w·φ of the stored regressors.
+            # not w·φ of the stored regressors. Robust laws: frozen until the error they leave
+            # has settled (module docstring).
             self._history.clear()
+            self._frozen_steps = max(self._frozen_steps, self._catch_up_freeze)
         elif self._frozen_steps:  # held (see _hold_align)
             self._frozen_steps -= 1
         elif self._robust:
