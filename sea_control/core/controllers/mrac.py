@@ -286,10 +286,6 @@ class Mrac(TorqueController[MracConfig]):
         )
         self._dt_gains = tuple(self.dt * gi for gi in self._gains)
         self._robust = config.robust != "none"
-        # Robust laws: samples frozen after a catch-up, 5 time constants of the slowest pole of Am.
-        am = ReferenceModel(config.omega_n, config.zeta, self.dt).am
-        slowest = float(min(-np.linalg.eigvals(am).real))
-        self._catch_up_freeze = int(math.ceil(5.0 / (slowest * self.dt))) if self._robust else 0
         # Dead zone s0: dead_zone_sigmas × rms of s = B̂ᵀPe caused by the sensor errors and the torque code.
         sensors = math.hypot(self._pe1 * config.sensor_position_rms, self._pe2 * config.sensor_velocity_rms)
         self._s0 = config.dead_zone_sigmas * math.hypot(sensors, torque_code_s_rms(config, self.dt))
@@ -332,6 +328,9 @@ class Mrac(TorqueController[MracConfig]):
                 self._history.clear()  # stored φ-space regressors/model states belong to the old model
         else:
             self.model = ReferenceModel(config.omega_n, config.zeta, self.dt)
+        # Robust laws: samples frozen after a catch-up, 5 time constants of the slowest pole of Am.
+        slowest = float(min(-np.linalg.eigvals(self.model.am).real))
+        self._catch_up_freeze = int(math.ceil(5.0 / (slowest * self.dt))) if self._robust else 0
         c = config
         self._phi0 = self._bound_physical(
             self._clip(self._phi_from(c.j_hat0, c.b_hat0, c.k_hat0, c.mu1_hat0, c.mu2_hat0))
