@@ -23,10 +23,6 @@ from .stats import Histogram
 __all__ = ["DriverReport", "DriverStats", "driver_statuses"]
 
 
-def _histogram(bin_ns: int) -> Histogram:
-    return Histogram(bin_ns=bin_ns)
-
-
 @dataclass
 class DriverStats:
     """Counters and histograms of the loop's ticks, reset at each activation."""
@@ -45,13 +41,13 @@ class DriverStats:
     clamped: int = 0
     started_ns: int = 0
     last_tick_ns: int = 0
-    command_latency: Histogram = field(default_factory=lambda: _histogram(2_000))
+    command_latency: Histogram = field(default_factory=lambda: Histogram(bin_ns=2_000))
     """Command arrival (DDS reception stamp) minus the stamp of the state it answers [ns]."""
-    apply_latency: Histogram = field(default_factory=lambda: _histogram(2_000))
+    apply_latency: Histogram = field(default_factory=lambda: Histogram(bin_ns=2_000))
     """Monotonic age of the state an applied command answers [ns]."""
-    exchange: Histogram = field(default_factory=lambda: _histogram(1_000))
+    exchange: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
     """``backend.exchange``: the CAN frames out and in (the twin included) [ns]."""
-    state_publish: Histogram = field(default_factory=lambda: _histogram(1_000))
+    state_publish: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
     """The state's conversion and publish [ns]."""
 
     @property
