@@ -206,9 +206,6 @@ class SeaTorqueController(Node):
         self._announcer = GraphAnnouncer(
             self
         )  # names this node again to a host rediscovered after a partition
-        self._cmd_pub = self._announcer.watch(
-            self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
-        )
         self._internals_pub = self.create_publisher(
             JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS
         )
@@ -234,6 +231,12 @@ class SeaTorqueController(Node):
         self.create_timer(0.5, self._publish_diagnostics)
         self.create_timer(SOURCE_CHECK_PERIOD, self._refresh_sources)
         self.add_on_set_parameters_callback(self._on_parameters)
+        # Last: the driver's autostart vets this publisher on the graph before it activates, so it
+        # must appear only once the node can answer (created first, it preceded the subscriptions by
+        # 3 s on a starved host, and the driver ran 4 s on its watchdog's zero torque).
+        self._cmd_pub = self._announcer.watch(
+            self.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
+        )
         self.get_logger().info(f"controller {name} ready")
         gc.collect()
         gc.freeze()  # startup objects leave the collector's scans: shorter pauses at 1 kHz
@@ -370,6 +373,11 @@ class SeaTorqueController(Node):
             self._last_reason["state"] = f"stamp {stamp_ns} not after the previous {self._last_stamp_ns}"
             return
         self._count["states"] += 1
+        if self._last_state_arrival is None:
+            # Once: the operator (and the multi-host tests) can see when the loop closed here.
+            self.get_logger().info(
+                f"joint_states from {self._state_guard.accepted} arriving: publishing motor_command"
+            )
         self._last_state_arrival = time.monotonic()
         controller = self._controller
         elapsed = stamp_ns - self._last_stamp_ns if self._last_stamp_ns is not None else 0
