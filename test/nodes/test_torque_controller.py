@@ -107,12 +107,13 @@ def steady_torque(states, timeout: float = 15.0) -> float:
 def step_at_change(internals, changed: Callable[[dict[str, float]], bool], after: float = 0.0) -> float:
     """Command discontinuity (per driver tick) where a new law takes over.
 
-    Read from ``controller_state`` (published every sample during these checks);
-    ``changed`` recognises the first sample computed by the new law (among
-    those that arrived after ``after``). Normally that is the step from the old
-    law's last command. If a state gap (> state_timeout) happened just there,
-    the controller continues from the torque the driver applied to the answered
-    sample instead (``applied_torque``), so the step is measured against that.
+    Read from ``controller_state`` (published every sample during these checks, best effort:
+    the probe can miss some); ``changed`` recognises the first sample computed by the new law
+    (among those that arrived after ``after``). The new law continues from the old law's last
+    command, or, after a state gap or a tick whose torque the driver substituted (its
+    watchdog after a stall), from the torque the driver applied (``applied_torque``). Which of
+    the two applies cannot always be told from the samples the probe got, so the step is the
+    smaller of the two: a missing bumpless offset (the law's own jump) shows in both.
     """
     samples = [
         (contract.stamp_to_ns(m.header.stamp), contract.msg_to_internals(m))
@@ -121,10 +122,11 @@ def step_at_change(internals, changed: Callable[[dict[str, float]], bool], after
     ]
     i = next(i for i, (_, v) in enumerate(samples) if i > 0 and changed(v))
     (t0, before), (t1, now) = samples[i - 1], samples[i]
-    if t1 - t0 <= STATE_TIMEOUT_NS:
-        # Per driver tick: missed samples are made up by stepping the law once per tick.
-        return abs(now["command"] - before["command"]) / max(1, round((t1 - t0) / 1e6))
-    return abs(now["command"] - now["applied_torque"])
+    from_applied = abs(now["command"] - now["applied_torque"])
+    if t1 - t0 > STATE_TIMEOUT_NS:
+        return from_applied
+    # Per driver tick: missed samples are made up by stepping the law once per tick.
+    return min(abs(now["command"] - before["command"]) / max(1, round((t1 - t0) / 1e6)), from_applied)
 
 
 @pytest.mark.parametrize("config", [LINEAR, LINEAR_DOB, LINEAR_PI], ids=["mrac", "dob", "pi"])

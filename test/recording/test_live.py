@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import resource
 import signal
+import time
 from pathlib import Path
+from typing import Callable
 
 import pytest
 from mcap.exceptions import McapError
@@ -264,12 +266,26 @@ def _replay_into_impedance(procs, probe, path, last_stamp: int) -> dict[int, dic
         )
         _resume(probe)
         assert replay.wait(60.0) == 0, replay.output()
-        wait_for(lambda: last_stamp in outputs, 5.0, "the answer to the last sample")
+        # The last sample can go unanswered like any other (the depth-1 queue): then the outputs are
+        # complete once nothing more came for a while, and the caller compares what was answered.
+        _wait_quiet(outputs, lambda: last_stamp in outputs, 5.0)
         imp.stop(signal.SIGTERM)
     finally:
         probe.node.destroy_subscription(sub)
         probe.node.destroy_subscription(diag)
     return outputs
+
+
+def _wait_quiet(outputs: dict, done: Callable[[], bool], timeout: float, quiet: float = 1.0) -> None:
+    """Until ``done()``, or ``outputs`` stopped growing for ``quiet`` s, or ``timeout`` s passed."""
+    deadline = time.monotonic() + timeout
+    size, since = len(outputs), time.monotonic()
+    while not done() and time.monotonic() < deadline:
+        time.sleep(0.05)
+        if len(outputs) != size:
+            size, since = len(outputs), time.monotonic()
+        elif time.monotonic() - since > quiet:
+            return
 
 
 def test_replaying_joint_states_into_the_impedance_node_reproduces_its_outputs(procs, tmp_path, probe):
