@@ -9,11 +9,14 @@ takes effect (as real hardware does), so it lags this backend by one tick; see
 
 from __future__ import annotations
 
+from typing import Callable
+
 from sea_control.core.plant import SeaPlant
 from sea_control.core.types import SeaState
 
 from .backend import Backend, Health, Lifecycle
 from .errors import BackendError
+from .wall_periods import WallPeriods
 
 __all__ = ["PlantBackend"]
 
@@ -27,17 +30,25 @@ class PlantBackend(Backend):
     ----------
     plant
         The simulated SEA and its load; stepped once per :meth:`exchange`.
+    clock
+        Monotonic seconds: an exchange also steps the periods of wall time the driver skipped,
+        under the torque of the previous one
+        (:class:`~sea_control.hardware.wall_periods.WallPeriods`). None (default): lockstep.
     """
 
-    def __init__(self, plant: SeaPlant) -> None:
+    def __init__(self, plant: SeaPlant, clock: Callable[[], float] | None = None) -> None:
         super().__init__()
         self.plant = plant
         self._ticks = 0
         self._emergency_stops = 0
+        self._periods = WallPeriods(plant.dt, clock)
+        self._applied = 0.0
 
     def open(self) -> None:
         """Mark the plant as connected (nothing can fail)."""
         self._require(Lifecycle.CLOSED, action="open")
+        self._periods.reset()
+        self._applied = 0.0
         self._lifecycle = Lifecycle.OPEN
 
     def enable(self) -> None:
@@ -64,7 +75,10 @@ class PlantBackend(Backend):
         """Step the plant one period under ``tau`` (zero unless enabled) and sample it."""
         if self._lifecycle is Lifecycle.CLOSED:
             raise BackendError("exchange() while closed", "call open() first")
-        self.plant.step(tau if self._lifecycle is Lifecycle.ENABLED else 0.0)
+        for _ in range(self._periods.due() - 1):  # periods the driver skipped: the torque held
+            self.plant.step(self._applied)
+        self._applied = tau if self._lifecycle is Lifecycle.ENABLED else 0.0
+        self.plant.step(self._applied)
         self._ticks += 1
         return self.plant.measure()
 
@@ -75,4 +89,6 @@ class PlantBackend(Backend):
             "lifecycle": self._lifecycle.value,
             "ticks": self._ticks,
             "emergency_stops": self._emergency_stops,
+            "extra_periods": self._periods.extra,
+            "dropped_periods": self._periods.dropped,
         }

@@ -16,7 +16,10 @@ scheduled bus events, and routes each frame to the devices:
 - the plant: each SYNC is one tick of the driver's clock. The twin steps the
   core plant one period under the torque held since the last SYNC, then the
   encoder samples; the drive's reply to the command that follows reports the
-  same instant. Lockstep: the plant advances only when the driver ticks.
+  same instant. Lockstep by default: the plant advances only when the driver
+  ticks. Given a ``clock`` (the driver node's), a SYNC steps every period of
+  wall time since the previous one (:class:`~sea_control.hardware.wall_periods.WallPeriods`),
+  under the held torque, as a real drive and load move on through a driver overrun.
 
 Two ways to receive. *Synchronous* (the default, ``virtual`` interface only):
 the twin's bus hands every frame sent on the channel straight to the twin, in
@@ -72,6 +75,7 @@ from .twin_cia406 import Cia406TwinEncoder
 from .twin_device import TwinDevice, TwinDrive
 from .twin_mit import ZERO_COMMAND, MitTwinDrive
 from .virtual_bus import open_bus
+from .wall_periods import WallPeriods
 
 if TYPE_CHECKING:
     from canopen import LocalNode
@@ -197,6 +201,9 @@ class SeaTwin(Running):
     synchronous
         Answer in the sender's thread (``virtual`` interface only; see the
         module docstring) rather than from a receiving thread.
+    clock
+        Monotonic seconds: step the plant by the wall time between SYNCs (made-up periods
+        counted as ``counts["extra_periods"]``). None (default): one period per SYNC.
 
     Examples
     --------
@@ -211,6 +218,7 @@ class SeaTwin(Running):
         faults: TwinFaults | None = None,
         drive_can_timeout_s: float | None = None,
         synchronous: bool = True,
+        clock: Callable[[], float] | None = None,
     ) -> None:
         if drive_can_timeout_s is None:
             drive_can_timeout_s = config.drive_can_timeout_s
@@ -234,7 +242,10 @@ class SeaTwin(Running):
             "malformed",
             "ignored_bus_off",
         )
-        self.counts: dict[str, int] = dict.fromkeys((*names, "can_timeouts", "errors"), 0)
+        self.counts: dict[str, int] = dict.fromkeys(
+            (*names, "can_timeouts", "errors", "extra_periods", "dropped_periods"), 0
+        )
+        self._periods = WallPeriods(config.period, clock)
         self.last_error = ""
         self.cpu_seconds = 0.0  # CPU time spent answering frames (see _receive)
         self._bus: can.BusABC | None = None
@@ -282,6 +293,7 @@ class SeaTwin(Running):
         """Open the twin's bus and start answering in a background thread."""
         if self._thread is not None:
             return self
+        self._periods.reset()
         cfg = self.config
         self._bus = open_bus(cfg.interface, cfg.channel, cfg.bitrate)
         if self.synchronous:
@@ -478,7 +490,13 @@ class SeaTwin(Running):
         self._scheduled_bus_events()
         if self._bus_off_until:
             return
-        self.plant.step(self._drive.torque / self.config.transmission)
+        periods = self._periods
+        due = periods.due()
+        torque = self._drive.torque / self.config.transmission
+        for _ in range(due):
+            self.plant.step(torque)
+        if due > 1 or periods.dropped:
+            self.counts["extra_periods"], self.counts["dropped_periods"] = periods.extra, periods.dropped
         at = self.faults.drive_fault_at
         if at and self._fault_syncs == at:
             self._drive.inject_fault()

@@ -50,7 +50,10 @@ class TwinServer(Running):
         host: str = "127.0.0.1",
         port: int = 0,
     ) -> None:
-        self.twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True)
+        # A device of its own: its plant keeps wall time whatever the driver's loop does.
+        self.twin = SeaTwin(
+            plant, config, faults, config.drive_can_timeout_s, synchronous=True, clock=time.monotonic
+        )
         self.server = SocketcandServer(config.channel, bus_name, host, port)
 
     def start(self) -> Self:

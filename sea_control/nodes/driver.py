@@ -310,13 +310,17 @@ class SeaDriver(LifecycleNode):
 
     def _build_backend(self, kind: str, plant: SeaPlant, rate: float) -> tuple[Backend, SeaTwin | None]:
         """The backend of ``kind`` (the twin started for ``twin``); raises ConfigError on bad can.*/twin.*."""
+        # The simulated SEA keeps wall time through the loop's overruns, as hardware does (the plant
+        # moves on under the held torque): the controller counts the ticks it missed from the stamps.
         if kind == "plant":
-            return PlantBackend(plant), None
+            return PlantBackend(plant, clock=time.monotonic), None
         config = self._can_config(kind, plant.params.stiffness, rate)
         twin = None
         if kind == "twin":
             faults = TwinFaults(**config_values(self, "twin", self._twin_fields))
-            twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True).start()
+            twin = SeaTwin(
+                plant, config, faults, config.drive_can_timeout_s, synchronous=True, clock=time.monotonic
+            ).start()
         return CanBackend(config), twin
 
     # ------------------------------------------------------------------ lifecycle
@@ -776,6 +780,8 @@ class SeaDriver(LifecycleNode):
                 **health,
                 "twin_cpu_s": round(self._twin.cpu_seconds, 3),
                 "twin_can_timeouts": self._twin.counts["can_timeouts"],
+                "twin_extra_periods": self._twin.counts["extra_periods"],
+                "twin_dropped_periods": self._twin.counts["dropped_periods"],
             }
         name = self.get_fully_qualified_name()
         report = DriverReport(

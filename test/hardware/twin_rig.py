@@ -87,13 +87,15 @@ def build_rig(
     drive_can_timeout_s: float = 0.0,
     synchronous: bool = True,
     told: Mapping[str, Any] | None = None,
+    clock: Callable[[], float] | None = None,
     **config: Any,
 ) -> Rig:
     """A twin (started unless ``start=False``) and a closed backend; ``config`` sets CanBackendConfig fields.
 
     ``drive_can_timeout_s`` is the drive's CAN watchdog (0: off), set in the
     config as the driver states it; the twin runs what the config says;
-    ``synchronous=False`` makes the twin answer from its own receiving thread.
+    ``synchronous=False`` makes the twin answer from its own receiving thread; ``clock`` makes its plant
+    keep that clock's time (lockstep without).
     ``told`` makes the backend's config differ from the twin's (a device that is not what the
     driver was told): fields to replace, a mapping for a block replacing fields within it, e.g.
     ``told={"cia402": {"rated_torque_mnm": 500}}``.
@@ -113,7 +115,7 @@ def build_rig(
         values["cia402"] = Cia402Config(heartbeat_consumer_ms=CIA402_CONSUMER_MS)
     values.update(config)
     cfg = CanBackendConfig(channel=f"test-{uuid.uuid4().hex}", **values)
-    twin = SeaTwin(SeaPlant(params, load, cfg.period), cfg, faults, synchronous=synchronous)
+    twin = SeaTwin(SeaPlant(params, load, cfg.period), cfg, faults, synchronous=synchronous, clock=clock)
     if start:
         twin.start()
     backend_cfg = cfg if told is None else _told(cfg, told)
