@@ -23,14 +23,17 @@ probability p (the driver repeats the previous command, then applies the late on
 controller misses each state with probability p (no answer: REPEATED; the next state it sees is
 caught up); ``stall`` r L: r stalls per second of L ticks (``a-b``: uniform) during which the
 controller sees nothing; ``overrun`` r L: r driver-loop overruns per second, each skipping L ticks
-(``DeadlineLoop``: no catch-up; the plant and the lockstep twin advance one period per tick that runs,
-so their time falls behind the stamps, and the node, counting ticks from the stamps, steps L catch-up
-steps the plant never had). Run from the repository root::
+(``DeadlineLoop``: no catch-up). Through an overrun the plant and the twin keep wall time, as the driver
+node's do (``hardware/wall_periods.py``): they step the L skipped periods under the held torque, and the
+node, counting ticks from the stamps, steps L catch-up steps. ``--lockstep`` gives the simulated SEA of
+before, which advanced one period per tick that ran, so its time fell behind the stamps and the node
+stepped catch-up steps the plant never had. Run from the repository root::
 
     .venv/bin/python bench/bench_tick_loss.py                       # every variant, 60 s, plant
     .venv/bin/python bench/bench_tick_loss.py --backend twin --only stall10_2-30
     .venv/bin/python bench/bench_tick_loss.py --backend twin --only live --freeze 0   # before the fix
     .venv/bin/python bench/bench_tick_loss.py --only overrun50_1 --set robust=none
+    .venv/bin/python bench/bench_tick_loss.py --only overrun30_1-5 --lockstep --freeze 0
 
 One JSON line per variant: the loss counts, B̂ (Ĵ, K̂) every 5 s, when B̂ first reached its bound,
 the rms tracking error of the last 10 s relative to the rms desired torque, and the B̂ change of
@@ -62,6 +65,7 @@ from sea_control.core.simulator import build_plant
 from sea_control.hardware.can_backend import CanBackend
 from sea_control.hardware.lockstep import twin_config
 from sea_control.hardware.twin import SeaTwin
+from sea_control.hardware.wall_periods import WallPeriods
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config" / "sea_linear_mrac_ipc.yaml"
@@ -117,6 +121,7 @@ def run(
     overrun_len: tuple[int, int],
     seed: int,
     freeze: int | None = None,
+    lockstep: bool = False,
 ) -> dict[str, Any]:
     rng = random.Random(seed)
     plant = build_plant(sc)
@@ -147,6 +152,8 @@ def run(
     d_b = [0.0] * (len(ages) + 1)
     since = 10**9
 
+    clock = [0.0]  # the simulated wall clock [s] the plant and the twin keep (unless lockstep)
+
     def loop(exchange: Any) -> None:
         nonlocal newest, applied_seq, seq, tau, last_seen, stall_until, bound_t, err2, ref2, since
         holds0 = 0
@@ -157,6 +164,7 @@ def run(
                 now += skipped
                 count["skipped_ticks"] += skipped
             wall.append(now)
+            clock[0] = now * sc.dt
             while inflight and inflight[0][0] <= k:  # the driver takes the newest command arrived
                 _, sq, u, j = inflight.popleft()
                 if newest is None or sq > newest[0]:
@@ -209,17 +217,25 @@ def run(
                 ref2 += tau_ld_imp**2
 
     health: dict[str, Any] = {}
+    wall_clock = None if lockstep else (lambda: clock[0])
     if sc.backend == "plant":
+        periods = WallPeriods(sc.dt, wall_clock)
+        held = [0.0]
 
         def plant_exchange(u: float) -> Any:
-            s = plant.measure()
+            for _ in range(periods.due() - 1):  # the periods the driver skipped, under the held torque
+                plant.step(held[0])
+            s = plant.measure()  # sampled before this tick's command acts, as on the CAN path
             plant.step(u)
+            held[0] = u
             return s
 
         loop(plant_exchange)
     else:
         config = twin_config(sc.can, sc.plant.stiffness, 1.0 / sc.dt)
-        twin = SeaTwin(plant, config, None, config.drive_can_timeout_s, synchronous=True).start()
+        twin = SeaTwin(
+            plant, config, None, config.drive_can_timeout_s, synchronous=True, clock=wall_clock
+        ).start()
         backend = CanBackend(config)  # as lockstep.twin_backend, keeping the twin for its counts
         try:
             backend.open()
@@ -257,6 +273,11 @@ def main(argv: list[str] | None = None) -> int:
         help="samples the robust law freezes Eq. (17) after a catch-up (default: the law's; 0: as before)",
     )
     ap.add_argument("--set", nargs="*", default=[], help="mrac overrides key=value (e.g. robust=none)")
+    ap.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="the simulated SEA advances one period per tick that runs (as before wall_periods.py)",
+    )
     args = ap.parse_args(argv)
     overrides: dict[str, Any] = {}
     for kv in args.set:
@@ -265,8 +286,9 @@ def main(argv: list[str] | None = None) -> int:
     sc = scenario(args.backend, args.duration, overrides)
     for name in args.only or list(VARIANTS):
         t0 = time.perf_counter()
-        out = run(sc, *VARIANTS[name], args.seed, args.freeze)
+        out = run(sc, *VARIANTS[name], args.seed, args.freeze, args.lockstep)
         row = {"variant": name, "backend": args.backend, "duration_s": args.duration, "seed": args.seed}
+        row |= {"lockstep": True} if args.lockstep else {}
         row |= {"mrac": overrides} if overrides else {}
         row |= {"catch_up_freeze": args.freeze} if args.freeze is not None else {}
         row |= out | {"wall_s": round(time.perf_counter() - t0, 1)}
