@@ -50,10 +50,11 @@ class TwinServer(Running):
         host: str = "127.0.0.1",
         port: int = 0,
     ) -> None:
-        # A device of its own: its plant keeps wall time whatever the driver's loop does.
-        self.twin = SeaTwin(
-            plant, config, faults, config.drive_can_timeout_s, synchronous=True, clock=time.monotonic
-        )
+        # Lockstep, unlike the driver's in-process twin: this process runs at normal priority and
+        # gets the driver's frames over TCP, so its receive times carry its own scheduling lag, which
+        # wall-time stepping turned into plant jumps (a speed fault within 0.1 s under a simulated
+        # 40 % steal). A real drive takes the SYNC on time.
+        self.twin = SeaTwin(plant, config, faults, config.drive_can_timeout_s, synchronous=True)
         self.server = SocketcandServer(config.channel, bus_name, host, port)
 
     def start(self) -> Self:

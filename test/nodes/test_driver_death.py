@@ -69,6 +69,16 @@ class TwinProcess(Proc):
 CIA402 = ("drives/cia402_cst.yaml",)
 
 
+def wait_held(twin: TwinProcess, suite, states, what: str) -> None:
+    """Until HELD is applied; on a timeout, say what the twin and the driver said meanwhile."""
+    try:
+        wait_applied(states, HELD, what)
+    except AssertionError as err:
+        raise AssertionError(
+            f"{err}\ntwin status: {twin.status()}\ndriver:\n{suite.processes['driver'].output()[-4000:]}"
+        ) from None
+
+
 @pytest.fixture
 def twin_and_driver(make_suite, probe, ros_env, tmp_path, request):
     drive_timeout, files = request.param if isinstance(request.param, tuple) else (request.param, ())
@@ -109,7 +119,7 @@ def twin_and_driver(make_suite, probe, ros_env, tmp_path, request):
 def test_sigkill_of_the_driver_ends_in_zero_torque_by_the_drives_can_timeout(twin_and_driver) -> None:
     twin, suite, states, commander = twin_and_driver
     commander.tau = HELD
-    wait_applied(states, HELD, f"{HELD} N applied through the socketcand twin")
+    wait_held(twin, suite, states, f"{HELD} N applied through the socketcand twin")
     before = twin.status()
     assert before["motor_mode"] and before["actuator_torque"] == pytest.approx(HELD, abs=CODE), before
     killed = time.time()
@@ -141,7 +151,7 @@ def test_without_the_drives_can_timeout_the_torque_stays_after_sigkill(twin_and_
     log = suite.processes["driver"].output()
     assert "DRIVE CAN TIMEOUT NOT SET" in log, log
     commander.tau = HELD
-    wait_applied(states, HELD, f"{HELD} N applied through the socketcand twin")
+    wait_held(twin, suite, states, f"{HELD} N applied through the socketcand twin")
     suite.kill("driver")
     after = wait_for(
         lambda: (lambda s: s if s["time"] - s["last_command_wall"] > 0.3 else None)(twin.status()),
@@ -160,7 +170,7 @@ def test_sigkill_of_the_driver_faults_the_cia402_drive_by_its_heartbeat_consumer
     consumer (25 ms, written and read back at configure) faults it, torque off, EMCY 0x8130."""
     twin, suite, states, commander = twin_and_driver
     commander.tau = HELD
-    wait_applied(states, HELD, f"{HELD} N applied through the socketcand twin's CiA 402 drive")
+    wait_held(twin, suite, states, f"{HELD} N applied through the socketcand twin's CiA 402 drive")
     before = twin.status()
     assert before["drive_state"] == "operation enabled" and before["actuator_torque"] == pytest.approx(
         HELD, abs=0.1
