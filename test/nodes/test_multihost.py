@@ -244,6 +244,8 @@ def _setpoints_lost(near: Side, far: Side, between: tuple[int, int]) -> float:
     """Fraction of the setpoints the impedance on ws published in ``between`` that rt's controller
     did not receive (both hosts' own counters)."""
     published = _counter(far, "sea_impedance", "setpoints", between)
+    if published <= 0:
+        return 0.0  # nothing published: nothing lost (the caller checks the fault window has some)
     return 1.0 - _counter(near, "sea_torque_controller", "setpoints", between) / published
 
 
