@@ -29,7 +29,7 @@ class PlantBackend(Backend):
     Parameters
     ----------
     plant
-        The simulated SEA and its load; stepped once per :meth:`exchange`.
+        The simulated SEA and its load; stepped once per :meth:`exchange`, or by ``clock``.
     clock
         Monotonic seconds: an exchange also steps the periods of wall time the driver skipped,
         under the torque of the previous one

@@ -187,7 +187,7 @@ class SeaTwin(Running):
     Parameters
     ----------
     plant
-        The SEA and its load; stepped one period per SYNC.
+        The SEA and its load; stepped one period per SYNC, or by ``clock``.
     config
         The backend's configuration: the twin answers on the same channel,
         ids, ranges, encoder layout and transmission.
@@ -484,7 +484,7 @@ class SeaTwin(Running):
                     break
 
     def _on_sync(self) -> None:
-        """One tick of the driver's clock: scheduled bus events, one plant period, the devices' answers."""
+        """One tick of the driver's clock: scheduled bus events, the plant periods due, the answers."""
         self.counts["syncs"] += 1
         self._fault_syncs += 1
         self._scheduled_bus_events()
