@@ -175,6 +175,13 @@ class SeaDriver(LifecycleNode):
         self._declare("rate_hz", 1000.0, "Loop rate [Hz]; read at configure", 1.0, 10000.0)
         self._declare("substeps", 4, "Plant integration substeps per tick (twin and plant backends)", 1, 1000)
         self._declare(
+            "wall_time",
+            False,
+            "Twin and plant backends, read at configure: step the plant by wall time through loop "
+            "overruns, the skipped periods under the held torque, as hardware moves on (default: "
+            "one period per tick)",
+        )
+        self._declare(
             "limits.torque",
             50.0,
             "Motor torque clamp |tau_A| <= limit (counted); tightening applies at once",
@@ -310,16 +317,17 @@ class SeaDriver(LifecycleNode):
 
     def _build_backend(self, kind: str, plant: SeaPlant, rate: float) -> tuple[Backend, SeaTwin | None]:
         """The backend of ``kind`` (the twin started for ``twin``); raises ConfigError on bad can.*/twin.*."""
-        # The simulated SEA keeps wall time through the loop's overruns, as hardware does (the plant
-        # moves on under the held torque): the controller counts the ticks it missed from the stamps.
+        # wall_time: the simulated SEA keeps wall time through the loop's overruns, as hardware does
+        # (docs/hardware.md, "The twin on the bus"); off, it advances one period per tick.
+        clock = time.monotonic if self.get_parameter("wall_time").value else None
         if kind == "plant":
-            return PlantBackend(plant, clock=time.monotonic), None
+            return PlantBackend(plant, clock=clock), None
         config = self._can_config(kind, plant.params.stiffness, rate)
         twin = None
         if kind == "twin":
             faults = TwinFaults(**config_values(self, "twin", self._twin_fields))
             twin = SeaTwin(
-                plant, config, faults, config.drive_can_timeout_s, synchronous=True, clock=time.monotonic
+                plant, config, faults, config.drive_can_timeout_s, synchronous=True, clock=clock
             ).start()
         return CanBackend(config), twin
 
