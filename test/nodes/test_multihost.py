@@ -221,7 +221,7 @@ def _loop_went_on(side: Side, began: int, between: tuple[int, int]) -> None:
     during = _answered(side, between)
     assert during >= 0.6 * before and during >= 0.3, (
         f"{during:.1%} of the driver's ticks got a fresh command through the fault against "
-        f"{before:.1%} before it"
+        f"{before:.1%} before it; the driver's safety said {_said(side, 'sea_driver: safety', between)}"
     )
 
 
