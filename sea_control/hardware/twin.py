@@ -17,7 +17,7 @@ scheduled bus events, and routes each frame to the devices:
   core plant one period under the torque held since the last SYNC, then the
   encoder samples; the drive's reply to the command that follows reports the
   same instant. Lockstep by default: the plant advances only when the driver
-  ticks. Given a ``clock`` (the driver node's), a SYNC steps every period of
+  ticks. Given a ``clock`` (the driver's ``wall_time``), a SYNC steps every period of
   wall time since the previous one (:class:`~sea_control.hardware.wall_periods.WallPeriods`),
   under the held torque, as a real drive and load move on through a driver overrun.
 
