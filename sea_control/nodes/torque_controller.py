@@ -196,6 +196,7 @@ class SeaTorqueController(Node):
             "stalls": 0,
         }
         self._longest_missed_run = 0  # ticks, since the last report
+        self._last_switch_step = 0.0  # |first command of the new law - what it continued from| per tick
         self._applied = SubstitutionDetector()
         self._held_stamp_ns = -(1 << 62)  # stamp of the last held sample
         self._last_reason = {"state": "", "setpoint": "", "parameter": ""}
@@ -391,8 +392,10 @@ class SeaTorqueController(Node):
         if gap:
             self._count["state_gaps"] += 1
             self._applied.clear()
+        switched_from: float | None = None  # what a switch continues from (its step is reported)
         if self._pending is not None:  # bumpless switch, from the torque actually applied after a gap
-            self._pending.continue_from(state.tau_a if gap else controller.last_command, state)
+            switched_from = state.tau_a if gap else controller.last_command
+            self._pending.continue_from(switched_from, state)
             controller = self._controller = self._pending
             self._pending = None
             self._count["switches"] += 1
@@ -404,6 +407,7 @@ class SeaTorqueController(Node):
             self._held_stamp_ns = stamp_ns
             self._count["held_samples"] += 1
             missed = 0
+            switched_from = state.tau_a if switched_from is not None else None
         target = self._current_setpoint()
         if missed:
             self._count["missed_states"] += missed
@@ -418,6 +422,8 @@ class SeaTorqueController(Node):
         if self._slew.limited:
             self._count["rate_limited_samples"] += 1
         tau = controller.step(state, tau_ld)
+        if switched_from is not None:  # per driver tick, as the catch-up steps spread it
+            self._last_switch_step = abs(tau - switched_from) / (missed + 1)
         if not math.isfinite(tau):
             self._last_reason["state"] = f"controller produced {tau!r}; not sent, controller re-aligned"
             controller.continue_from(state.tau_a, state)
@@ -495,6 +501,7 @@ class SeaTorqueController(Node):
             last_command=self._controller.last_command,
             state_age_s=age,
             longest_missed_run=self._longest_missed_run,
+            last_switch_step=self._last_switch_step,
             state_publishers=" ".join(self._state_guard.publishers),
             setpoint_publishers=" ".join(self._setpoint_guard.publishers),
             **c,

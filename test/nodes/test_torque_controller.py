@@ -32,7 +32,6 @@ STATE_TIMEOUT_NS = 20_000_000  # state_timeout in the config files
 PROBE_SOURCE = {
     "setpoint_source": "sea_test_probe"
 }  # the documented take-over: the probe is the setpoint source
-FIRST_KEY = {"pi": "omega_d", "dob": "disturbance", "mrac": "j_hat"}  # telemetry only that controller has
 
 
 class SetpointSource:
@@ -279,18 +278,22 @@ def test_controller_switch_is_bumpless(mrac, probe) -> None:
     stale = int(probe.diag("sea_torque_controller", after=time.monotonic())["stale_setpoint_samples"])
     try:
         for name in ("dob", "mrac", "pi"):
-            requested = time.monotonic()
+            switches = int(probe.diag("sea_torque_controller", after=time.monotonic())["switches"])
             [result] = probe.set_params(NODE, {"controller": name})
             assert result.successful, result.reason
-            wait_for(
-                lambda: probe.diag("sea_torque_controller", after=time.monotonic())["controller"] == name,
+            report = wait_for(
+                lambda: (lambda d: d if int(d["switches"]) > switches else None)(
+                    probe.diag("sea_torque_controller", after=time.monotonic())
+                ),
                 5.0,
                 f"switch to {name}",
             )
+            assert report["controller"] == name
             # PI's raw law would start near 0 N here (integrators empty): a 5 N jump without the transfer.
-            assert step_at_change(internals, lambda v: FIRST_KEY[name] in v, requested - 0.2) < 0.5, (
-                f"switch to {name} jumped"
-            )
+            # The node's own figure: the first command of the new law against what it continued from,
+            # per tick. (Read from the probe's best-effort controller_state, a loaded host lost the
+            # samples around the switch and the step between the ones left was not the switch's.)
+            assert float(report["last_switch_step"]) < 0.5, f"switch to {name} jumped: {report}"
             wait_tracking(states, 5.0, 0.3)
         # A stale setpoint (-> 0) is a real step in tau_L,d; it must not have happened here.
         assert (
