@@ -203,7 +203,7 @@ class SeaTwin(Running):
         module docstring) rather than from a receiving thread.
     clock
         Monotonic seconds: step the plant by the wall time between SYNCs (made-up periods
-        counted as ``counts["extra_periods"]``). None (default): one period per SYNC.
+        counted in :attr:`periods`). None (default): one period per SYNC.
 
     Examples
     --------
@@ -242,10 +242,10 @@ class SeaTwin(Running):
             "malformed",
             "ignored_bus_off",
         )
-        self.counts: dict[str, int] = dict.fromkeys(
-            (*names, "can_timeouts", "errors", "extra_periods", "dropped_periods"), 0
-        )
-        self._periods = WallPeriods(config.period, clock)
+        self.counts: dict[str, int] = dict.fromkeys((*names, "can_timeouts", "errors"), 0)
+        self.periods = WallPeriods(config.period, clock)
+        """The plant periods each SYNC steps; ``periods.extra`` / ``periods.dropped`` count what wall
+        time added or left out."""
         self.last_error = ""
         self.cpu_seconds = 0.0  # CPU time spent answering frames (see _receive)
         self._bus: can.BusABC | None = None
@@ -293,7 +293,7 @@ class SeaTwin(Running):
         """Open the twin's bus and start answering in a background thread."""
         if self._thread is not None:
             return self
-        self._periods.reset()
+        self.periods.reset()
         cfg = self.config
         self._bus = open_bus(cfg.interface, cfg.channel, cfg.bitrate)
         if self.synchronous:
@@ -490,13 +490,9 @@ class SeaTwin(Running):
         self._scheduled_bus_events()
         if self._bus_off_until:
             return
-        periods = self._periods
-        due = periods.due()
         torque = self._drive.torque / self.config.transmission
-        for _ in range(due):
+        for _ in range(self.periods.due()):
             self.plant.step(torque)
-        if due > 1 or periods.dropped:
-            self.counts["extra_periods"], self.counts["dropped_periods"] = periods.extra, periods.dropped
         at = self.faults.drive_fault_at
         if at and self._fault_syncs == at:
             self._drive.inject_fault()

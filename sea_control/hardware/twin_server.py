@@ -110,6 +110,10 @@ class TwinServer(Running):
             "last_command_wall": wall(twin.last_command_at),
             "last_can_timeout_wall": wall(twin.last_can_timeout_at),
             "time": time.time(),
-            "twin": dict(twin.counts),
+            "twin": {
+                **twin.counts,
+                "extra_periods": twin.periods.extra,
+                "dropped_periods": twin.periods.dropped,
+            },
             "server": dict(self.server.counts),
         }

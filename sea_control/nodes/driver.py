@@ -788,8 +788,8 @@ class SeaDriver(LifecycleNode):
                 **health,
                 "twin_cpu_s": round(self._twin.cpu_seconds, 3),
                 "twin_can_timeouts": self._twin.counts["can_timeouts"],
-                "twin_extra_periods": self._twin.counts["extra_periods"],
-                "twin_dropped_periods": self._twin.counts["dropped_periods"],
+                "twin_extra_periods": self._twin.periods.extra,
+                "twin_dropped_periods": self._twin.periods.dropped,
             }
         name = self.get_fully_qualified_name()
         report = DriverReport(

@@ -91,7 +91,7 @@ def test_the_twin_steps_the_skipped_periods_under_the_held_torque() -> None:
     finally:
         rig.backend.close()
         rig.twin.stop()
-    assert rig.twin.counts["extra_periods"] == 3
+    assert rig.twin.periods.extra == 3
     assert len(stepped) == 7 and abs(stepped[0]) < 0.01  # the MIT wire has no exact zero
     assert stepped[3:] == [stepped[3]] * 4 and stepped[3] == pytest.approx(
         2.0 / rig.config.transmission, rel=0.01
