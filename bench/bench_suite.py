@@ -3,8 +3,8 @@
 Usage::
 
     .venv/bin/python bench/bench_suite.py [--duration 60] [--config sea_linear_mrac_ipc.yaml]
-        [--json out/bench_suite.json] [--record out/soak.mcap] [--hog 2] [--no-realtime]
-        [--param sea_driver:realtime.cpu:=1 ...]
+        [--override realtime/two_cpus.yaml ...] [--json out/bench_suite.json]
+        [--record out/soak.mcap] [--hog 2] [--no-realtime] [--param sea_driver:realtime.cpu:=1 ...]
 
 Starts driver, torque controller and impedance node (as ``ros2 run`` would, in
 a private ROS domain on localhost with the shipped Fast DDS profile),
@@ -30,8 +30,9 @@ timed at the start, for the host's relative speed. ``--record PATH`` runs ``sea_
 beside the nodes (the soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``);
 ``--hog N`` loads N CPUs at normal priority over the measured window (``stress-ng --cpu N``, or
 Python loops); ``--no-realtime`` asks no SCHED_FIFO anywhere (the nodes' priorities 0, the Fast
-DDS profile without its real-time reception threads); ``--param NODE:NAME:=VALUE`` sets one
-parameter of one node after the params file (e.g. CPU placement, ``realtime.cpu``).
+DDS profile without its real-time reception threads); ``--override FILE`` adds a params file after
+``--config`` (repeatable; e.g. the 2-CPU thread placement ``realtime/two_cpus.yaml``), and
+``--param NODE:NAME:=VALUE`` sets one parameter of one node after them.
 Prints a table and writes JSON.
 """
 
@@ -171,8 +172,10 @@ def start_nodes(
     record: Path | None = None,
     params: dict[str, list[str]] | None = None,
     env: dict[str, str] | None = None,
+    overrides: tuple[Path, ...] = (),
 ) -> dict[str, subprocess.Popen]:
-    """Start the nodes (``params``: extra ``name:=value`` per node, after the params file)."""
+    """Start the nodes (``overrides``: params files after ``config``; ``params``: extra ``name:=value``
+    per node, after them)."""
     procs = {}
     for name, module in NODES.items():
         log = open(log_dir / f"{name}.log", "wb")
@@ -186,6 +189,8 @@ def start_nodes(
             "--params-file",
             str(config),
         ]
+        for override in overrides:
+            cmd += ["--params-file", str(override)]
         for assignment in (params or {}).get(name, []):
             cmd += ["-p", assignment]
         procs[name] = subprocess.Popen(
@@ -392,6 +397,12 @@ def hop_breakdown(
     }
 
 
+def _config_name(path: Path) -> str:
+    """A params file as named on the command line: relative to config/ where it lies there."""
+    config_dir = REPO / "config"
+    return str(path.relative_to(config_dir)) if path.is_relative_to(config_dir) else str(path)
+
+
 def loop_priority(config: Path) -> int:
     """The driver loop's SCHED_FIFO priority in ``config`` (``realtime.priority``; 50 if unset)."""
     import yaml
@@ -427,11 +438,13 @@ def run(
     params: dict[str, list[str]] | None = None,
     realtime: bool = True,
     hog: int = 0,
+    overrides: tuple[Path, ...] = (),
 ) -> dict[str, Any]:
     """Run the suite (and the recorder, given ``record``) and return the measured numbers.
 
-    ``params`` adds ``name:=value`` per node; ``realtime=False`` turns every SCHED_FIFO request
-    off; ``hog`` loads that many CPUs at normal priority over the measured window.
+    ``overrides`` are params files after ``config`` (the MRAC bounds and the loop priority are read
+    from ``config`` alone); ``params`` adds ``name:=value`` per node; ``realtime=False`` turns every
+    SCHED_FIFO request off; ``hog`` loads that many CPUs at normal priority over the measured window.
     """
     reference_ms = reference_loop_ms()
     log_dir = Path(tempfile.mkdtemp(prefix="sea_bench_"))
@@ -439,7 +452,7 @@ def run(
         name: [*(params or {}).get(name, []), *([] if realtime else NO_REALTIME[name])] for name in NODES
     }
     env = {} if realtime else {"FASTRTPS_DEFAULT_PROFILES_FILE": str(stripped_profile(log_dir))}
-    procs = start_nodes(config, log_dir, record, params, env)
+    procs = start_nodes(config, log_dir, record, params, env, overrides)
     hog_tool, hogs = "", []
     monitor = Monitor()
     try:
@@ -500,6 +513,7 @@ def run(
     ticks = _f(loop, "ticks")
     result = {
         "config": config.name,
+        "overrides": [_config_name(o) for o in overrides],
         "params": {name: p for name, p in params.items() if p},
         "realtime": realtime,
         "hog": hog_tool,
@@ -547,7 +561,7 @@ def table(r: dict[str, Any]) -> str:
         return " / ".join(f"{d[k]:.0f}" for k in ("p50", "p99", "max"))
 
     rows = [
-        ("config", r["config"]),
+        ("config", " + ".join([r["config"], *r.get("overrides", [])])),
         ("parameters added", "; ".join(f"{n}: {' '.join(p)}" for n, p in r["params"].items()) or "none"),
         ("SCHED_FIFO requested / CPU hog", f"{'yes' if r['realtime'] else 'no'} / {r['hog'] or 'none'}"),
         ("duration [s]", f"{r['duration_s']:.1f}"),
@@ -616,6 +630,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--json", default=str(REPO / "out" / "bench_suite.json"), help="where to write the JSON result"
     )
+    parser.add_argument(
+        "--override",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a params file after --config (a path or a name in config/; repeatable)",
+    )
     parser.add_argument("--record", help="also run sea_recorder, writing this MCAP file")
     parser.add_argument(
         "--param",
@@ -638,6 +659,10 @@ def main(argv: list[str] | None = None) -> int:
     config = Path(opts.config)
     if not config.is_file():
         config = REPO / "config" / opts.config
+    overrides = tuple(Path(o).resolve() if Path(o).is_file() else REPO / "config" / o for o in opts.override)
+    for override in overrides:
+        if not override.is_file():
+            parser.error(f"--override {override}: no such params file (a path, or a name in config/)")
     params: dict[str, list[str]] = {}
     for item in opts.param:
         node, _, assignment = item.partition(":")
@@ -651,6 +676,7 @@ def main(argv: list[str] | None = None) -> int:
         params=params,
         realtime=not opts.no_realtime,
         hog=opts.hog,
+        overrides=overrides,
     )
     print(table(result))
     out = Path(opts.json)

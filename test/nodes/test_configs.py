@@ -22,7 +22,13 @@ SUITES = sorted(p.name for p in CONFIG.glob("sea_*.yaml"))
 """Whole suites: each sets everything the nodes need."""
 OVERRIDES = sorted(f"linear/{p.name}" for p in (CONFIG / "linear").glob("*.yaml"))
 """Setups of the linear test bed, each applied after it."""
-SETUPS = [(name,) for name in SUITES] + [(LINEAR, name) for name in OVERRIDES]
+PLACEMENT = "realtime/two_cpus.yaml"
+"""Thread placement for a 2-CPU machine, for any suite."""
+SETUPS = (
+    [(name,) for name in SUITES]
+    + [(LINEAR, name) for name in OVERRIDES]
+    + [(name, PLACEMENT) for name in SUITES]
+)
 
 
 def test_all_setups_are_shipped() -> None:
@@ -35,6 +41,21 @@ def test_an_override_holds_only_what_differs_from_the_test_bed() -> None:
     for name in OVERRIDES:
         driver = params_file_nodes(yaml.safe_load((CONFIG / name).read_text())).get("sea_driver", {})
         assert set(driver) <= {"load"}, f"{name} repeats the test bed's driver block: {sorted(driver)}"
+
+
+def test_the_placement_override_sets_only_cpus() -> None:
+    """It pins one thread per node and changes nothing else: one CPU for the controller, the other
+    for the driver's loop and the impedance executor."""
+    nodes = params_file_nodes(yaml.safe_load((CONFIG / PLACEMENT).read_text()))
+    assert {name: set(block) for name, block in nodes.items()} == {
+        name: {"realtime"} for name in ("sea_driver", "sea_torque_controller", "sea_impedance")
+    }
+    cpus = {name: block["realtime"] for name, block in nodes.items()}
+    assert cpus == {
+        "sea_driver": {"cpu": 1},
+        "sea_torque_controller": {"cpu": 0},
+        "sea_impedance": {"cpu": 1},
+    }
 
 
 @pytest.mark.parametrize("files", SETUPS, ids=lambda f: "+".join(f))
