@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import heapq
 import logging
-import queue
 import random
 import threading
 import time
@@ -58,7 +57,6 @@ from types import TracebackType
 from typing import TYPE_CHECKING, Callable, Self
 
 import can
-from can.interfaces.virtual import VirtualBus
 
 from sea_control.core.config import require, require_finite
 from sea_control.core.params import check_ranges, param
@@ -74,13 +72,13 @@ from .twin_cia402 import Cia402TwinDrive
 from .twin_cia406 import Cia406TwinEncoder
 from .twin_device import TwinDevice, TwinDrive
 from .twin_mit import ZERO_COMMAND, MitTwinDrive
-from .virtual_bus import open_bus
+from .virtual_bus import deliver_in_senders_thread, open_bus
 from .wall_periods import WallPeriods
 
 if TYPE_CHECKING:
     from canopen import LocalNode
 
-__all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "Running", "deliver_in_senders_thread"]
+__all__ = ["CORRUPT_KINDS", "TwinFaults", "SeaTwin", "Running"]
 
 log = logging.getLogger(__name__)
 
@@ -297,7 +295,7 @@ class SeaTwin(Running):
         cfg = self.config
         self._bus = open_bus(cfg.interface, cfg.channel, cfg.bitrate)
         if self.synchronous:
-            deliver_in_senders_thread(self._bus, self._receive)
+            deliver_in_senders_thread(self._bus, self._receive, takes_original=True)
         self._stop.clear()
         self._thread = threading.Thread(target=self._run, name=f"sea_twin[{cfg.channel}]", daemon=True)
         self._thread.start()
@@ -562,29 +560,3 @@ class SeaTwin(Running):
             self.last_error = repr(err)
             return
         self.counts["sent"] += 1
-
-
-class _Inbox(queue.Queue):  # type: ignore[type-arg]
-    """A receive queue that hands each frame to ``handler`` at once instead of storing it."""
-
-    def __init__(self, handler: Callable[[can.Message], None]) -> None:
-        super().__init__()
-        self._handler = handler
-
-    def put(self, item: can.Message, block: bool = True, timeout: float | None = None) -> None:
-        self._handler(item)
-
-
-def deliver_in_senders_thread(bus: can.BusABC, handler: Callable[[can.Message], None]) -> None:
-    """Make a python-can virtual bus deliver every frame sent on its channel to ``handler``, synchronously.
-
-    The virtual interface sends by putting a copy into each other bus's queue
-    in its channel's list; swapping this bus's queue for an :class:`_Inbox`
-    turns that put into a call. ``bus.shutdown()`` still removes it.
-    """
-    if not isinstance(bus, VirtualBus):
-        raise TypeError(f"a synchronous twin needs a python-can VirtualBus, got {type(bus).__name__}")
-    inbox = _Inbox(handler)
-    channel = bus.channel
-    channel[channel.index(bus.queue)] = inbox
-    bus.queue = inbox
