@@ -21,6 +21,7 @@ setup(
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/drives", glob("config/drives/*.yaml")),
         (f"share/{PACKAGE}/config/linear", glob("config/linear/*.yaml")),
+        (f"share/{PACKAGE}/config/realtime", glob("config/realtime/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
         (f"share/{PACKAGE}/scripts", glob("scripts/*.sh")),
     ],
