@@ -83,7 +83,7 @@ def role_main(role: str, seconds: float) -> None:
         sub = node.create_subscription(
             JointState, contract.MOTOR_COMMAND, lambda _: None, contract.COMMAND_QOS, raw=True
         )
-        result = _driver_loop(pub, sub, states, seconds)
+        result = _driver_loop(pub, sub, states, commands, seconds)
         print(json.dumps(result), flush=True)
     else:
         ready = time.monotonic()
@@ -122,7 +122,7 @@ def role_main(role: str, seconds: float) -> None:
     rclpy.try_shutdown()
 
 
-def _driver_loop(pub: Any, sub: Any, states: Any, seconds: float) -> dict[str, Any]:
+def _driver_loop(pub: Any, sub: Any, states: Any, commands: Any, seconds: float) -> dict[str, Any]:
     """Tick at 1 kHz: take the newest command, publish a state; trace latency and answered ticks."""
     from sea_control.core.types import SeaState
 
@@ -154,9 +154,7 @@ def _driver_loop(pub: Any, sub: Any, states: Any, seconds: float) -> dict[str, A
                     got = taken
             if got is not None and measuring:
                 data, info = got
-                stamp_ns = int.from_bytes(data[4:8], "little") * 1_000_000_000 + int.from_bytes(
-                    data[8:12], "little"
-                )
+                _, stamp_ns = commands.decode(data)
                 if stamp_ns == previous:
                     answered += 1
                 latencies.append(int(info.get("received_timestamp") or 0) - stamp_ns)
