@@ -33,8 +33,7 @@ from typing import Self
 import can
 
 from .twin import Running
-from .virtual_bus import deliver_in_senders_thread
-from .virtual_bus import open_bus
+from .virtual_bus import deliver_in_senders_thread, open_bus
 
 __all__ = ["SocketcandServer", "format_frame", "parse_send"]
 
