@@ -54,14 +54,6 @@ def _percentiles(values: list[int]) -> dict[str, float]:
     }
 
 
-def _fifo(priority: int) -> bool:
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        return True
-    except OSError:
-        return False
-
-
 def role_main(role: str, seconds: float) -> None:
     """One process of the pattern; the driver prints its JSON result on stdout at the end."""
     import rclpy
@@ -72,7 +64,7 @@ def role_main(role: str, seconds: float) -> None:
     from sea_control.core.types import SeaState
     from rclpy.executors import ExternalShutdownException
 
-    from sea_control.nodes.process import make_executor
+    from sea_control.nodes.process import make_executor, realtime
 
     rclpy.init()
     node = rclpy.create_node(f"floor_{role}", namespace=NAMESPACE)
@@ -83,7 +75,7 @@ def role_main(role: str, seconds: float) -> None:
         sub = node.create_subscription(
             JointState, contract.MOTOR_COMMAND, lambda _: None, contract.COMMAND_QOS, raw=True
         )
-        result = _driver_loop(pub, sub, states, commands, seconds)
+        result = _driver_loop(node, pub, sub, states, commands, seconds)
         print(json.dumps(result), flush=True)
     else:
         ready = time.monotonic()
@@ -110,7 +102,7 @@ def role_main(role: str, seconds: float) -> None:
             node.create_subscription(
                 JointState, contract.JOINT_STATES, on_state, contract.STATE_QOS, raw=True
             )
-        _fifo(PRIORITY[role])
+        realtime(node, PRIORITY[role])  # the executor's thread, as run_node does
         executor = make_executor()
         executor.add_node(node)
         try:
@@ -122,14 +114,15 @@ def role_main(role: str, seconds: float) -> None:
     rclpy.try_shutdown()
 
 
-def _driver_loop(pub: Any, sub: Any, states: Any, commands: Any, seconds: float) -> dict[str, Any]:
+def _driver_loop(node: Any, pub: Any, sub: Any, states: Any, commands: Any, seconds: float) -> dict[str, Any]:
     """Tick at 1 kHz: take the newest command, publish a state; trace latency and answered ticks."""
     from sea_control.core.types import SeaState
+    from sea_control.nodes.process import realtime
 
     out: dict[str, Any] = {}
 
     def loop() -> None:
-        out["fifo"] = _fifo(PRIORITY["driver"])
+        out["realtime"] = realtime(node, PRIORITY["driver"])  # "SCHED_FIFO 50", or why it was refused
         state = SeaState(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         latencies: list[int] = []
         answered = ticks = 0
@@ -219,7 +212,7 @@ def run(seconds: float) -> dict[str, Any]:
         "answered_percent": 100.0 * driver["answered"] / max(driver["ticks"], 1),
         "ticks": driver["ticks"],
         "latency_us": driver["latency_us"],
-        "driver_fifo": driver["fifo"],
+        "driver_realtime": driver["realtime"],
     }
 
 
@@ -228,7 +221,7 @@ def table(r: dict[str, Any]) -> str:
     rows = [
         ("host / date", f"{r['host']} / {r['date']}"),
         ("duration [s]", f"{r['duration_s']:g}"),
-        ("SCHED_FIFO granted to the loop", "yes" if r["driver_fifo"] else "no"),
+        ("the loop's scheduling", r["driver_realtime"]),
         ("ticks applying an answer to the previous tick", f"{r['answered_percent']:.2f} % of {r['ticks']}"),
         (
             "state->command latency p50/p99/max [us]",
