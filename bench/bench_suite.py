@@ -397,6 +397,12 @@ def hop_breakdown(
     }
 
 
+def _params_file(name: str) -> Path:
+    """A params file named on the command line: a path, else a name in config/."""
+    path = Path(name)
+    return path.resolve() if path.is_file() else REPO / "config" / name
+
+
 def _config_name(path: Path) -> str:
     """A params file as named on the command line: relative to config/ where it lies there."""
     config_dir = REPO / "config"
@@ -656,10 +662,8 @@ def main(argv: list[str] | None = None) -> int:
         help="load N CPUs at normal priority over the measured window",
     )
     opts = parser.parse_args(argv)
-    config = Path(opts.config)
-    if not config.is_file():
-        config = REPO / "config" / opts.config
-    overrides = tuple(Path(o).resolve() if Path(o).is_file() else REPO / "config" / o for o in opts.override)
+    config = _params_file(opts.config)
+    overrides = tuple(_params_file(o) for o in opts.override)
     for override in overrides:
         if not override.is_file():
             parser.error(f"--override {override}: no such params file (a path, or a name in config/)")
