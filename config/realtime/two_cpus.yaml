@@ -6,9 +6,10 @@
 #
 # The controller's executor alone on CPU 0; the driver's loop and the impedance executor on CPU 1
 # (the impedance node answers a state after the loop has published it and gone to sleep). Measured
-# on a 2-core VM against the unpinned default, alternated, 30 s each: 3-5 points less CPU per node
-# and state->command p50 / p99 14-50 / 30-200 us lower, the answered ticks unchanged
-# (docs/performance.md, "Thread placement"). On a larger machine, pin to cores you isolated instead.
+# on a 2-core VM against the unpinned default, alternated: 2-10 points less CPU per node and
+# state->command in the same range, but fewer ticks answered (-0.40 to -0.76 pp against -0.26 to
+# -0.43 pp below cyclictest), hence not the default (docs/performance.md, "Thread placement").
+# On a larger machine, pin to cores you isolated instead.
 /**/sea_driver:
   ros__parameters:
     realtime:
