@@ -7,7 +7,8 @@ supervisor and the backend built at configure: :class:`~sea_control.hardware.twi
 or :class:`~sea_control.hardware.plant_backend.PlantBackend` (``plant``).
 
 - The loop thread takes ``motor_command`` itself, each tick, from a hidden helper node
-  (``_<driver name>_commands``) that no executor spins: no hand-off to the executor at 1 kHz.
+  (``_<driver name>_commands``, :class:`~.taken.TakenSubscription`) that no executor spins: no
+  hand-off to the executor at 1 kHz.
 - Every safety decision is the ROS-free :class:`~sea_control.hardware.supervisor.SafetySupervisor`'s:
   the node feeds it commands and states and applies the torque it decides.
 - A fault the loop catches is handed to the executor, which leaves through the lifecycle error path.
@@ -24,7 +25,6 @@ import threading
 import time
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -63,6 +63,7 @@ from .params import (
     nested_by_prefix,
 )
 from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
+from .taken import TakenSubscription
 
 __all__ = ["SeaDriver", "BACKENDS", "DEPRECATED_BACKENDS", "main"]
 
@@ -119,22 +120,11 @@ class SeaDriver(LifecycleNode):
         self._diag_pub = self.create_publisher(
             DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS
         )
-        # No executor spins this node: the loop thread takes its commands (module docstring). It
-        # ignores the process-wide arguments: launch_ros's Node(name=...) and `ros2 run -r __node:=X`
-        # remap __node for the whole process, which would give the helper the driver's name. Its
-        # topic is the one the driver's own remappings resolve motor_command to.
-        self._command_topic = self.resolve_topic_name(contract.MOTOR_COMMAND)
-        self._command_node = rclpy.create_node(
-            f"_{self.get_name()}_commands",
-            namespace=self.get_namespace(),
-            context=self.context,
-            start_parameter_services=False,
-            enable_rosout=False,
-            use_global_arguments=False,
+        # No executor spins the helper: the loop thread takes the commands (module docstring).
+        self._commands = TakenSubscription(
+            self, "commands", JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS
         )
-        self._command_sub = self._command_node.create_subscription(
-            JointState, self._command_topic, lambda _msg: None, contract.COMMAND_QOS
-        )  # never called: taken in _take_commands
+        self._command_topic = self._commands.topic
         source = str(self.get_parameter("command_source").value)
         self._command_source = (
             source if source.startswith("/") else f"{self.get_namespace().rstrip('/')}/{source}"
@@ -525,7 +515,7 @@ class SeaDriver(LifecycleNode):
 
     def destroy_node(self) -> None:
         """Destroy the command helper node with this one."""
-        self._command_node.destroy_node()
+        self._commands.destroy()
         super().destroy_node()
 
     def _refuse_unavailable(self, change_state: Any) -> Any:
@@ -603,17 +593,14 @@ class SeaDriver(LifecycleNode):
     # ------------------------------------------------------------------ inputs
     def _take_commands(self) -> None:
         """Take what ``motor_command`` delivered since the last tick (keep-last-1: the newest)."""
-        sub = self._command_sub
-        with sub.handle:
-            # A publisher matched since the last graph check may be a stranger: take nothing from
-            # the topic until the check has vetted it (at most one check period, plus discovery).
-            unvetted = sub.handle.get_publisher_count() > self._vetted_publishers
-            while (taken := sub.handle.take_message(JointState, True)) is not None:  # raw: CDR bytes
-                if unvetted:
-                    self._stats.unvetted += 1
-                    continue
-                data, info = taken
-                self._on_command(data, int(info.get("received_timestamp") or 0))
+        # A publisher matched since the last graph check may be a stranger: take nothing from the
+        # topic until the check has vetted it (at most one check period, plus discovery).
+        unvetted = self._commands.publisher_count() > self._vetted_publishers
+        for data, received_ns in self._commands.take():
+            if unvetted:
+                self._stats.unvetted += 1
+                continue
+            self._on_command(data, received_ns)
 
     def _on_command(self, data: bytes, arrival: int) -> None:
         """Validate one command and make it the newest unless it answers an older state than the current one.
