@@ -440,7 +440,7 @@ class SeaTorqueController(Node):
             self._count["held_samples"] += 1
             missed = 0
             switched_from = state.tau_a if switched_from is not None else None
-        self._take_setpoints()
+        self._take_setpoints()  # ~2 us when the take after the previous command found it already
         target = self._current_setpoint()
         if missed:
             self._count["missed_states"] += missed
@@ -468,6 +468,9 @@ class SeaTorqueController(Node):
         hops["state_delivery"].add(entered - stamp_ns)
         hops["step"].add(computed - entered)
         hops["command_publish"].add(time.time_ns() - computed)
+        # The impedance node answers the same state in parallel: its setpoint has often arrived by
+        # now, and taking it here keeps its ~12 us take off the next state's critical path.
+        self._take_setpoints()
         self._applied.sent(tau)
         self._count["commands"] += 1
         if self._count["states"] % self._decimation == 0:
