@@ -48,8 +48,8 @@ class ImpedanceConfig:
     degraded_hold: float = param(
         0.5,
         (
-            "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; "
-            "0: only the conservative integral"
+            "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s], then returns "
+            "to Eq. (30)'s f within ~50 ms, never below it; 0: only the conservative integral"
         ),
         0.0,
         60.0,
@@ -139,6 +139,7 @@ class ImpedanceController:
         self.observer = PassivityObserver(config.e_initial)
         self._t_last: float | None = None
         self._degraded_until = -math.inf
+        self._releasing = False  # f on its way from the hold's 1 back to Eq. (30)'s value
         self.degraded_intervals = 0
         self.gains = self._targets()  # (K_d, B_d, K_d*, B_d*) in use
         self.f = 0.0
@@ -155,6 +156,7 @@ class ImpedanceController:
         self.observer.reset(self.config.e_initial)
         self._t_last = None
         self._degraded_until = -math.inf
+        self._releasing = False
         self.gains = self._targets()
         self.f = 0.0
         self.tau_ld = 0.0
@@ -189,9 +191,20 @@ class ImpedanceController:
         # (ideal tracking, using the impedance rendered at the previous sample).
         self.tau_prime = state.tau_l - (self.k_rendered * th_ld + self.b_rendered * om_ld)
         e_p = self.observer.update(self.tau_prime, state.theta_l, conservative=degraded)
-        self.f = ipc_blend(e_p, c.e_lower, c.e_upper) if c.ipc_enabled else 0.0
+        f = ipc_blend(e_p, c.e_lower, c.e_upper) if c.ipc_enabled else 0.0  # Eq. (30)
         if c.ipc_enabled and t < self._degraded_until:
-            self.f = 1.0  # the loop is degraded: render the passive Z_d* until it has recovered
+            f, self._releasing = 1.0, True  # the loop is degraded: the passive Z_d* until it recovers
+        elif c.ipc_enabled and self._releasing:
+            # Leaving Z_d*: f approaches Eq. (30)'s value from above with the bumpless time constant
+            # instead of stepping to it, which stepped τL,d by (K_d - K_d*)(1 - f)(θL,d - θL) in one
+            # sample (6 N live after a 10-ms host pause, and the MRAC's B̂ went from 10 to 6 and
+            # 11 on it). Never less passive than Eq. (30): f stays at or above its value.
+            released = self.f + a * (f - self.f)
+            self._releasing = released - f > 1e-6
+            f = max(f, released)
+        else:
+            self._releasing = False
+        self.f = f
         self.k_rendered = k_d + self.f * (k_star - k_d)  # Eq. (30)
         self.b_rendered = b_d + self.f * (b_star - b_d)
         self.tau_ld = self.k_rendered * (th_ld - state.theta_l) + self.b_rendered * (
