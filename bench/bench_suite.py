@@ -4,7 +4,8 @@ Usage::
 
     .venv/bin/python bench/bench_suite.py [--duration 60] [--config sea_linear_mrac_ipc.yaml]
         [--override realtime/two_cpus.yaml ...] [--json out/bench_suite.json]
-        [--record out/soak.mcap] [--hog 2] [--no-realtime] [--param sea_driver:realtime.cpu:=1 ...]
+        [--record out/soak.mcap] [--hog 2] [--pause 10] [--no-realtime]
+        [--param sea_driver:realtime.cpu:=1 ...]
 
 Starts driver, torque controller and impedance node (as ``ros2 run`` would, in
 a private ROS domain on localhost with the shipped Fast DDS profile),
@@ -29,10 +30,13 @@ and the suite's answered-tick fraction minus it; and a fixed CPU-bound reference
 timed at the start, for the host's relative speed. ``--record PATH`` runs ``sea_recorder``
 beside the nodes (the soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``);
 ``--hog N`` loads N CPUs at normal priority over the measured window (``stress-ng --cpu N``, or
-Python loops); ``--no-realtime`` asks no SCHED_FIFO anywhere (the nodes' priorities 0, the Fast
-DDS profile without its real-time reception threads); ``--override FILE`` adds a params file after
-``--config`` (repeatable; e.g. the 2-CPU thread placement ``realtime/two_cpus.yaml``), and
-``--param NODE:NAME:=VALUE`` sets one parameter of one node after them.
+Python loops); ``--pause MS`` stops the three nodes together (SIGSTOP, SIGCONT) for MS ms every
+``--pause-every`` s (default 5) over the measured window, the host pauses a VM shows now and then
+(docs/mrac_robustness.md, "Host pauses"); ``--no-realtime`` asks no SCHED_FIFO anywhere (the
+nodes' priorities 0, the Fast DDS profile without its real-time reception threads);
+``--override FILE`` adds a params file after ``--config`` (repeatable; e.g. the 2-CPU thread
+placement ``realtime/two_cpus.yaml``), and ``--param NODE:NAME:=VALUE`` sets one parameter of one
+node after them.
 Prints a table and writes JSON.
 """
 
@@ -332,6 +336,38 @@ def start_hog(workers: int, duration: float) -> tuple[str, list[subprocess.Popen
     ]
 
 
+class HostPauses:
+    """Stops ``pids`` together for ``ms`` every ``every`` s in a thread (a host pause); always resumes."""
+
+    def __init__(self, pids: list[int], ms: float, every: float) -> None:
+        self._pids, self._ms, self._every = pids, ms, every
+        self._stop = threading.Event()
+        self.count = 0
+        self._thread = threading.Thread(target=self._run, name="host_pauses", daemon=True)
+        self._thread.start()
+
+    def _signal(self, sig: int) -> None:
+        for pid in self._pids:
+            try:
+                os.kill(pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def _run(self) -> None:
+        while not self._stop.wait(self._every):
+            try:
+                self._signal(signal.SIGSTOP)
+                time.sleep(self._ms / 1e3)
+            finally:
+                self._signal(signal.SIGCONT)
+            self.count += 1
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self._signal(signal.SIGCONT)
+
+
 def stripped_profile(log_dir: Path) -> Path:
     """The shipped Fast DDS profile without its SCHED_FIFO reception threads (``--no-realtime``)."""
     text = (REPO / "config" / "fastdds_localhost.xml").read_text()
@@ -445,12 +481,14 @@ def run(
     realtime: bool = True,
     hog: int = 0,
     overrides: tuple[Path, ...] = (),
+    pause: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
     """Run the suite (and the recorder, given ``record``) and return the measured numbers.
 
     ``overrides`` are params files after ``config`` (the MRAC bounds and the loop priority are read
     from ``config`` alone); ``params`` adds ``name:=value`` per node; ``realtime=False`` turns every
-    SCHED_FIFO request off; ``hog`` loads that many CPUs at normal priority over the measured window.
+    SCHED_FIFO request off; ``hog`` loads that many CPUs at normal priority over the measured window;
+    ``pause`` ``(ms, every)`` stops the three nodes for ms every ``every`` s over it.
     """
     reference_ms = reference_loop_ms()
     log_dir = Path(tempfile.mkdtemp(prefix="sea_bench_"))
@@ -460,6 +498,7 @@ def run(
     env = {} if realtime else {"FASTRTPS_DEFAULT_PROFILES_FILE": str(stripped_profile(log_dir))}
     procs = start_nodes(config, log_dir, record, params, env, overrides)
     hog_tool, hogs = "", []
+    pauses: HostPauses | None = None
     monitor = Monitor()
     try:
         monitor.lifecycle("configure", "activate")
@@ -476,10 +515,14 @@ def run(
             hog_tool, hogs = start_hog(hog, duration)
         t0 = time.monotonic()
         monitor.measuring = True
+        if pause:
+            pauses = HostPauses([procs[name].pid for name in NODES], *pause)
         while time.monotonic() - t0 < duration:
             time.sleep(1.0)
             for name, p in ps.items():
                 rss_max[name] = max(rss_max[name], p.memory_info().rss)
+        if pauses is not None:
+            pauses.close()
         monitor.measuring = False
         wall = time.monotonic() - t0
         steal = (cpu_steal_seconds() - steal0) / wall * 100.0
@@ -494,6 +537,8 @@ def run(
         )
         limit = machine_limit(limit_tool, limit_proc, limit_out)
     finally:
+        if pauses is not None:
+            pauses.close()  # never leave a node stopped
         for h in hogs:
             h.kill()
             h.wait()
@@ -523,6 +568,11 @@ def run(
         "params": {name: p for name, p in params.items() if p},
         "realtime": realtime,
         "hog": hog_tool,
+        "host_pauses": (
+            {"count": pauses.count, "ms": pause[0], "every_s": pause[1]}
+            if pauses is not None and pause
+            else None
+        ),
         "duration_s": wall,
         "ticks": ticks,
         "mean_rate_hz": _f(loop, "mean_rate_hz"),
@@ -570,6 +620,12 @@ def table(r: dict[str, Any]) -> str:
         ("config", " + ".join([r["config"], *r.get("overrides", [])])),
         ("parameters added", "; ".join(f"{n}: {' '.join(p)}" for n, p in r["params"].items()) or "none"),
         ("SCHED_FIFO requested / CPU hog", f"{'yes' if r['realtime'] else 'no'} / {r['hog'] or 'none'}"),
+        (
+            "host pauses (all three nodes stopped)",
+            f"{p['count']} x {p['ms']:g} ms, every {p['every_s']:g} s"
+            if (p := r.get("host_pauses"))
+            else "none",
+        ),
         ("duration [s]", f"{r['duration_s']:.1f}"),
         ("mean rate [Hz]", f"{r['mean_rate_hz']:.2f}"),
         ("period error p50/p99/max [us]", trio(r["period_error_us"])),
@@ -661,6 +717,14 @@ def main(argv: list[str] | None = None) -> int:
         metavar="N",
         help="load N CPUs at normal priority over the measured window",
     )
+    parser.add_argument(
+        "--pause",
+        type=float,
+        default=0.0,
+        metavar="MS",
+        help="stop the three nodes together for MS ms every --pause-every s (a host pause)",
+    )
+    parser.add_argument("--pause-every", type=float, default=5.0, metavar="S", help="default 5")
     opts = parser.parse_args(argv)
     config = _params_file(opts.config)
     overrides = tuple(_params_file(o) for o in opts.override)
@@ -681,6 +745,7 @@ def main(argv: list[str] | None = None) -> int:
         realtime=not opts.no_realtime,
         hog=opts.hog,
         overrides=overrides,
+        pause=(opts.pause, opts.pause_every) if opts.pause > 0 else None,
     )
     print(table(result))
     out = Path(opts.json)
