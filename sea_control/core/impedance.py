@@ -48,8 +48,17 @@ class ImpedanceConfig:
     degraded_hold: float = param(
         0.5,
         (
-            "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s], then returns "
-            "to Eq. (30)'s f within ~50 ms, never below it; 0: only the conservative integral"
+            "After a degraded interval the iPC renders Z_d* (f = 1) for this long [s]; "
+            "0: only the conservative integral"
+        ),
+        0.0,
+        60.0,
+    )
+    degraded_release: float = param(
+        0.2,
+        (
+            "After degraded_hold, f returns to Eq. (30)'s value with this time constant [s], from "
+            "above (never less passive than Eq. 30); 0: at once"
         ),
         0.0,
         60.0,
@@ -195,11 +204,13 @@ class ImpedanceController:
         if c.ipc_enabled and t < self._degraded_until:
             f, self._releasing = 1.0, True  # the loop is degraded: the passive Z_d* until it recovers
         elif c.ipc_enabled and self._releasing:
-            # Leaving Z_d*: f approaches Eq. (30)'s value from above with the bumpless time constant
-            # instead of stepping to it, which stepped τL,d by (K_d - K_d*)(1 - f)(θL,d - θL) in one
-            # sample (6 N live after a 10-ms host pause, and the MRAC's B̂ went from 10 to 6 and
-            # 11 on it). Never less passive than Eq. (30): f stays at or above its value.
-            released = self.f + a * (f - self.f)
+            # Leaving Z_d*: f approaches Eq. (30)'s value from above with the time constant
+            # degraded_release instead of stepping to it, which stepped τL,d by
+            # (K_d - K_d*)(1 - f)(θL,d - θL) in one sample (6 N live after a 10-ms host pause; the
+            # MRAC's B̂ moved by up to 5 N s/m on it, docs/mrac_robustness.md "Host pauses").
+            # Never less passive than Eq. (30): f stays at or above its value.
+            tau = c.degraded_release
+            released = self.f + (1.0 - math.exp(-elapsed / tau) if tau > 0.0 else 1.0) * (f - self.f)
             self._releasing = released - f > 1e-6
             f = max(f, released)
         else:

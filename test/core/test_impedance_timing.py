@@ -11,6 +11,7 @@ with the conservative integral and Z_d* after a degraded interval it stays above
 
 from __future__ import annotations
 
+import math
 import random
 
 import pytest
@@ -99,32 +100,40 @@ def test_elapsed_time_comes_from_the_sample_stamps() -> None:
     assert law.degraded_intervals == 2
 
 
-@pytest.mark.parametrize("ipc_enabled", [True, False])
-def test_leaving_the_degraded_hold_ramps_back_and_stays_at_least_as_passive_as_eq30(ipc_enabled) -> None:
-    """After the hold, f returns to Eq. (30)'s value within ~50 ms instead of in one sample.
+@pytest.mark.parametrize("ipc_enabled, release", [(True, 0.2), (True, 0.05), (True, 0.0), (False, 0.2)])
+def test_leaving_the_degraded_hold_ramps_back_and_stays_at_least_as_passive_as_eq30(
+    ipc_enabled, release
+) -> None:
+    """After the hold, f returns to Eq. (30)'s value with the time constant ``degraded_release``.
 
     The load is held still at θL = 4 mm (so E_P does not change and Eq. (30)'s f stays put, ~0.6),
-    the reference is 0, so τL,d = −K'_d θL: the release used to step τL,d by
-    (K_d − K_d*)(1 − f) θL ≈ 3.3 N in one sample, which the live MRAC adapted on.
+    the reference is 0, so τL,d = −K'_d θL: without the ramp (``degraded_release: 0``) the release
+    steps τL,d by (K_d − K_d*)(1 − f) θL ≈ 3.3 N in one sample, which the live MRAC adapted on.
     """
-    law = ImpedanceController(ImpedanceConfig(e_initial=0.02, ipc_enabled=ipc_enabled), 1e-3)
-    theta_l = 0.004
+    law = ImpedanceController(
+        ImpedanceConfig(e_initial=0.02, ipc_enabled=ipc_enabled, degraded_release=release), 1e-3
+    )
+    theta_l, dt = 0.004, 1e-3
     taus, fs, targets = [], [], []
-    t = 0.0
-    for k in range(1500):
-        t = 0.100 * (k >= 100) + 1e-3 * k  # one 100-ms gap at sample 100: degraded, then the 0.5-s hold
+    for k in range(4000):
+        t = 0.100 * (k >= 100) + dt * k  # one 100-ms gap at sample 100: degraded, then the 0.5-s hold
         taus.append(law.step(SeaState(t, 0.0, 0.0, theta_l, 0.0, 0.0, 0.0)))
         fs.append(law.f)
         targets.append(ipc_blend(law.energy, law.config.e_lower, law.config.e_upper) if ipc_enabled else 0.0)
     if not ipc_enabled:  # off renders Z_d regardless: no hold, no ramp
         assert fs == [0.0] * len(fs)
         return
-    assert 0.5 < targets[-1] < 0.7 and fs[100] == 1.0  # the hold, and Eq. (30)'s f around it
-    assert all(f >= target - 1e-12 for f, target in zip(fs, targets))  # never less passive
-    release = 100 + 500  # the first sample after the 0.5-s hold
-    steps = [abs(b - a) for a, b in zip(taus[release - 1 :], taus[release:])]
-    full_step = (law.config.stiffness - law.config.stiffness_star) * (1.0 - targets[-1]) * theta_l
-    assert full_step > 3.0  # what one sample stepped before
-    assert max(steps) < 0.05 * full_step, (max(steps), full_step)  # 1 − e^(−1 ms/50 ms) ≈ 2 % a sample
-    assert abs(fs[release + 500] - targets[release + 500]) < 1e-4  # back on Eq. (30) within 0.5 s
-    assert abs(fs[-1] - targets[-1]) < 1e-6
+    target = targets[-1]
+    assert 0.5 < target < 0.7 and fs[100] == 1.0 and fs[599] == 1.0  # the hold, and Eq. (30)'s f
+    assert all(f >= g - 1e-12 for f, g in zip(fs, targets))  # never less passive than Eq. (30)
+    release_at = 600  # the first sample after the 0.5-s hold
+    full_step = (law.config.stiffness - law.config.stiffness_star) * (1.0 - target) * theta_l
+    largest = max(abs(b - a) for a, b in zip(taus[release_at - 1 :], taus[release_at:]))
+    if release == 0.0:  # Eq. (30) at once: the step of before
+        assert fs[release_at] == targets[release_at] and largest == pytest.approx(full_step, rel=1e-6)
+        return
+    assert largest < 1.05 * (1.0 - math.exp(-dt / release)) * full_step, (largest, full_step)
+    for k in range(release_at, len(fs)):  # a first-order approach with that time constant, from above
+        bound = (1.0 - target) * math.exp(-(k - release_at + 1) * dt / release)
+        assert fs[k] - targets[k] <= bound + 1e-9, (k, fs[k], targets[k])
+    assert abs(fs[-1] - target) < 1e-6
