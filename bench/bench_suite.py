@@ -79,6 +79,8 @@ from sea_control.nodes.lifecycle_client import LifecycleClient  # noqa: E402
 
 __all__ = ["main", "run"]
 
+#: The controller's counters the window's table reports (differences over the window).
+CONTROLLER_COUNTS = ("states", "missed_states", "stalls", "setpoint_misses")
 NODES = {"sea_driver": "driver", "sea_torque_controller": "torque_controller", "sea_impedance": "impedance"}
 
 
@@ -508,6 +510,7 @@ def run(
         cpu0 = {name: sum(p.cpu_times()[:2]) for name, p in ps.items()}
         rss_max = {name: 0 for name in ps}
         twin0 = _f(monitor.fresh_diag("sea_driver: backend", time.monotonic()), "twin_cpu_s")
+        ctl0 = monitor.fresh_diag("sea_torque_controller", time.monotonic())  # its counts run from start
         steal0 = cpu_steal_seconds()
         limit_out = log_dir / "machine_limit.json"
         limit_tool, limit_proc = start_machine_limit(duration, loop_priority(config), limit_out)
@@ -584,6 +587,9 @@ def run(
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
         "machine_limit": limit,
         "hops": hop_breakdown(loop, ctl, cmd),
+        # Where the driver's missing answers come from: states the controller never saw (keep-last-1
+        # replaced them while it was busy or preempted), against answers that came too late.
+        "controller_window": {k: _f(ctl, k) - _f(ctl0, k) for k in CONTROLLER_COUNTS},
         "answered_minus_machine_limit_pp": (
             _f(cmd, "answered_previous_tick_fraction") - limit["within_1ms_fraction"]
         )
@@ -650,6 +656,12 @@ def table(r: dict[str, Any]) -> str:
         (
             "commands late / missing / invalid / stale ticks",
             " / ".join(f"{r['commands'][k]:.0f}" for k in ("late", "missing", "invalid", "stale_ticks")),
+        ),
+        (
+            "  controller: states it never saw / stalls (>= 3) / ticks without a new setpoint",
+            " / ".join(
+                f"{r['controller_window'][k]:.0f}" for k in ("missed_states", "stalls", "setpoint_misses")
+            ),
         ),
         *(
             (
