@@ -10,10 +10,9 @@ SCHED_FIFO priorities, in a private ROS domain on localhost, but do nothing else
 - ``driver``: a SCHED_FIFO 50 thread ticks at 1 kHz on absolute deadlines, takes ``motor_command``
   as CDR bytes from a subscription no executor spins (as ``sea_driver`` does), and publishes a
   ``joint_states`` stamped with the tick (``sea_msgs_py.wire``); no CAN exchange, no limits;
-- ``controller``: a raw subscription to ``joint_states`` on the nodes' executor (SCHED_FIFO 42);
-  each state is decoded, ``torque_setpoint`` taken from a helper no executor spins (as
-  ``sea_torque_controller`` does, ``sea_control.nodes.taken``), and the state answered at once with
-  a command carrying its stamp; no law, no checks, no diagnostics;
+- ``controller``: raw subscriptions to ``joint_states`` and ``torque_setpoint`` on the nodes'
+  executor (SCHED_FIFO 42); each state is decoded and answered at once with a command carrying its
+  stamp; no law, no checks, no diagnostics;
 - ``impedance``: a raw subscription to ``joint_states`` (SCHED_FIFO 40), answered with a
   ``torque_setpoint``.
 
@@ -66,7 +65,6 @@ def role_main(role: str, seconds: float) -> None:
     from rclpy.executors import ExternalShutdownException
 
     from sea_control.nodes.process import make_executor, realtime
-    from sea_control.nodes.taken import TakenSubscription
 
     rclpy.init()
     node = rclpy.create_node(f"floor_{role}", namespace=NAMESPACE)
@@ -83,18 +81,16 @@ def role_main(role: str, seconds: float) -> None:
         ready = time.monotonic()
         if role == "controller":
             cmd_pub = node.create_publisher(JointState, contract.MOTOR_COMMAND, contract.COMMAND_QOS)
-            setpoints = TakenSubscription(
-                node, "setpoints", Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS
-            )
 
             def on_state(data: bytes) -> None:
                 _, stamp_ns = states.decode(data)
-                for setpoint, _ in setpoints.take():
-                    contract.decode_float64(setpoint)
                 cmd_pub.publish(commands.encode(0.0, stamp_ns))
 
             node.create_subscription(
                 JointState, contract.JOINT_STATES, on_state, contract.STATE_QOS, raw=True
+            )
+            node.create_subscription(
+                Float64, contract.TORQUE_SETPOINT, contract.decode_float64, contract.SETPOINT_QOS, raw=True
             )
         else:
             setpoint_pub = node.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)

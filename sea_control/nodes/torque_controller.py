@@ -9,9 +9,6 @@ and a ``controller`` switch takes over bumplessly (``continue_from``). Key decis
 - the node keeps the driver's clock: a missed sample is stepped with the newest measurement (``adapt=False``);
 - inputs are used only from ``state_source`` / ``setpoint_source``
   (:class:`~sea_control.nodes.sources.SourceGuard`);
-- ``torque_setpoint`` is taken in the state callback (and by the 20-ms source check) from a hidden
-  helper node no executor spins (:class:`~.taken.TakenSubscription`): one executor wake-up per
-  sample, not two;
 - a torque the driver applies of its own (:class:`~sea_control.core.controllers.SubstitutionDetector`)
   holds the law (``controller.hold``) instead of winding it up.
 
@@ -49,7 +46,6 @@ from .params import config_values, declare, declare_config, declare_executor_rea
 from .process import run_node
 from .sources import GraphAnnouncer, SourceGuard
 from .stats import Histogram
-from .taken import TakenSubscription
 
 __all__ = ["SeaTorqueController", "main"]
 
@@ -224,18 +220,14 @@ class SeaTorqueController(Node):
         states = self.create_subscription(
             JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True
         )
-        self._setpoints = TakenSubscription(
-            self, "setpoints", Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS
+        setpoints = self.create_subscription(
+            Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS, raw=True
         )
-        self._setpoints_taken_at = time.monotonic()
         self._state_guard = SourceGuard(
             self, contract.JOINT_STATES, self.get_parameter("state_source").value, states
         )
         self._setpoint_guard = SourceGuard(
-            self,
-            contract.TORQUE_SETPOINT,
-            self.get_parameter("setpoint_source").value,
-            self._setpoints.subscription,
+            self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value, setpoints
         )
         self.create_timer(0.5, self._publish_diagnostics)
         self.create_timer(SOURCE_CHECK_PERIOD, self._refresh_sources)
@@ -266,11 +258,6 @@ class SeaTorqueController(Node):
             self._state_guard.set_accepted(str(values["state_source"]))
         if "setpoint_source" in values and hasattr(self, "_setpoint_guard"):
             self._setpoint_guard.set_accepted(str(values["setpoint_source"]))
-
-    def destroy_node(self) -> None:
-        """Destroy the setpoint helper node with this one."""
-        self._setpoints.destroy()
-        super().destroy_node()
 
     def _gains(self, name: str, changes: dict[str, Any] | None = None) -> dict[str, Any]:
         return config_values(self, name, self._fields[name], changes)
@@ -321,32 +308,13 @@ class SeaTorqueController(Node):
 
     # ------------------------------------------------------------------ inputs
     def _refresh_sources(self) -> None:
-        """Reread the input topics' publishers (a stranger replacing a dead source keeps the count).
-
-        Takes the setpoints first, so that they are counted and aged while no state arrives.
-        """
-        self._take_setpoints()
+        """Reread the input topics' publishers (a stranger replacing a dead source keeps the count)."""
         self._state_guard.refresh()
         trusted = self._setpoint_guard.trusted
         if not self._setpoint_guard.refresh() and trusted:
             self._setpoint_arrival = None  # the newest setpoint may be the stranger's: discard it
 
-    def _take_setpoints(self) -> None:
-        """Take the setpoints delivered since the last take, each aged by its DDS reception stamp.
-
-        A sample's wait is bounded by the time since the previous take, so a wall-clock step (the
-        reception stamp is wall time) can neither age it further nor make it newer than it is.
-        """
-        now = time.monotonic()
-        wall_ns = time.time_ns()
-        since = now - self._setpoints_taken_at
-        self._setpoints_taken_at = now
-        for data, received_ns in self._setpoints.take():
-            waited = min(max((wall_ns - received_ns) * 1e-9, 0.0), since) if received_ns else since
-            self._on_setpoint(data, now - waited)
-
-    def _on_setpoint(self, data: bytes, arrival: float) -> None:
-        """One taken setpoint, received at ``arrival`` (monotonic): refused, invalid, clamped or kept."""
+    def _on_setpoint(self, data: bytes) -> None:
         if not self._setpoint_guard.accept():  # a second source: no sample can be attributed
             self._count["dropped_setpoints"] += 1
             return
@@ -366,7 +334,7 @@ class SeaTorqueController(Node):
             self._last_reason["setpoint"] = f"setpoint {value:g} clamped to +-{limit:g}"
             value = math.copysign(limit, value)
         self._setpoint = value
-        self._setpoint_arrival = arrival
+        self._setpoint_arrival = time.monotonic()
         self._count["setpoints"] += 1
         self._setpoint_fresh = True
 
@@ -440,7 +408,6 @@ class SeaTorqueController(Node):
             self._count["held_samples"] += 1
             missed = 0
             switched_from = state.tau_a if switched_from is not None else None
-        self._take_setpoints()  # ~2 us when the take after the previous command found it already
         target = self._current_setpoint()
         if missed:
             self._count["missed_states"] += missed
@@ -468,9 +435,6 @@ class SeaTorqueController(Node):
         hops["state_delivery"].add(entered - stamp_ns)
         hops["step"].add(computed - entered)
         hops["command_publish"].add(time.time_ns() - computed)
-        # The impedance node answers the same state in parallel: its setpoint has often arrived by
-        # now, and taking it here keeps its ~12 us take off the next state's critical path.
-        self._take_setpoints()
         self._applied.sent(tau)
         self._count["commands"] += 1
         if self._count["states"] % self._decimation == 0:

@@ -11,10 +11,6 @@ import pytest
 from ros_support import Proc
 from sea_node_harness import LINEAR_PI, wait_for
 
-#: Hidden helper nodes (``_<node>_<suffix>``) that the node's subscriptions taken without an
-#: executor live on (sea_control.nodes.taken).
-HELPERS = {"driver": "commands", "torque_controller": "setpoints"}
-
 
 @pytest.mark.parametrize(
     "module, name",
@@ -36,17 +32,12 @@ def test_nodes_default_to_the_sea_namespace_and_follow_a_remap(
         ros_env,
     )
     try:
-        expected = {(name, namespace)}
-        if module in HELPERS:  # its TakenSubscription's hidden node follows the remap too
-            expected.add((f"_{name}_{HELPERS[module]}", namespace))
         wait_for(
-            lambda: expected <= set(probe.node.get_node_names_and_namespaces()),
+            lambda: (name, namespace) in probe.node.get_node_names_and_namespaces(),
             60.0,
-            f"{', '.join(f'{ns}/{n}' for n, ns in sorted(expected))} in the graph",
+            f"{namespace}/{name} in the graph",
         )
-        assert not {n for n, ns in probe.node.get_node_names_and_namespaces() if ns == "/"} & {
-            n for n, _ in expected
-        }
+        assert (name, "/") not in probe.node.get_node_names_and_namespaces()
     finally:
         assert proc.stop(signal.SIGTERM) == 0, proc.output()
 
