@@ -43,27 +43,43 @@ class Histogram:
         if value_ns > self.max_ns:
             self.max_ns = value_ns
 
+    def _cumulative(self) -> np.ndarray:
+        """Cumulative counts of the bins up to the maximum's (those above it are empty)."""
+        top = min(self.max_ns // self.bin_ns, self.nbins - 1) + 1
+        return np.cumsum(np.frombuffer(self.counts, dtype=np.int64, count=top))
+
+    def _at(self, cumulative: np.ndarray, q: float) -> float:
+        i = int(np.searchsorted(cumulative, q / 100.0 * self.n, side="left"))
+        return float(min((i + 1) * self.bin_ns, self.max_ns))
+
     def percentile(self, q: float) -> float:
         """Upper edge of the bin holding the q-th percentile [ns] (NaN when empty)."""
         if self.n == 0:
             return float("nan")
-        cum = np.cumsum(np.frombuffer(self.counts, dtype=np.int64))
-        i = int(np.searchsorted(cum, q / 100.0 * self.n, side="left"))
-        return float(min((i + 1) * self.bin_ns, self.max_ns))
+        return self._at(self._cumulative(), q)
 
     def fraction_below(self, value_ns: int) -> float:
         """Fraction of samples below ``value_ns`` (to bin resolution; NaN when empty)."""
         if self.n == 0:
             return float("nan")
-        i = min(value_ns // self.bin_ns, self.nbins)
-        return float(np.frombuffer(self.counts, dtype=np.int64)[:i].sum()) / self.n
+        top = min(self.max_ns // self.bin_ns, self.nbins - 1) + 1
+        i = min(value_ns // self.bin_ns, top)
+        return float(np.frombuffer(self.counts, dtype=np.int64, count=i).sum()) / self.n
 
     def summary_us(self) -> dict[str, float]:
-        """``{"p50": .., "p99": .., "max": .., "mean": ..}`` in microseconds."""
-        mean = self.sum_ns / self.n / 1e3 if self.n else float("nan")
+        """``{"p50": .., "p99": .., "max": .., "mean": ..}`` in microseconds.
+
+        One cumulative sum over the bins up to the maximum serves both percentiles: over all 50,001
+        bins, three summaries took 3.2 ms at 2 Hz in the controller's executor, long enough for a
+        state to be replaced unseen (docs/performance.md, "Where the missing answers go").
+        """
+        if self.n == 0:
+            nan = float("nan")
+            return {"p50": nan, "p99": nan, "max": self.max_ns / 1e3, "mean": nan}
+        cumulative = self._cumulative()
         return {
-            "p50": self.percentile(50) / 1e3,
-            "p99": self.percentile(99) / 1e3,
+            "p50": self._at(cumulative, 50) / 1e3,
+            "p99": self._at(cumulative, 99) / 1e3,
             "max": self.max_ns / 1e3,
-            "mean": mean,
+            "mean": self.sum_ns / self.n / 1e3,
         }
