@@ -39,6 +39,7 @@ from sea_control.core.controllers import (
 )
 from sea_control.core.errors import ConfigError
 from sea_control.core.setpoint import SlewLimiter
+from sea_control.core.ticks import TickCounter
 from sea_control.core.types import SeaState
 
 from .diagnostics import prefixed, publish_statuses, status
@@ -172,6 +173,7 @@ class SeaTorqueController(Node):
         self._setpoint_arrival: float | None = None
         self._setpoint_fresh = False  # a setpoint arrived since the previous sample
         self._last_stamp_ns: int | None = None
+        self._ticks = TickCounter(self._dt_ns)
         # Per-hop trace of each answered state (docs/performance.md): stamp -> this callback (the
         # driver's exchange and publish, DDS, the executor, deserialisation), the law, the publish.
         self._hops = {name: Histogram(bin_ns=1_000) for name in ("state_delivery", "step", "command_publish")}
@@ -387,9 +389,11 @@ class SeaTorqueController(Node):
         # Samples this node did not see (keep-last-1 while it was busy): the law is stepped once
         # per driver tick anyway, holding this measurement, so its clock (reference model,
         # integrators, adaptation) keeps the driver's time. Without this the MRAC, counting only
-        # the samples it saw, settled ~20 % off at 30 % missed samples (lockstep check).
-        missed = 0 if gap else max(0, round(elapsed / self._dt_ns) - 1)
+        # the samples it saw, settled ~20 % off at 30 % missed samples (lockstep check). Ticks are
+        # counted on the driver's deadline grid: a late tick is not a lost one (core.ticks).
+        missed = 0 if gap else self._ticks.ticks(elapsed) - 1
         if gap:
+            self._ticks.reset()
             self._count["state_gaps"] += 1
             self._applied.clear()
         switched_from: float | None = None  # what a switch continues from (its step is reported)
