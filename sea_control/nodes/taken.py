@@ -1,11 +1,13 @@
 """Subscriptions no executor spins: the node takes their samples itself, at a moment it already has.
 
-rclpy's EventsExecutor wakes its thread for every sample of every subscription it spins, and at
-1 kHz that hand-off costs several points of a core per topic (docs/performance.md, "Taken, not
-delivered"). A topic whose samples are only needed at an instant the node already runs code in
-(the driver's tick, the controller's state callback) is subscribed on a hidden helper node instead,
-which no executor spins, and taken there. DDS still receives the samples into the reader's history
-(keep-last-1 on the control path: the newest waits).
+rclpy's EventsExecutor wakes its thread for every sample of every subscription it spins. A topic
+whose samples are only needed at an instant the node already runs code in (the driver's tick) is
+subscribed on a hidden helper node instead, which no executor spins, and taken there; DDS still
+receives the samples into the reader's history (keep-last-1 on the control path: the newest waits).
+The driver's commands carry the stamp of the state they answer, so a take sorts them exactly. A
+topic without one can be taken early or late relative to the state it belongs to: the controller's
+``torque_setpoint`` was tried and is delivered by the executor again (docs/performance.md, "Taken,
+not delivered: measured and not kept").
 """
 
 from __future__ import annotations
