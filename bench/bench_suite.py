@@ -587,8 +587,9 @@ def run(
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
         "machine_limit": limit,
         "hops": hop_breakdown(loop, ctl, cmd),
-        # Where the driver's missing answers come from: states the controller never saw (keep-last-1
-        # replaced them while it was busy or preempted), against answers that came too late.
+        # Where the driver's missing answers come from: states the controller counted as missed
+        # (keep-last-1 replaced them while it was busy or preempted; the driver's skipped ticks are
+        # counted too), against answers that came too late.
         "controller_window": {k: _f(ctl, k) - _f(ctl0, k) for k in CONTROLLER_COUNTS},
         "answered_minus_machine_limit_pp": (
             _f(cmd, "answered_previous_tick_fraction") - limit["within_1ms_fraction"]
@@ -658,7 +659,7 @@ def table(r: dict[str, Any]) -> str:
             " / ".join(f"{r['commands'][k]:.0f}" for k in ("late", "missing", "invalid", "stale_ticks")),
         ),
         (
-            "  controller: states it never saw / stalls (>= 3) / ticks without a new setpoint",
+            "  controller: missed states (skipped ticks incl.) / stalls / ticks without a new setpoint",
             " / ".join(
                 f"{r['controller_window'][k]:.0f}" for k in ("missed_states", "stalls", "setpoint_misses")
             ),
