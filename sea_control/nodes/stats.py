@@ -43,10 +43,13 @@ class Histogram:
         if value_ns > self.max_ns:
             self.max_ns = value_ns
 
+    def _top(self) -> int:
+        """Bins up to the maximum's (those above it are empty)."""
+        return min(self.max_ns // self.bin_ns, self.nbins - 1) + 1
+
     def _cumulative(self) -> np.ndarray:
-        """Cumulative counts of the bins up to the maximum's (those above it are empty)."""
-        top = min(self.max_ns // self.bin_ns, self.nbins - 1) + 1
-        return np.cumsum(np.frombuffer(self.counts, dtype=np.int64, count=top))
+        """Cumulative counts of the bins up to the maximum's."""
+        return np.cumsum(np.frombuffer(self.counts, dtype=np.int64, count=self._top()))
 
     def _at(self, cumulative: np.ndarray, q: float) -> float:
         i = int(np.searchsorted(cumulative, q / 100.0 * self.n, side="left"))
@@ -62,8 +65,7 @@ class Histogram:
         """Fraction of samples below ``value_ns`` (to bin resolution; NaN when empty)."""
         if self.n == 0:
             return float("nan")
-        top = min(self.max_ns // self.bin_ns, self.nbins - 1) + 1
-        i = min(value_ns // self.bin_ns, top)
+        i = min(value_ns // self.bin_ns, self._top())
         return float(np.frombuffer(self.counts, dtype=np.int64, count=i).sum()) / self.n
 
     def summary_us(self) -> dict[str, float]:
