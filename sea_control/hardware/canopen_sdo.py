@@ -10,8 +10,8 @@ The session's client takes only the answers to its own request. canopen's ``SdoC
 first frame on its COB-ID, so an answer still on its way to an earlier request (the backend's
 fire-and-forget quick stop by SDO at a fault or at close, a reopen right after) was read as the
 answer to the next one and failed configure ("Unexpected response 0x60"). An initiate response
-repeats its request's multiplexer (index, subindex; CiA 301, the SDO initiate protocols), so one that does not is
-dropped and counted.
+repeats its request's multiplexer (index, subindex; CiA 301, the SDO initiate protocols), so one
+that does not is dropped and counted.
 """
 
 from __future__ import annotations
