@@ -59,6 +59,7 @@ LINEAR_PI = (LINEAR, "linear/pi.yaml")
 LINEAR_DOB = (LINEAR, "linear/dob.yaml")
 TABLE2_BASELINE = (LINEAR, "linear/table2_baseline.yaml")
 READY_TIMEOUT = 90.0  # generous: the machine may be shared with other busy sessions
+LEASE_S = 3.0  # the shipped Fast DDS profiles' participant lease (config/fastdds_*.xml)
 SILENT_START_S = 30.0  # a node that printed nothing for this long is taken as hung (see Suite.wait_ready)
 MODULES = {"driver": "driver", "controller": "torque_controller", "impedance": "impedance"}
 NODE_NAMES = {
@@ -321,6 +322,7 @@ class Suite:
             path.write_text(yaml.safe_dump(extra))
             self.files.append(path)
         self.processes: dict[str, NodeProcess] = {}
+        self._killed: dict[str, bool] = {}
         try:
             for role in roles:
                 self.start(role)
@@ -419,11 +421,27 @@ class Suite:
         return proc.output()[len(before) :] or "(none: it hangs before run_node, or in C with the GIL held)"
 
     def restart(self, role: str) -> None:
+        """Start ``role`` again; after a :meth:`kill`, only once the dead node has left the graph.
+
+        That is the documented restart after a crash (docs/safety.md, "Restarting a node after a
+        crash"): a replacement that comes up within the dead participant's lease (3 s in the shipped
+        profiles) reuses its shared-memory port, and Fast DDS 2.14 then sometimes never delivers the
+        driver's ``joint_states`` to it (eProsima/Fast-DDS#5053): 3 of 40 immediate restarts here.
+        """
+        if self._killed.pop(role, False):
+            name = NODE_NAMES[role]
+            wait_for(
+                lambda: name not in (n for n, _ in self.probe.node.get_node_names_and_namespaces()),
+                LEASE_S + 5.0,
+                f"the killed {name} to leave the graph (its lease)",
+                period=0.05,
+            )
         self.start(role)
         self.wait_ready(role)
 
     def kill(self, role: str) -> None:
         self.processes[role].stop(signal.SIGKILL)
+        self._killed[role] = True
 
     def stop(self) -> dict[str, int]:
         """SIGTERM every process (driver first, so it zeroes torque first) and check none is left."""

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import time
+import xml.etree.ElementTree as ET
 
 import sea_msgs_py as contract
-from sea_node_harness import wait_for
+from sea_node_harness import CONFIG, LEASE_S, wait_for
 
 WATCHDOG_NS = 20_000_000  # watchdog_timeout in the config file
 
@@ -131,3 +132,12 @@ def test_every_node_publishes_its_topics_as_the_registry_says(make_suite, probe)
             ), (name, info.node_name, info.qos_profile)
             # the depth is the writer's own history, not part of the match: rmw reports it as offered
             assert info.qos_profile.depth in (0, t.qos.depth), (name, info.qos_profile.depth)
+
+
+def test_the_restart_rule_is_the_shipped_profiles_lease() -> None:
+    """docs/safety.md's restart after a crash waits the lease the profiles set (the harness does too)."""
+    ns = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    for name in ("fastdds_localhost.xml", "fastdds_multihost.xml"):
+        root = ET.parse(CONFIG / name).getroot()
+        lease = root.find(".//f:leaseDuration/f:sec", ns)
+        assert lease is not None and float(lease.text or "") == LEASE_S, name
