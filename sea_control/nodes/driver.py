@@ -64,6 +64,7 @@ from .params import (
 )
 from .sources import IDENTIFY_GRACE, UNKNOWN_NODE, GraphAnnouncer
 from .taken import TakenSubscription
+from .timers import PHASES, phased_timer
 
 __all__ = ["SeaDriver", "BACKENDS", "DEPRECATED_BACKENDS", "main"]
 
@@ -111,9 +112,9 @@ class SeaDriver(LifecycleNode):
         self._timeout_ns = 0
         self._last_state: SeaState | None = None
         self._rt_note = "not requested"
-        self._announcer = GraphAnnouncer(
-            self
-        )  # names this node again to a host rediscovered after a partition
+        phases = PHASES["driver"]
+        # Names this node again to a host rediscovered after a partition.
+        self._announcer = GraphAnnouncer(self, phases["announcer"])
         self._state_pub = self._announcer.watch(
             self.create_publisher(JointState, contract.JOINT_STATES, contract.STATE_QOS)
         )
@@ -140,9 +141,9 @@ class SeaDriver(LifecycleNode):
         self.create_service(Trigger, contract.ESTOP_SERVICE, self._on_estop)
         self.create_service(Trigger, contract.CLEAR_ESTOP_SERVICE, self._on_clear_estop)
         period = float(self.get_parameter("diagnostics_period").value)
-        self.create_timer(period, self._publish_diagnostics)
-        self.create_timer(0.02, self._check_backend_fault)
-        self.create_timer(_COMMANDER_CHECK_S, self._check_commanders)
+        phased_timer(self, period, self._publish_diagnostics, phases["diagnostics"])
+        phased_timer(self, 0.02, self._check_backend_fault, phases["backend_check"])
+        phased_timer(self, _COMMANDER_CHECK_S, self._check_commanders, phases["commanders"])
         self.get_logger().info(
             f"driver ready: unconfigured, backend {self.get_parameter('backend').value!r} at configure"
         )

@@ -36,6 +36,7 @@ from .diagnostics import publish_statuses, status
 from .params import config_values, declare, declare_config, declare_executor_realtime, descriptor, joint_names
 from .process import run_node
 from .sources import GraphAnnouncer, SourceGuard
+from .timers import PHASES, phased_timer
 
 __all__ = ["SeaImpedance", "REFERENCE_SIGNALS", "main"]
 
@@ -124,9 +125,9 @@ class SeaImpedance(Node):
         )  # a second source of our output
         self._last_reason = {"state": "", "parameter": ""}
         self._internals_msg: JointState | None = None
-        self._announcer = GraphAnnouncer(
-            self
-        )  # names this node again to a host rediscovered after a partition
+        phases = PHASES["impedance"]
+        # Names this node again to a host rediscovered after a partition.
+        self._announcer = GraphAnnouncer(self, phases["announcer"])
         self._setpoint_pub = self._announcer.watch(
             self.create_publisher(Float64, contract.TORQUE_SETPOINT, contract.SETPOINT_QOS)
         )
@@ -145,8 +146,9 @@ class SeaImpedance(Node):
         self._state_guard = SourceGuard(
             self, contract.JOINT_STATES, self.get_parameter("state_source").value, states
         )
-        self.create_timer(0.5, self._publish_diagnostics)
-        self.create_timer(0.02, self._state_guard.refresh)  # the window a stranger's samples may get through
+        phased_timer(self, 0.5, self._publish_diagnostics, phases["diagnostics"])
+        # 20 ms: the window a stranger's samples may get through.
+        phased_timer(self, 0.02, self._state_guard.refresh, phases["sources"])
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f"impedance ready: {config}")
         gc.collect()

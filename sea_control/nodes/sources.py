@@ -45,6 +45,8 @@ from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
 from std_msgs.msg import Empty
 
+from .timers import phased_timer
+
 __all__ = ["IDENTIFY_GRACE", "UNKNOWN_NODE", "SourceGuard", "GraphAnnouncer"]
 
 #: Seconds an endpoint may stay unnamed in the graph (discovery in progress) before it counts as a
@@ -173,17 +175,18 @@ class GraphAnnouncer:
     seen, so its :class:`SourceGuard` can name this node again. The matched-subscriber counts are
     polled every :attr:`PERIOD` s (a counter the rmw keeps): publisher event callbacks would do it
     without polling, but rclpy's EventsExecutor has open crashes with them (ros2/rclpy#1644).
-    ``announcements`` counts the re-announcements (diagnostics).
+    ``announcements`` counts the re-announcements (diagnostics). ``phase`` places the poll on the
+    nodes' timer grid (:mod:`~sea_control.nodes.timers`).
     """
 
     TOPIC = "~/_graph_announce"
     PERIOD = 0.1
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, phase: float) -> None:
         self._node = node
         self._watched: list[tuple[Publisher, list[int]]] = []
         self.announcements = 0
-        node.create_timer(self.PERIOD, self._poll)
+        phased_timer(node, self.PERIOD, self._poll, phase)
 
     def watch(self, publisher: Publisher) -> Publisher:
         """Re-announce whenever ``publisher`` gains a subscriber; returns it."""

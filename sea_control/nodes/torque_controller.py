@@ -46,6 +46,7 @@ from .diagnostics import prefixed, publish_statuses, status
 from .params import config_values, declare, declare_config, declare_executor_realtime, descriptor, joint_names
 from .process import run_node
 from .sources import GraphAnnouncer, SourceGuard
+from .timers import PHASES, phased_timer
 from .stats import Histogram
 
 __all__ = ["SeaTorqueController", "main"]
@@ -206,9 +207,9 @@ class SeaTorqueController(Node):
         self._internals_msg: JointState | None = None
         self._last_state_arrival: float | None = None
         self._reported: dict[str, int] = {}  # counts at the previous diagnostics
-        self._announcer = GraphAnnouncer(
-            self
-        )  # names this node again to a host rediscovered after a partition
+        phases = PHASES["controller"]
+        # Names this node again to a host rediscovered after a partition.
+        self._announcer = GraphAnnouncer(self, phases["announcer"])
         self._internals_pub = self.create_publisher(
             JointState, contract.CONTROLLER_STATE, contract.INTERNALS_QOS
         )
@@ -231,8 +232,8 @@ class SeaTorqueController(Node):
         self._setpoint_guard = SourceGuard(
             self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value, setpoints
         )
-        self.create_timer(0.5, self._publish_diagnostics)
-        self.create_timer(SOURCE_CHECK_PERIOD, self._refresh_sources)
+        phased_timer(self, 0.5, self._publish_diagnostics, phases["diagnostics"])
+        phased_timer(self, SOURCE_CHECK_PERIOD, self._refresh_sources, phases["sources"])
         self.add_on_set_parameters_callback(self._on_parameters)
         # Last: the driver's autostart vets this publisher on the graph before it activates, so it
         # must appear only once the node can answer (created first, it preceded the subscriptions by
