@@ -26,7 +26,9 @@ error (whole run, first and last 10 s), the minimum observed energy E_P against
 projection bound. Beside it, in the same window, the machine's own limit:
 ``cyclictest -m -p <driver loop priority> -i 1000`` (a bare SCHED_FIFO Python sleep
 loop where rt-tests is absent), its fraction of wake-ups within 1 ms of the deadline
-and the suite's answered-tick fraction minus it; and a fixed CPU-bound reference loop
+and the suite's answered-tick fraction minus it, and the mean rate it allows a loop that skips
+a wake-up later than a period (the driver's, docs/safety.md "Stalls"), against the suite's; and a
+fixed CPU-bound reference loop
 timed at the start, for the host's relative speed. ``--record PATH`` runs ``sea_recorder``
 beside the nodes (the soak of docs/performance.md: ``--duration 300 --record out/soak.mcap``);
 ``--hog N`` loads N CPUs at normal priority over the measured window (``stress-ng --cpu N``, or
@@ -595,6 +597,8 @@ def run(
             _f(cmd, "answered_previous_tick_fraction") - limit["within_1ms_fraction"]
         )
         * 100.0,
+        # A loop that skips a wake-up later than a period (the driver's) can tick at most this often.
+        "machine_rate_hz": limit["within_1ms_fraction"] * 1000.0,
         "reference_loop_ms": reference_ms,
         "state_to_command_latency_us": {k: _f(cmd, f"command_latency_us_{k}") for k in ("p50", "p99", "max")},
         "sample_to_apply_latency_us": {k: _f(cmd, f"apply_latency_us_{k}") for k in ("p50", "p99", "max")},
@@ -651,6 +655,11 @@ def table(r: dict[str, Any]) -> str:
             ),
         ),
         ("  suite minus machine limit", f"{r['answered_minus_machine_limit_pp']:+.2f} percentage points"),
+        (
+            "  mean rate the machine allows (its wake-ups within 1 ms a second)",
+            f"{r['machine_rate_hz']:.2f} Hz; suite minus it "
+            f"{r['mean_rate_hz'] - r['machine_rate_hz']:+.2f} Hz",
+        ),
         ("reference CPU loop (host speed; smaller is faster)", f"{r['reference_loop_ms']:.1f} ms"),
         ("state->command latency p50/p99/max [us]", trio(r["state_to_command_latency_us"])),
         ("sample->apply latency p50/p99/max [us]", trio(r["sample_to_apply_latency_us"])),
