@@ -28,8 +28,7 @@ import can
 from .errors import BackendError, DeviceTimeout
 
 if TYPE_CHECKING:
-    from canopen import LocalNode, RemoteNode
-    from canopen import Network
+    from canopen import LocalNode, Network, RemoteNode
 
 __all__ = ["sdo_session", "twin_local_node", "serve_sdo"]
 
