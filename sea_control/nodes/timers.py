@@ -16,7 +16,7 @@ from collections.abc import Callable
 from rclpy.node import Node
 from rclpy.timer import Timer
 
-__all__ = ["GRID_S", "PHASES", "phased_timer", "delay_to_phase"]
+__all__ = ["GRID_S", "PHASES", "phased_timer", "since_phase"]
 
 GRID_S = 0.02
 """The grid [s]: the shortest housekeeping period (the 20-ms source checks)."""
@@ -28,22 +28,30 @@ PHASES = {
 }
 """Role -> timer -> phase [s] on the grid: 2 ms apart, more than any one of these callbacks takes."""
 
+_POLL_S = 0.0005
+_START_WINDOW_S = 0.001
+"""The starter polls every 0.5 ms and starts its timer in the first 1 ms after the phase."""
+
 
 def phased_timer(node: Node, period: float, callback: Callable[[], object], phase: float) -> Timer:
-    """A timer of ``node`` calling ``callback`` every ``period`` s from the next instant at ``phase`` of
-    the grid (rcl starts a timer with ``autostart=False`` on its first ``reset()``).
+    """A timer of ``node`` calling ``callback`` every ``period`` s from an instant at ``phase`` of the grid.
+
+    rcl starts a timer created with ``autostart=False`` on its first ``reset()``, and a one-shot
+    starter would come due with the others if the executor starts spinning later than the grid
+    period after the node's creation (the nodes' executors do): so a starter polls until the phase
+    comes round, then starts the timer and stops.
     """
     timer = node.create_timer(period, callback, autostart=False)
-    delay = delay_to_phase(time.time(), phase)
 
     def start() -> None:
-        starter.cancel()
-        timer.reset()
+        if since_phase(time.time(), phase) < _START_WINDOW_S:
+            starter.cancel()
+            timer.reset()
 
-    starter = node.create_timer(delay, start)
+    starter = node.create_timer(_POLL_S, start)
     return timer
 
 
-def delay_to_phase(now: float, phase: float) -> float:
-    """Seconds from ``now`` (system clock [s]) to the grid's next instant at ``phase``, below GRID_S."""
-    return (phase - now) % GRID_S
+def since_phase(now: float, phase: float) -> float:
+    """Seconds since the grid's last instant at ``phase`` before ``now`` (system clock [s]), below GRID_S."""
+    return (now - phase) % GRID_S

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 import rclpy
@@ -10,7 +11,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
-from sea_control.nodes.timers import GRID_S, PHASES, delay_to_phase, phased_timer
+from sea_control.nodes.timers import GRID_S, PHASES, phased_timer, since_phase
 from sea_node_harness import wait_for
 
 
@@ -22,11 +23,11 @@ def test_the_phases_are_on_the_grid_and_apart() -> None:
 
 
 @pytest.mark.parametrize(
-    ("now", "phase", "delay"),
-    [(100.000, 0.000, 0.0), (100.003, 0.008, 0.005), (100.009, 0.008, 0.019), (100.0195, 0.018, 0.0185)],
+    ("now", "phase", "since"),
+    [(100.0005, 0.000, 0.0005), (100.003, 0.008, 0.015), (100.009, 0.008, 0.001), (100.0195, 0.018, 0.0015)],
 )
-def test_the_delay_reaches_the_next_instant_at_the_phase(now: float, phase: float, delay: float) -> None:
-    assert delay_to_phase(now, phase) == pytest.approx(delay, abs=1e-9)
+def test_the_time_since_the_phase_wraps_on_the_grid(now: float, phase: float, since: float) -> None:
+    assert since_phase(now, phase) == pytest.approx(since, abs=1e-9)
 
 
 @pytest.mark.parametrize("executor_type", [EventsExecutor, SingleThreadedExecutor])
@@ -42,6 +43,7 @@ def test_timers_created_together_come_due_at_their_phases(ros_domain, executor_t
     plain = [node.create_timer(period, lambda: calls.append("plain")) for _ in range(2)]
     executor = executor_type(context=context)  # after the timers, as in the nodes
     executor.add_node(node)
+    time.sleep(3 * GRID_S)  # the nodes spin well after creating their timers: every starter is overdue
     stop = threading.Event()
 
     def spin() -> None:
@@ -54,10 +56,11 @@ def test_timers_created_together_come_due_at_their_phases(ros_domain, executor_t
         wait_for(lambda: {"early", "late"} <= set(calls), 10.0, "both phased timers running")
         due = [t.time_until_next_call() for t in (early, late, *plain)]
         assert None not in due
-        apart = [((b - a) % (period * 1e9)) * 1e-9 for a, b in (due[:2], due[2:])]
-        # The phase is set when the starter runs: a late start (a loaded host) shifts it by as much.
-        assert apart[0] == pytest.approx(0.010, abs=0.005), apart
-        assert min(apart[1], period - apart[1]) < 0.005, apart
+        # On the grid: each phased timer started at the first instant of its phase after spinning.
+        apart = [((b - a) * 1e-9) % GRID_S for a, b in (due[:2], due[2:])]
+        # A starter polls every 0.5 ms and starts its timer within 1 ms of the phase (or 20 ms later).
+        assert apart[0] == pytest.approx(0.010, abs=0.0025), apart
+        assert min(apart[1], GRID_S - apart[1]) < 0.0025, apart
     finally:
         stop.set()
         spinner.join(5.0)
