@@ -322,7 +322,7 @@ class Suite:
             path.write_text(yaml.safe_dump(extra))
             self.files.append(path)
         self.processes: dict[str, NodeProcess] = {}
-        self._killed: dict[str, bool] = {}
+        self._killed: set[str] = set()  # roles stopped by kill() and not started since
         try:
             for role in roles:
                 self.start(role)
@@ -358,8 +358,7 @@ class Suite:
         def ready() -> bool:
             if not proc.alive():
                 raise AssertionError(f"{role} exited with {proc.popen.returncode}:\n{proc.output()}")
-            nodes = self.probe.node.get_node_names_and_namespaces()
-            if (name, contract.NAMESPACE) not in nodes:
+            if not self._in_graph(role):
                 return False
             if role == "driver":
                 services = {
@@ -428,12 +427,12 @@ class Suite:
         profiles) reuses its shared-memory port, and Fast DDS 2.14 then sometimes never delivers the
         driver's ``joint_states`` to it (eProsima/Fast-DDS#5053): 3 of 40 immediate restarts here.
         """
-        if self._killed.pop(role, False):
-            name = NODE_NAMES[role]
+        if role in self._killed:
+            self._killed.discard(role)
             wait_for(
-                lambda: name not in (n for n, _ in self.probe.node.get_node_names_and_namespaces()),
+                lambda: not self._in_graph(role),
                 LEASE_S + 5.0,
-                f"the killed {name} to leave the graph (its lease)",
+                f"the killed {NODE_NAMES[role]} to leave the graph (its lease)",
                 period=0.05,
             )
         self.start(role)
@@ -441,7 +440,11 @@ class Suite:
 
     def kill(self, role: str) -> None:
         self.processes[role].stop(signal.SIGKILL)
-        self._killed[role] = True
+        self._killed.add(role)
+
+    def _in_graph(self, role: str) -> bool:
+        """Whether the probe sees ``role``'s node (its name, in the suite's namespace) on the graph."""
+        return (NODE_NAMES[role], contract.NAMESPACE) in self.probe.node.get_node_names_and_namespaces()
 
     def stop(self) -> dict[str, int]:
         """SIGTERM every process (driver first, so it zeroes torque first) and check none is left."""
