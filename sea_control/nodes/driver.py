@@ -23,6 +23,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -78,6 +79,8 @@ DEPRECATED_BACKENDS = {"sim": "twin"}
 _TWIN_REPLY_TIMEOUT_S = 0.005
 _COMMANDER_CHECK_S = 0.1
 """Period of the graph check of ``motor_command``'s publishers [s]."""
+_SLACK_WAIT_S = 0.003
+"""How long a housekeeping callback waits for the loop's idle time before it runs anyway [s]."""
 
 
 class SeaDriver(LifecycleNode):
@@ -141,9 +144,9 @@ class SeaDriver(LifecycleNode):
         self.create_service(Trigger, contract.ESTOP_SERVICE, self._on_estop)
         self.create_service(Trigger, contract.CLEAR_ESTOP_SERVICE, self._on_clear_estop)
         period = float(self.get_parameter("diagnostics_period").value)
-        phased_timer(self, period, self._publish_diagnostics, phases["diagnostics"])
+        phased_timer(self, period, self._in_slack(self._publish_diagnostics), phases["diagnostics"])
         phased_timer(self, 0.02, self._check_backend_fault, phases["backend_check"])
-        phased_timer(self, _COMMANDER_CHECK_S, self._check_commanders, phases["commanders"])
+        phased_timer(self, _COMMANDER_CHECK_S, self._in_slack(self._check_commanders), phases["commanders"])
         self.get_logger().info(
             f"driver ready: unconfigured, backend {self.get_parameter('backend').value!r} at configure"
         )
@@ -536,6 +539,16 @@ class SeaDriver(LifecycleNode):
             return change_state(request, response)
 
         return guarded
+
+    def _in_slack(self, callback: Callable[[], None]) -> Callable[[], None]:
+        """``callback`` run right after a loop tick: its ~0.2-0.4 ms of Python then falls in the loop's
+        idle time, not across a deadline where the loop would wait for the GIL (:mod:`.loop_timing`)."""
+
+        def after_tick() -> None:
+            self._loop.wait_for_slack(_SLACK_WAIT_S)
+            callback()
+
+        return after_tick
 
     def _check_commanders(self) -> None:
         """Graph check: ``motor_command`` may only be published by the node ``command_source``; else

@@ -4,6 +4,11 @@ Each tick is due at a fixed multiple of the period from the start, not one perio
 wake-up, so lateness never accumulates. A tick that ends past the next deadline (a stall, SIGSTOP)
 resumes at the current tick and counts the ticks it skipped: it never runs catch-up ticks, because a
 burst of exchanges after a stall would apply the held torque again (docs/safety.md).
+
+Other threads of the process run their longer Python work in the loop's idle time
+(:meth:`DeadlineLoop.wait_for_slack`): a thread holding the GIL when a deadline comes keeps the
+loop waiting for it up to the interpreter's switch interval (docs/performance.md, "The driver's
+late wake-ups, traced").
 """
 
 from __future__ import annotations
@@ -58,6 +63,9 @@ class DeadlineLoop:
         self.timing = LoopTiming()
         self._clock = clock
         self._sleep = sleep
+        self._slack = threading.Condition(threading.Lock())
+        self._ends = 0  # ticks that ended before the next deadline (under _slack)
+        self._running = False
 
     def reset(self) -> None:
         """Begin a new timing window (one attribute store: safe while the loop runs)."""
@@ -65,6 +73,39 @@ class DeadlineLoop:
 
     def run(self, tick: Callable[[], None], stop: threading.Event) -> None:
         """Sleep to each deadline, spin the last ``spin_ns``, call ``tick``; return once ``stop`` is set."""
+        with self._slack:
+            self._running = True
+        try:
+            self._run(tick, stop)
+        finally:
+            with self._slack:
+                self._running = False
+                self._slack.notify_all()
+
+    def wait_for_slack(self, timeout: float) -> bool:
+        """Block until the loop ends its next tick before the following deadline (True), or for at most
+        ``timeout`` s (False; at once if the loop is not running).
+
+        A housekeeping callback that waits for this first runs right after a tick, so its Python
+        work falls in the loop's idle time instead of holding the GIL across the next deadline.
+        """
+        with self._slack:
+            if not self._running:
+                return False
+            seen = self._ends
+            ended = self._slack.wait_for(lambda: self._ends != seen or not self._running, timeout)
+            return bool(ended) and self._running
+
+    def _tick_ended(self) -> None:
+        """Wake the :meth:`wait_for_slack` waiters; never blocks (a waiter holding the lock misses one end)."""
+        if self._slack.acquire(blocking=False):
+            try:
+                self._ends += 1
+                self._slack.notify_all()
+            finally:
+                self._slack.release()
+
+    def _run(self, tick: Callable[[], None], stop: threading.Event) -> None:
         period, spin = self.period_ns, self.spin_ns
         mono, sleep = self._clock, self._sleep
         deadline = mono() + period
@@ -92,3 +133,5 @@ class DeadlineLoop:
                 missed = (now - deadline) // period + 1
                 timing.skipped_ticks += missed
                 deadline += missed * period
+            else:
+                self._tick_ended()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 
@@ -77,6 +78,55 @@ def test_reset_begins_a_new_window() -> None:
     assert loop.timing.overruns == 1
     loop.reset()
     assert loop.timing.overruns == 0 and loop.timing.lateness.n == 0
+
+
+def start_loop(loop: DeadlineLoop, clock: SimClock, overruns: int) -> tuple[threading.Thread, threading.Event, list[int]]:
+    """Run ``loop`` in a thread until the returned event is set: its first ``overruns`` ticks last 1.5
+    periods, the rest end at once; each tick also takes 1 ms of real time so that other threads run.
+    The list counts [ticks, on-time ticks begun]."""
+    stop, started, counts = threading.Event(), threading.Event(), [0, 0]
+
+    def tick() -> None:
+        counts[0] += 1
+        if counts[0] <= overruns:
+            clock.now += 3 * MS // 2
+        else:
+            counts[1] += 1
+        started.set()
+        time.sleep(0.001)
+
+    thread = threading.Thread(target=loop.run, args=(tick, stop))
+    thread.start()
+    assert started.wait(10)
+    return thread, stop, counts
+
+
+def test_a_slack_waiter_wakes_after_a_tick_that_ended_on_time_not_after_an_overrun() -> None:
+    clock = SimClock()
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
+    assert not loop.wait_for_slack(10.0)  # not running: at once
+    thread, stop, counts = start_loop(loop, clock, overruns=200)
+    try:
+        assert loop.wait_for_slack(10.0)
+        assert counts[1] >= 1, f"woken after {counts[0]} ticks, all of them overruns"
+    finally:
+        stop.set()
+        thread.join(10)
+    assert not loop.wait_for_slack(10.0)
+
+
+def test_stopping_the_loop_releases_a_slack_waiter() -> None:
+    clock = SimClock()
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
+    thread, stop, counts = start_loop(loop, clock, overruns=10**9)  # never any idle time
+    result: list[bool] = []
+    waiter = threading.Thread(target=lambda: result.append(loop.wait_for_slack(60.0)))
+    waiter.start()
+    time.sleep(0.05)
+    stop.set()
+    thread.join(10)
+    waiter.join(10)
+    assert result == [False] and counts[1] == 0
 
 
 def test_a_non_positive_period_is_refused() -> None:
