@@ -81,6 +81,8 @@ _COMMANDER_CHECK_S = 0.1
 """Period of the graph check of ``motor_command``'s publishers [s]."""
 _SLACK_WAIT_S = 0.003
 """How long a housekeeping callback waits for the loop's idle time before it runs anyway [s]."""
+_SLACK_OFFSET = 0.5
+"""Where in the period it starts: after the controller's answer to the tick's state (p90 < 0.5 ms)."""
 
 
 class SeaDriver(LifecycleNode):
@@ -541,11 +543,13 @@ class SeaDriver(LifecycleNode):
         return guarded
 
     def _in_slack(self, callback: Callable[[], None]) -> Callable[[], None]:
-        """``callback`` run right after a loop tick: its ~0.2-0.4 ms of Python then falls in the loop's
-        idle time, not across a deadline where the loop would wait for the GIL (:mod:`.loop_timing`)."""
+        """``callback`` run half a period after a tick that ended on time: its ~0.2-0.4 ms of Python then
+        falls in the loop's idle time, not across a deadline where the loop would wait for the GIL
+        (:mod:`.loop_timing`), and after the other nodes' answer, whose CPU it would otherwise take."""
 
         def after_tick() -> None:
-            self._loop.wait_for_slack(_SLACK_WAIT_S)
+            loop = self._loop
+            loop.wait_for_slack(_SLACK_WAIT_S, int(loop.period_ns * _SLACK_OFFSET))
             callback()
 
         return after_tick

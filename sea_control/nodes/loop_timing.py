@@ -65,6 +65,7 @@ class DeadlineLoop:
         self._sleep = sleep
         self._slack = threading.Condition(threading.Lock())
         self._ends = 0  # ticks that ended before the next deadline (under _slack)
+        self._deadline = 0  # the next tick's deadline once a tick ended (read under _slack)
         self._running = False
 
     def reset(self) -> None:
@@ -82,24 +83,33 @@ class DeadlineLoop:
                 self._running = False
                 self._slack.notify_all()
 
-    def wait_for_slack(self, timeout: float) -> bool:
-        """Block until the loop ends its next tick before the following deadline (True), or for at most
-        ``timeout`` s (False; at once if the loop is not running).
+    def wait_for_slack(self, timeout: float, offset_ns: int = 0) -> bool:
+        """Block until ``offset_ns`` into the period of the loop's next tick that ends before the
+        following deadline (True), or for at most ``timeout`` s of waiting for one (False; at once if
+        the loop is not running).
 
-        A housekeeping callback that waits for this first runs right after a tick, so its Python
-        work falls in the loop's idle time instead of holding the GIL across the next deadline.
+        A housekeeping callback that waits for this runs in the loop's idle time instead of holding
+        the GIL across a deadline; the offset also lets the work that the tick set off (the other
+        nodes' answer to the state it published) finish first.
         """
         with self._slack:
             if not self._running:
                 return False
             seen = self._ends
             ended = self._slack.wait_for(lambda: self._ends != seen or not self._running, timeout)
-            return bool(ended) and self._running
+            if not (ended and self._running):
+                return False
+            start = self._deadline - self.period_ns + offset_ns
+        wait = start - self._clock()
+        if wait > 0:
+            self._sleep(wait * 1e-9)
+        return True
 
-    def _tick_ended(self) -> None:
+    def _tick_ended(self, deadline: int) -> None:
         """Wake the :meth:`wait_for_slack` waiters; never blocks (a waiter holding the lock misses one end)."""
         if self._slack.acquire(blocking=False):
             try:
+                self._deadline = deadline
                 self._ends += 1
                 self._slack.notify_all()
             finally:
@@ -134,4 +144,4 @@ class DeadlineLoop:
                 timing.skipped_ticks += missed
                 deadline += missed * period
             else:
-                self._tick_ended()
+                self._tick_ended(deadline)
