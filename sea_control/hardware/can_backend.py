@@ -818,7 +818,8 @@ class CanBackend(Backend):
         length of the data frames the last tick carried), ``load.percent_last_tick``; then the drive
         adapter's own (MIT: ``saturated.velocity``/``torque``, replies at a range edge; CiA 402:
         ``drive.state``, ``drive.statusword``, ``drive.last_emcy``, ``drive.emcy``, ``drive.nmt_state``,
-        ``drive.heartbeats_sent``, ``drive.heartbeat_consumer_ms``, ``drive.sdo_acks``).
+        ``drive.heartbeats_sent``, ``drive.heartbeat_consumer_ms``, ``drive.sdo_acks``,
+        ``drive.sdo_stale_answers``: answers to an earlier request that configure dropped).
         """
         with self._lock:
             cfg = self.config

@@ -118,7 +118,12 @@ class Cia402Drive(Drive):
 
     def reset(self) -> None:
         super().reset()
-        self.counts = {"drive.emcy": 0, "drive.heartbeats_sent": 0, "drive.sdo_acks": 0}
+        self.counts = {
+            "drive.emcy": 0,
+            "drive.heartbeats_sent": 0,
+            "drive.sdo_acks": 0,
+            "drive.sdo_stale_answers": 0,
+        }
         self.statusword = 0
         self.state = State402.NOT_READY_TO_SWITCH_ON
         self.nmt_state = "unknown"
@@ -152,8 +157,11 @@ class Cia402Drive(Drive):
             self.hint(),
             "the drive refused an object: compare its EDS with the one in can.cia402.eds",
         ) as node:
-            node.network.send_message(0x000, bytes((NmtCommand.ENTER_PRE_OPERATIONAL, cfg.node_id)))
-            self._configure_node(node)
+            try:
+                node.network.send_message(0x000, bytes((NmtCommand.ENTER_PRE_OPERATIONAL, cfg.node_id)))
+                self._configure_node(node)
+            finally:  # answers to an earlier session's quick stop, dropped (canopen_sdo)
+                self.counts["drive.sdo_stale_answers"] += node.network.stale
 
     def _configure_node(self, node: Any) -> None:
         cfg, sdo = self.config, node.sdo

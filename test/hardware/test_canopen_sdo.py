@@ -10,8 +10,8 @@ import can
 import pytest
 
 from sea_control.hardware.canopen_sdo import is_answer_to, sdo_session, serve_sdo, twin_local_node
-from sea_control.hardware.cia402_drive import default_eds
-from sea_control.hardware.errors import DeviceTimeout
+from sea_control.hardware.cia402_drive import Cia402Config, Cia402Drive, default_eds
+from sea_control.hardware.errors import BackendError, DeviceTimeout
 from sea_control.hardware.virtual_bus import open_bus
 
 NODE = 3
@@ -106,3 +106,18 @@ def test_an_initiate_is_answered_only_for_its_own_multiplexer(
 ) -> None:
     pad = bytes(4)
     assert is_answer_to(bytes.fromhex(request_) + pad, bytes.fromhex(response) + pad) is answers
+
+
+def test_the_drive_reports_the_stale_answers_its_configure_dropped(channel: str) -> None:
+    server = StaleFirstServer(channel, stale=1)
+    bus = open_bus("virtual", channel, 1_000_000)
+    drive = Cia402Drive(Cia402Config(node_id=NODE), timeout=0.5)
+    try:
+        # The plain server's 6061h (its EDS default, not CST) stops configure after three requests
+        # (1000h, 6060h written, 6061h read): a failed configure still counts what it dropped.
+        with pytest.raises(BackendError, match="6061h"):
+            drive.configure(bus, 0.5)
+        assert drive.health()["drive.sdo_stale_answers"] == 3
+    finally:
+        bus.shutdown()
+        server.close()
