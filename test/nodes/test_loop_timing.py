@@ -115,6 +115,45 @@ def test_a_slack_waiter_wakes_after_a_tick_that_ended_on_time_not_after_an_overr
     assert not loop.wait_for_slack(10.0)
 
 
+def test_a_slack_waiter_starts_at_its_offset_into_the_period() -> None:
+    """The loop is held in its sleep after the first tick until the waiter has returned, so the sim
+    clock moves only by the waiter's own sleep meanwhile."""
+    clock = SimClock()
+    starts: list[int] = []
+    returned = threading.Event()
+    loop_thread: list[int] = []
+
+    def sleep(seconds: float) -> None:
+        if starts and threading.get_ident() in loop_thread:
+            returned.wait(10)
+        clock.sleep(seconds)
+
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=sleep)
+    stop, entered = threading.Event(), threading.Event()
+
+    def tick() -> None:
+        if not starts:
+            entered.set()
+            time.sleep(0.05)  # let the waiter begin to wait for this tick's end
+        starts.append(clock.now)
+
+    def run() -> None:
+        loop_thread.append(threading.get_ident())
+        loop.run(tick, stop)
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    try:
+        assert entered.wait(10)
+        assert loop.wait_for_slack(30.0, offset_ns=MS // 2)
+        into_period = clock.now - starts[-1]
+        assert MS // 2 - 1_000 <= into_period < MS, into_period
+    finally:
+        returned.set()
+        stop.set()
+        thread.join(10)
+
+
 def test_stopping_the_loop_releases_a_slack_waiter() -> None:
     clock = SimClock()
     loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
