@@ -584,6 +584,9 @@ def run(
         "period_error_us": {k: _f(loop, f"period_error_us_{k}") for k in ("p50", "p99", "max")},
         "lateness_us": {k: _f(loop, f"lateness_us_{k}") for k in ("p50", "p99", "max")},
         "ticks_started_within_100us": _f(loop, "on_time_fraction_100us"),
+        # Wake-ups later than 300 us, and how many of them the driver's own housekeeping (diagnostics,
+        # commander check) held up by running across the deadline (docs/performance.md).
+        "late_wakeups": {k: _f(loop, k) for k in ("late_wakeups_300us", "late_behind_housekeeping")},
         "overruns": _f(loop, "overruns"),
         "skipped_ticks": _f(loop, "skipped_ticks"),
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
@@ -642,6 +645,10 @@ def table(r: dict[str, Any]) -> str:
         ("period error p50/p99/max [us]", trio(r["period_error_us"])),
         ("wake-up lateness p50/p99/max [us]", trio(r["lateness_us"])),
         ("ticks started within 100 us", f"{r['ticks_started_within_100us'] * 100:.2f} %"),
+        (
+            "wake-ups later than 300 us / behind housekeeping",
+            f"{r['late_wakeups']['late_wakeups_300us']:.0f} / {r['late_wakeups']['late_behind_housekeeping']:.0f}",
+        ),
         ("overruns / skipped ticks", f"{r['overruns']:.0f} / {r['skipped_ticks']:.0f}"),
         (
             "ticks applying an answer to the previous tick",

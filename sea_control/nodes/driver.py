@@ -549,8 +549,7 @@ class SeaDriver(LifecycleNode):
 
         def after_tick() -> None:
             loop = self._loop
-            loop.wait_for_slack(_SLACK_WAIT_S, int(loop.period_ns * _SLACK_OFFSET))
-            callback()
+            loop.in_slack(callback, _SLACK_WAIT_S, int(loop.period_ns * _SLACK_OFFSET))
 
         return after_tick
 

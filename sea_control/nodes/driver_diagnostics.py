@@ -127,6 +127,8 @@ def _loop(r: DriverReport) -> DiagnosticStatus:
         **prefixed("exchange_us", st.exchange.summary_us()),
         **prefixed("state_publish_us", st.state_publish.summary_us()),
         on_time_fraction_100us=timing.lateness.fraction_below(100_000),
+        late_wakeups_300us=timing.late_wakeups,
+        late_behind_housekeeping=timing.late_behind_housekeeping,
         realtime=r.realtime,
         node=r.node,
         # As the driver's graph sees them, i.e. matched by its own writer: what sea_lifecycle

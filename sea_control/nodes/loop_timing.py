@@ -20,7 +20,10 @@ from dataclasses import dataclass, field
 
 from .stats import Histogram
 
-__all__ = ["DeadlineLoop", "LoopTiming"]
+__all__ = ["LATE_NS", "DeadlineLoop", "LoopTiming"]
+
+LATE_NS = 300_000
+"""A wake-up later than this is counted and attributed (a GIL wait is 0.35-0.5 ms at the median)."""
 
 
 @dataclass
@@ -33,6 +36,10 @@ class LoopTiming:
     """Wake-up minus deadline [ns]."""
     period_error: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
     """|wake-up minus the previous wake-up minus the period| [ns]."""
+    late_wakeups: int = 0
+    """Wake-ups later than :data:`LATE_NS`."""
+    late_behind_housekeeping: int = 0
+    """... of them, with a :meth:`DeadlineLoop.in_slack` callback running across the deadline."""
 
 
 class DeadlineLoop:
@@ -67,6 +74,7 @@ class DeadlineLoop:
         self._ends = 0  # ticks that ended before the next deadline (under _slack)
         self._deadline = 0  # the next tick's deadline once a tick ended (read under _slack)
         self._running = False
+        self._housekeeping = [0, 0, 0]  # callbacks running, last start, last end [ns]
 
     def reset(self) -> None:
         """Begin a new timing window (one attribute store: safe while the loop runs)."""
@@ -105,6 +113,26 @@ class DeadlineLoop:
             self._sleep(wait * 1e-9)
         return True
 
+    def in_slack(self, callback: Callable[[], None], timeout: float, offset_ns: int) -> None:
+        """Call ``callback`` after :meth:`wait_for_slack` (or at its timeout), marked as housekeeping
+        for :attr:`LoopTiming.late_behind_housekeeping`."""
+        self.wait_for_slack(timeout, offset_ns)
+        marks = self._housekeeping
+        marks[0] += 1
+        marks[1] = self._clock()
+        try:
+            callback()
+        finally:
+            marks[2] = self._clock()
+            marks[0] -= 1
+
+    def _late_wakeup(self, timing: LoopTiming, deadline: int) -> None:
+        """Count a late wake-up, and whether housekeeping ran across its deadline (holding the GIL)."""
+        timing.late_wakeups += 1
+        running, started, ended = self._housekeeping
+        if started < deadline and (running or ended > deadline):
+            timing.late_behind_housekeeping += 1
+
     def _tick_ended(self, deadline: int) -> None:
         """Wake the :meth:`wait_for_slack` waiters; never blocks (a waiter holding the lock misses one end)."""
         if self._slack.acquire(blocking=False):
@@ -129,6 +157,8 @@ class DeadlineLoop:
             wake = mono()
             timing = self.timing
             timing.lateness.add(wake - deadline)
+            if wake - deadline > LATE_NS:
+                self._late_wakeup(timing, deadline)
             if previous_wake:
                 timing.period_error.add(abs(wake - previous_wake - period))
             previous_wake = wake

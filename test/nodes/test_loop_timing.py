@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from sea_control.nodes.loop_timing import DeadlineLoop
+from sea_control.nodes.loop_timing import LATE_NS, DeadlineLoop
 
 MS = 1_000_000
 
@@ -166,6 +166,32 @@ def test_stopping_the_loop_releases_a_slack_waiter() -> None:
     thread.join(10)
     waiter.join(10)
     assert result == [False] and counts[1] == 0
+
+
+def test_late_wake_ups_are_counted_and_those_behind_housekeeping_told_apart() -> None:
+    """Sleeps 0-4 end on time; 5-9 oversleep past LATE_NS; in 7-9 a housekeeping callback runs
+    meanwhile, from before the deadline until after it (as one holding the GIL would)."""
+    clock = SimClock()
+    loop: DeadlineLoop
+    sleeps = [0]
+
+    def sleep(seconds: float) -> None:
+        i = sleeps[0]
+        sleeps[0] += 1
+
+        def oversleep() -> None:
+            clock.sleep(seconds)
+            if i >= 5:
+                clock.now += LATE_NS + 100_000
+
+        if i >= 7:
+            loop.in_slack(oversleep, 0.0, 0)  # the loop is not idle to its waiters: runs at once
+        else:
+            oversleep()
+
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=sleep)
+    run_ticks(loop, clock, 10, {})
+    assert (loop.timing.late_wakeups, loop.timing.late_behind_housekeeping) == (5, 3)
 
 
 def test_a_non_positive_period_is_refused() -> None:
