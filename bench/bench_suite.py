@@ -647,7 +647,7 @@ def table(r: dict[str, Any]) -> str:
         ("ticks started within 100 us", f"{r['ticks_started_within_100us'] * 100:.2f} %"),
         (
             "wake-ups later than 300 us / behind housekeeping",
-            f"{r['late_wakeups']['late_wakeups_300us']:.0f} / {r['late_wakeups']['late_behind_housekeeping']:.0f}",
+            "{late_wakeups_300us:.0f} / {late_behind_housekeeping:.0f}".format(**r["late_wakeups"]),
         ),
         ("overruns / skipped ticks", f"{r['overruns']:.0f} / {r['skipped_ticks']:.0f}"),
         (

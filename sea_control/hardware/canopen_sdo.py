@@ -30,7 +30,7 @@ from .errors import BackendError, DeviceTimeout
 if TYPE_CHECKING:
     from canopen import LocalNode, Network, RemoteNode
 
-__all__ = ["sdo_session", "twin_local_node", "serve_sdo"]
+__all__ = ["dropped_answers", "sdo_session", "twin_local_node", "serve_sdo"]
 
 log = logging.getLogger(__name__)
 
@@ -115,6 +115,11 @@ def sdo_session(
         raise BackendError(f"{name}: SDO aborted: {err}", abort_hint) from err
     finally:
         notifier.stop(1.0)
+
+
+def dropped_answers(node: RemoteNode) -> int:
+    """The answers to earlier requests that the session of ``node`` dropped (:func:`sdo_session`)."""
+    return int(getattr(node.network, "stale", 0))
 
 
 class _Sender:

@@ -35,7 +35,7 @@ from typing import Any, Iterator
 import can
 
 from .can_config import SYNC_COB_ID
-from .canopen_sdo import sdo_session
+from .canopen_sdo import dropped_answers, sdo_session
 from .cia402 import (
     CST_MODE,
     EMCY_HEARTBEAT,
@@ -161,7 +161,7 @@ class Cia402Drive(Drive):
                 node.network.send_message(0x000, bytes((NmtCommand.ENTER_PRE_OPERATIONAL, cfg.node_id)))
                 self._configure_node(node)
             finally:  # answers to an earlier session's quick stop, dropped (canopen_sdo)
-                self.counts["drive.sdo_stale_answers"] += node.network.stale
+                self.counts["drive.sdo_stale_answers"] += dropped_answers(node)
 
     def _configure_node(self, node: Any) -> None:
         cfg, sdo = self.config, node.sdo

@@ -134,7 +134,7 @@ class DeadlineLoop:
             timing.late_behind_housekeeping += 1
 
     def _tick_ended(self, deadline: int) -> None:
-        """Wake the :meth:`wait_for_slack` waiters; never blocks (a waiter holding the lock misses one end)."""
+        """Wake the :meth:`wait_for_slack` waiters; never blocks (a waiter holding the lock misses one)."""
         if self._slack.acquire(blocking=False):
             try:
                 self._deadline = deadline

@@ -80,7 +80,9 @@ def test_reset_begins_a_new_window() -> None:
     assert loop.timing.overruns == 0 and loop.timing.lateness.n == 0
 
 
-def start_loop(loop: DeadlineLoop, clock: SimClock, overruns: int) -> tuple[threading.Thread, threading.Event, list[int]]:
+def start_loop(
+    loop: DeadlineLoop, clock: SimClock, overruns: int
+) -> tuple[threading.Thread, threading.Event, list[int]]:
     """Run ``loop`` in a thread until the returned event is set: its first ``overruns`` ticks last 1.5
     periods, the rest end at once; each tick also takes 1 ms of real time so that other threads run.
     The list counts [ticks, on-time ticks begun]."""
