@@ -587,6 +587,7 @@ def run(
         # Wake-ups later than 300 us, and how many of them the driver's own housekeeping (diagnostics,
         # commander check) held up by running across the deadline (docs/performance.md).
         "late_wakeups": {k: _f(loop, k) for k in ("late_wakeups_300us", "late_behind_housekeeping")},
+        "housekeeping_us": {k: _f(loop, f"housekeeping_us_{k}") for k in ("p50", "p99", "max")},
         "overruns": _f(loop, "overruns"),
         "skipped_ticks": _f(loop, "skipped_ticks"),
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
@@ -649,6 +650,7 @@ def table(r: dict[str, Any]) -> str:
             "wake-ups later than 300 us / behind housekeeping",
             "{late_wakeups_300us:.0f} / {late_behind_housekeeping:.0f}".format(**r["late_wakeups"]),
         ),
+        ("driver housekeeping callbacks p50/p99/max [us]", trio(r["housekeeping_us"])),
         ("overruns / skipped ticks", f"{r['overruns']:.0f} / {r['skipped_ticks']:.0f}"),
         (
             "ticks applying an answer to the previous tick",

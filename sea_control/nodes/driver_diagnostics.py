@@ -129,6 +129,7 @@ def _loop(r: DriverReport) -> DiagnosticStatus:
         on_time_fraction_100us=timing.lateness.fraction_below(100_000),
         late_wakeups_300us=timing.late_wakeups,
         late_behind_housekeeping=timing.late_behind_housekeeping,
+        **prefixed("housekeeping_us", timing.housekeeping.summary_us()),
         realtime=r.realtime,
         node=r.node,
         # As the driver's graph sees them, i.e. matched by its own writer: what sea_lifecycle

@@ -36,7 +36,7 @@ from .diagnostics import publish_statuses, status
 from .params import config_values, declare, declare_config, declare_executor_realtime, descriptor, joint_names
 from .process import run_node
 from .sources import GraphAnnouncer, SourceGuard
-from .timers import PHASES, phased_timer
+from .timers import PHASES, AfterStates
 
 __all__ = ["SeaImpedance", "REFERENCE_SIGNALS", "main"]
 
@@ -140,15 +140,21 @@ class SeaImpedance(Node):
         # The control path is read and written as CDR bytes (sea_msgs_py.wire): no rclpy message
         # objects per sample.
         self._state_wire = contract.StateWire(self._joints, SeaState)
+        # Housekeeping runs after a state was answered, not when the next one arrives (timers.py).
+        housekeeping = AfterStates()
         states = self.create_subscription(
-            JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True
+            JointState,
+            contract.JOINT_STATES,
+            housekeeping.after(self._on_state),
+            contract.STATE_QOS,
+            raw=True,
         )
         self._state_guard = SourceGuard(
             self, contract.JOINT_STATES, self.get_parameter("state_source").value, states
         )
-        phased_timer(self, 0.5, self._publish_diagnostics, phases["diagnostics"])
+        housekeeping.timer(self, 0.5, self._publish_diagnostics, phases["diagnostics"])
         # 20 ms: the window a stranger's samples may get through.
-        phased_timer(self, 0.02, self._state_guard.refresh, phases["sources"])
+        housekeeping.timer(self, 0.02, self._state_guard.refresh, phases["sources"])
         self.add_on_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f"impedance ready: {config}")
         gc.collect()

@@ -40,6 +40,8 @@ class LoopTiming:
     """Wake-ups later than :data:`LATE_NS`."""
     late_behind_housekeeping: int = 0
     """... of them, with a :meth:`DeadlineLoop.in_slack` callback running across the deadline."""
+    housekeeping: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
+    """Wall time of each :meth:`DeadlineLoop.in_slack` callback [ns]."""
 
 
 class DeadlineLoop:
@@ -125,6 +127,7 @@ class DeadlineLoop:
         finally:
             marks[2] = self._clock()
             marks[0] -= 1
+            self.timing.housekeeping.add(marks[2] - marks[1])
 
     def _late_wakeup(self, timing: LoopTiming, deadline: int) -> None:
         """Count a late wake-up, and whether housekeeping ran across its deadline (holding the GIL)."""

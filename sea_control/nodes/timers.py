@@ -6,17 +6,23 @@ live) right after its source check (~0.4 ms), and a state arriving meanwhile wai
 (docs/performance.md, "Where the missing answers go"). Each timer here starts at an instant
 ``t ≡ phase (mod GRID_S)`` of the system clock, so a timer whose period is a multiple of the grid
 keeps that phase, apart from the node's other timers and from the other nodes' (:data:`PHASES`).
+
+The controller and the impedance node answer each state on their executor thread, so a timer
+callback running when a state arrives delays its answer: :class:`AfterStates` runs theirs right
+after a state was handled instead, when the next one is most of a period away. The driver times
+its own in the loop's idle time (:meth:`~sea_control.nodes.loop_timing.DeadlineLoop.in_slack`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
 from rclpy.node import Node
 from rclpy.timer import Timer
 
-__all__ = ["GRID_S", "PHASES", "phased_timer", "since_phase"]
+__all__ = ["GRID_S", "PHASES", "AfterStates", "phased_timer", "since_phase"]
 
 GRID_S = 0.02
 """The grid [s]: the shortest housekeeping period (the 20-ms source checks)."""
@@ -55,3 +61,47 @@ def phased_timer(node: Node, period: float, callback: Callable[[], object], phas
 def since_phase(now: float, phase: float) -> float:
     """Seconds since the grid's last instant at ``phase`` before ``now`` (system clock [s]), below GRID_S."""
     return (now - phase) % GRID_S
+
+
+class AfterStates:
+    """Housekeeping timers whose callbacks run right after the node has handled a state.
+
+    A timer made by :meth:`timer` marks its callback due; the state callback wrapped by
+    :meth:`after` runs one due callback after each state (one, so that two never stack into the
+    next state's arrival). With no state for ``idle_s`` (no driver yet, or a dead one), the timer
+    runs its callback itself, so the diagnostics and the source checks never stop.
+    """
+
+    def __init__(self, idle_s: float = 0.05) -> None:
+        self._idle_s = idle_s
+        self._due: list[Callable[[], object]] = []
+        self._last_state = -math.inf
+
+    @property
+    def pending(self) -> int:
+        """Callbacks due, waiting for the next state."""
+        return len(self._due)
+
+    def timer(self, node: Node, period: float, callback: Callable[[], object], phase: float) -> Timer:
+        """A :func:`phased_timer` that defers ``callback`` to the next state while states arrive."""
+
+        def come_due() -> None:
+            if time.monotonic() - self._last_state > self._idle_s:
+                callback()
+            elif callback not in self._due:
+                self._due.append(callback)
+
+        return phased_timer(node, period, come_due, phase)
+
+    def after(self, handle: Callable[[bytes], None]) -> Callable[[bytes], None]:
+        """``handle`` (a raw state callback), then the oldest due housekeeping callback."""
+
+        def handled(data: bytes) -> None:
+            try:
+                handle(data)
+            finally:
+                self._last_state = time.monotonic()
+                if self._due:
+                    self._due.pop(0)()
+
+        return handled

@@ -46,7 +46,7 @@ from .diagnostics import prefixed, publish_statuses, status
 from .params import config_values, declare, declare_config, declare_executor_realtime, descriptor, joint_names
 from .process import run_node
 from .sources import GraphAnnouncer, SourceGuard
-from .timers import PHASES, phased_timer
+from .timers import PHASES, AfterStates
 from .stats import Histogram
 
 __all__ = ["SeaTorqueController", "main"]
@@ -220,8 +220,14 @@ class SeaTorqueController(Node):
         # objects per sample.
         self._state_wire = contract.StateWire(self._joints, SeaState)
         self._command_wire = contract.CommandWire(self._joints[0])
+        # Housekeeping runs after a state was answered, not when the next one arrives (timers.py).
+        housekeeping = AfterStates()
         states = self.create_subscription(
-            JointState, contract.JOINT_STATES, self._on_state, contract.STATE_QOS, raw=True
+            JointState,
+            contract.JOINT_STATES,
+            housekeeping.after(self._on_state),
+            contract.STATE_QOS,
+            raw=True,
         )
         setpoints = self.create_subscription(
             Float64, contract.TORQUE_SETPOINT, self._on_setpoint, contract.SETPOINT_QOS, raw=True
@@ -232,8 +238,8 @@ class SeaTorqueController(Node):
         self._setpoint_guard = SourceGuard(
             self, contract.TORQUE_SETPOINT, self.get_parameter("setpoint_source").value, setpoints
         )
-        phased_timer(self, 0.5, self._publish_diagnostics, phases["diagnostics"])
-        phased_timer(self, SOURCE_CHECK_PERIOD, self._refresh_sources, phases["sources"])
+        housekeeping.timer(self, 0.5, self._publish_diagnostics, phases["diagnostics"])
+        housekeeping.timer(self, SOURCE_CHECK_PERIOD, self._refresh_sources, phases["sources"])
         self.add_on_set_parameters_callback(self._on_parameters)
         # Last: the driver's autostart vets this publisher on the graph before it activates, so it
         # must appear only once the node can answer (created first, it preceded the subscriptions by

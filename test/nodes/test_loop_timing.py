@@ -194,6 +194,8 @@ def test_late_wake_ups_are_counted_and_those_behind_housekeeping_told_apart() ->
     loop = DeadlineLoop(MS, clock=clock.clock, sleep=sleep)
     run_ticks(loop, clock, 10, {})
     assert (loop.timing.late_wakeups, loop.timing.late_behind_housekeeping) == (5, 3)
+    assert loop.timing.housekeeping.n == 3
+    assert loop.timing.housekeeping.percentile(50) > LATE_NS + 100_000  # each ran past the deadline by that
 
 
 def test_a_non_positive_period_is_refused() -> None:

@@ -11,7 +11,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 
-from sea_control.nodes.timers import GRID_S, PHASES, phased_timer, since_phase
+from sea_control.nodes.timers import GRID_S, PHASES, AfterStates, phased_timer, since_phase
 from sea_node_harness import wait_for
 
 
@@ -61,6 +61,47 @@ def test_timers_created_together_come_due_at_their_phases(ros_domain, executor_t
         # A starter polls every 0.5 ms and starts its timer within 1 ms of the phase (or 20 ms later).
         assert apart[0] == pytest.approx(0.010, abs=0.0025), apart
         assert min(apart[1], GRID_S - apart[1]) < 0.0025, apart
+    finally:
+        stop.set()
+        spinner.join(5.0)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+
+
+def test_housekeeping_runs_after_states_one_at_a_time_and_on_its_timer_without_them(ros_domain) -> None:
+    context = Context()
+    rclpy.init(context=context, domain_id=ros_domain.domain_id)
+    node = rclpy.create_node("after_states", context=context)
+    calls: list[str] = []
+    live = AfterStates(idle_s=3600.0)  # a state came an instant ago, for the whole test
+    live.timer(node, GRID_S, lambda: calls.append("a"), 0.0)
+    live.timer(node, GRID_S, lambda: calls.append("b"), 0.010)
+    handled = live.after(lambda _data: calls.append("state"))
+    handled(b"")
+    idle = AfterStates()  # no state ever: its timer calls at once
+    idle.timer(node, GRID_S, lambda: calls.append("idle"), 0.005)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            executor.spin_once(0.05)
+
+    spinner = threading.Thread(target=spin)
+    spinner.start()
+    try:
+        wait_for(lambda: live.pending == 2 and "idle" in calls, 10.0, "both deferred, the idle one run")
+        wait_for(lambda: calls.count("idle") >= 3, 10.0, "the idle timer keeps running")
+        assert live.pending == 2, "a callback already due is not queued twice"
+        ran = [c for c in calls if c != "idle"]
+        assert ran == ["state"], "nothing deferred runs before the next state"
+        handled(b"")
+        handled(b"")  # FIFO: the second runs the other one, though the first may be due again
+        ran = [c for c in calls if c != "idle"]
+        assert ran[:2] == ["state", "state"] and ran[3] == "state"
+        assert sorted((ran[2], ran[4])) == ["a", "b"], ran
     finally:
         stop.set()
         spinner.join(5.0)
