@@ -23,7 +23,7 @@ import os
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -542,7 +542,7 @@ class SeaDriver(LifecycleNode):
 
         return guarded
 
-    def _in_slack(self, callback: Callable[[], None]) -> Callable[[], None]:
+    def _in_slack(self, callback: Callable[[], Iterator[None] | None]) -> Callable[[], None]:
         """``callback`` run half a period after a tick that ended on time: its ~0.2-0.4 ms of Python then
         falls in the loop's idle time, not across a deadline where the loop would wait for the GIL
         (:mod:`.loop_timing`), and after the other nodes' answer, whose CPU it would otherwise take."""
@@ -781,8 +781,12 @@ class SeaDriver(LifecycleNode):
     _previous_stamp = 0
 
     # ------------------------------------------------------------------ diagnostics
-    def _publish_diagnostics(self) -> None:
-        """Report the loop, the commands, the latches and the backend (:mod:`.driver_diagnostics`)."""
+    def _publish_diagnostics(self) -> Iterator[None]:
+        """Report the loop, the commands, the latches and the backend (:mod:`.driver_diagnostics`).
+
+        Steps of ~0.1-0.4 ms live, one per idle window of the loop (:meth:`_in_slack`): the snapshot,
+        each status, the publish.
+        """
         backend = self._backend
         if backend is not None:
             self._health = backend.health()
@@ -819,7 +823,12 @@ class SeaDriver(LifecycleNode):
             duplicates=self._duplicates,
             graph_announcements=self._announcer.announcements,
         )
-        publish_statuses(self, self._diag_pub, *driver_statuses(report))
+        yield
+        statuses = []
+        for status in driver_statuses(report):
+            statuses.append(status)
+            yield
+        publish_statuses(self, self._diag_pub, *statuses)
 
 
 def main(args: list[str] | None = None) -> None:

@@ -8,6 +8,7 @@ needed to build them, so each level's condition is tested on its own (docs/nodes
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -89,9 +90,11 @@ class DriverReport:
     graph_announcements: int = 0
 
 
-def driver_statuses(r: DriverReport) -> list[DiagnosticStatus]:
-    """The driver's ``loop``, ``commands``, ``safety`` and ``backend`` statuses, in that order."""
-    return [_loop(r), _commands(r), _safety(r), _backend(r)]
+def driver_statuses(r: DriverReport) -> Iterator[DiagnosticStatus]:
+    """The driver's ``loop``, ``commands``, ``safety`` and ``backend`` statuses, in that order, each
+    built when it is asked for (the driver builds one per idle window of its loop)."""
+    for part in (_loop, _commands, _safety, _backend):
+        yield part(r)
 
 
 def _status(r: DriverReport, part: str, level: bytes, message: str, **values: object) -> DiagnosticStatus:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 from .stats import Histogram
@@ -41,7 +41,7 @@ class LoopTiming:
     late_behind_housekeeping: int = 0
     """... of them, with a :meth:`DeadlineLoop.in_slack` callback running across the deadline."""
     housekeeping: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
-    """Wall time of each :meth:`DeadlineLoop.in_slack` callback [ns]."""
+    """Wall time of each :meth:`DeadlineLoop.in_slack` callback or step of one [ns]."""
 
 
 class DeadlineLoop:
@@ -115,19 +115,32 @@ class DeadlineLoop:
             self._sleep(wait * 1e-9)
         return True
 
-    def in_slack(self, callback: Callable[[], None], timeout: float, offset_ns: int) -> None:
+    def in_slack(self, callback: Callable[[], Iterator[None] | None], timeout: float, offset_ns: int) -> None:
         """Call ``callback`` after :meth:`wait_for_slack` (or at its timeout), marked as housekeeping
-        for :attr:`LoopTiming.late_behind_housekeeping`."""
-        self.wait_for_slack(timeout, offset_ns)
-        marks = self._housekeeping
-        marks[0] += 1
-        marks[1] = self._clock()
-        try:
-            callback()
-        finally:
-            marks[2] = self._clock()
-            marks[0] -= 1
-            self.timing.housekeeping.add(marks[2] - marks[1])
+        for :attr:`LoopTiming.late_behind_housekeeping`.
+
+        A generator function runs one step per idle window: each ``yield`` waits for the next, so
+        work longer than a window (the driver's diagnostics, ~1.3 ms of CPU live) never holds the
+        GIL across a deadline.
+        """
+        steps: Iterator[None] | None = None
+        while True:
+            self.wait_for_slack(timeout, offset_ns)
+            marks = self._housekeeping
+            marks[0] += 1
+            marks[1] = self._clock()
+            try:
+                if steps is None:
+                    steps = callback()
+                    if steps is None:
+                        return
+                next(steps)
+            except StopIteration:
+                return
+            finally:
+                marks[2] = self._clock()
+                marks[0] -= 1
+                self.timing.housekeeping.add(marks[2] - marks[1])
 
     def _late_wakeup(self, timing: LoopTiming, deadline: int) -> None:
         """Count a late wake-up, and whether housekeeping ran across its deadline (holding the GIL)."""

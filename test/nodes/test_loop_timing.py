@@ -156,6 +156,29 @@ def test_a_slack_waiter_starts_at_its_offset_into_the_period() -> None:
         thread.join(10)
 
 
+def test_a_generator_runs_one_step_per_idle_window() -> None:
+    clock = SimClock()
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
+    seen: list[int] = []
+
+    def steps(counts: list[int]):  # type: ignore[no-untyped-def]
+        for _ in range(3):
+            seen.append(counts[0])
+            yield
+        seen.append(counts[0])
+
+    loop.in_slack(lambda: steps([0]), 10.0, 0)  # not running: every step at once
+    assert seen == [0, 0, 0, 0] and loop.timing.housekeeping.n == 4
+    seen.clear()
+    thread, stop, counts = start_loop(loop, clock, overruns=0)
+    try:
+        loop.in_slack(lambda: steps(counts), 10.0, 0)
+    finally:
+        stop.set()
+        thread.join(10)
+    assert len(seen) == 4 and all(a < b for a, b in zip(seen, seen[1:])), f"ticks before each step: {seen}"
+
+
 def test_stopping_the_loop_releases_a_slack_waiter() -> None:
     clock = SimClock()
     loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
