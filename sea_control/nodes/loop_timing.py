@@ -39,7 +39,7 @@ class LoopTiming:
     late_wakeups: int = 0
     """Wake-ups later than :data:`LATE_NS`."""
     late_behind_housekeeping: int = 0
-    """... of them, with a :meth:`DeadlineLoop.in_slack` callback running across the deadline."""
+    """... of them, with a :meth:`DeadlineLoop.in_slack` callback running after the deadline."""
     housekeeping: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
     """Wall time of each :meth:`DeadlineLoop.in_slack` callback or step of one [ns]."""
 
@@ -143,10 +143,11 @@ class DeadlineLoop:
                 self.timing.housekeeping.add(marks[2] - marks[1])
 
     def _late_wakeup(self, timing: LoopTiming, deadline: int) -> None:
-        """Count a late wake-up, and whether housekeeping ran across its deadline (holding the GIL)."""
+        """Count a late wake-up, and whether housekeeping held the GIL in it (running, or ended after
+        the deadline: back-to-back steps hand it on, so when one began does not matter)."""
         timing.late_wakeups += 1
-        running, started, ended = self._housekeeping
-        if started < deadline and (running or ended > deadline):
+        running, _, ended = self._housekeeping
+        if running or ended > deadline:
             timing.late_behind_housekeeping += 1
 
     def _tick_ended(self, deadline: int) -> None:

@@ -194,8 +194,9 @@ def test_stopping_the_loop_releases_a_slack_waiter() -> None:
 
 
 def test_late_wake_ups_are_counted_and_those_behind_housekeeping_told_apart() -> None:
-    """Sleeps 0-4 end on time; 5-9 oversleep past LATE_NS; in 7-9 a housekeeping callback runs
-    meanwhile, from before the deadline until after it (as one holding the GIL would)."""
+    """Sleeps 0-4 end on time; 5-11 oversleep past LATE_NS; in 7-9 a housekeeping callback runs
+    meanwhile, from before the deadline until after it (as one holding the GIL would), in 10-11
+    one begins and ends after the deadline (the second of two back-to-back steps)."""
     clock = SimClock()
     loop: DeadlineLoop
     sleeps = [0]
@@ -209,16 +210,18 @@ def test_late_wake_ups_are_counted_and_those_behind_housekeeping_told_apart() ->
             if i >= 5:
                 clock.now += LATE_NS + 100_000
 
-        if i >= 7:
+        if 7 <= i <= 9:
             loop.in_slack(oversleep, 0.0, 0)  # the loop is not idle to its waiters: runs at once
         else:
             oversleep()
+            if i >= 10:
+                loop.in_slack(lambda: None, 0.0, 0)
 
     loop = DeadlineLoop(MS, clock=clock.clock, sleep=sleep)
-    run_ticks(loop, clock, 10, {})
-    assert (loop.timing.late_wakeups, loop.timing.late_behind_housekeeping) == (5, 3)
-    assert loop.timing.housekeeping.n == 3
-    assert loop.timing.housekeeping.percentile(50) > LATE_NS + 100_000  # each ran past the deadline by that
+    run_ticks(loop, clock, 12, {})
+    assert (loop.timing.late_wakeups, loop.timing.late_behind_housekeeping) == (7, 5)
+    assert loop.timing.housekeeping.n == 5
+    assert loop.timing.housekeeping.percentile(50) > LATE_NS + 100_000  # 7-9 ran past the deadline by that
 
 
 def test_a_non_positive_period_is_refused() -> None:
