@@ -53,7 +53,7 @@ from .driver_params import WATCHDOG_MAX_S, refusal
 from .process import realtime, run_node
 from .diagnostics import publish_statuses
 from .driver_diagnostics import DriverReport, DriverStats, driver_statuses
-from .loop_timing import DeadlineLoop
+from .loop_timing import DeadlineLoop, SlackQueue
 from .params import (
     config_values,
     declare,
@@ -83,6 +83,8 @@ _SLACK_WAIT_S = 0.003
 """How long a housekeeping callback waits for the loop's idle time before it runs anyway [s]."""
 _SLACK_OFFSET = 0.5
 """Where in the period it starts: after the controller's answer to the tick's state (p90 < 0.5 ms)."""
+_STEP_PERIOD_S = 0.001
+"""The step timer's period while housekeeping is queued: a step per loop period at most."""
 
 
 class SeaDriver(LifecycleNode):
@@ -146,9 +148,23 @@ class SeaDriver(LifecycleNode):
         self.create_service(Trigger, contract.ESTOP_SERVICE, self._on_estop)
         self.create_service(Trigger, contract.CLEAR_ESTOP_SERVICE, self._on_clear_estop)
         period = float(self.get_parameter("diagnostics_period").value)
-        phased_timer(self, period, self._in_slack(self._publish_diagnostics), phases["diagnostics"])
+        # The diagnostics and the commander check run in the loop's idle time, a step per call of
+        # the step timer, which runs while they are queued (:meth:`_housekeeping_step`).
+        self._housekeeping = SlackQueue()
+        self._step_timer = self.create_timer(_STEP_PERIOD_S, self._housekeeping_step, autostart=False)
+        phased_timer(
+            self,
+            period,
+            lambda: self._queue("diagnostics", self._publish_diagnostics()),
+            phases["diagnostics"],
+        )
         phased_timer(self, 0.02, self._check_backend_fault, phases["backend_check"])
-        phased_timer(self, _COMMANDER_CHECK_S, self._in_slack(self._check_commanders), phases["commanders"])
+        phased_timer(
+            self,
+            _COMMANDER_CHECK_S,
+            lambda: self._queue("commanders", self._check_commanders),
+            phases["commanders"],
+        )
         self.get_logger().info(
             f"driver ready: unconfigured, backend {self.get_parameter('backend').value!r} at configure"
         )
@@ -542,16 +558,22 @@ class SeaDriver(LifecycleNode):
 
         return guarded
 
-    def _in_slack(self, callback: Callable[[], Iterator[None] | None]) -> Callable[[], None]:
-        """``callback`` run half a period after a tick that ended on time: its ~0.2-0.4 ms of Python then
-        falls in the loop's idle time, not across a deadline where the loop would wait for the GIL
-        (:mod:`.loop_timing`), and after the other nodes' answer, whose CPU it would otherwise take."""
+    def _queue(self, key: str, item: Iterator[None] | Callable[[], None]) -> None:
+        """Queue housekeeping for the loop's idle time and start the step timer."""
+        if self._housekeeping.add(key, item) and self._step_timer.is_canceled():
+            self._step_timer.reset()
 
-        def after_tick() -> None:
-            loop = self._loop
-            loop.in_slack(callback, _SLACK_WAIT_S, int(loop.period_ns * _SLACK_OFFSET))
+    def _housekeeping_step(self) -> None:
+        """One step of the queued housekeeping, half a period after a tick that ended on time.
 
-        return after_tick
+        Its ~0.1-0.4 ms of Python then falls in the loop's idle time, not across a deadline where
+        the loop would wait for the GIL (:mod:`.loop_timing`), and after the other nodes' answer,
+        whose CPU it would otherwise take. Between steps the executor serves the services.
+        """
+        loop = self._loop
+        self._housekeeping.step(loop, _SLACK_WAIT_S, int(loop.period_ns * _SLACK_OFFSET))
+        if not self._housekeeping.pending:
+            self._step_timer.cancel()
 
     def _check_commanders(self) -> None:
         """Graph check: ``motor_command`` may only be published by the node ``command_source``; else
@@ -784,7 +806,7 @@ class SeaDriver(LifecycleNode):
     def _publish_diagnostics(self) -> Iterator[None]:
         """Report the loop, the commands, the latches and the backend (:mod:`.driver_diagnostics`).
 
-        Steps of ~0.1-0.4 ms live, one per idle window of the loop (:meth:`_in_slack`): the snapshot,
+        Steps of ~0.1-0.4 ms live, one per idle window of the loop (:meth:`_housekeeping_step`): the snapshot,
         each status, the publish.
         """
         backend = self._backend

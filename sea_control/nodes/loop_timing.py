@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from .stats import Histogram
 
-__all__ = ["LATE_NS", "DeadlineLoop", "LoopTiming"]
+__all__ = ["LATE_NS", "DeadlineLoop", "LoopTiming", "SlackQueue"]
 
 LATE_NS = 300_000
 """A wake-up later than this is counted and attributed (a GIL wait is 0.35-0.5 ms at the median)."""
@@ -41,7 +41,7 @@ class LoopTiming:
     late_behind_housekeeping: int = 0
     """... of them, with a :meth:`DeadlineLoop.in_slack` callback running after the deadline."""
     housekeeping: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
-    """Wall time of each :meth:`DeadlineLoop.in_slack` callback or step of one [ns]."""
+    """Wall time of each :meth:`DeadlineLoop.in_slack` callback [ns]."""
 
 
 class DeadlineLoop:
@@ -115,32 +115,19 @@ class DeadlineLoop:
             self._sleep(wait * 1e-9)
         return True
 
-    def in_slack(self, callback: Callable[[], Iterator[None] | None], timeout: float, offset_ns: int) -> None:
+    def in_slack(self, callback: Callable[[], None], timeout: float, offset_ns: int) -> None:
         """Call ``callback`` after :meth:`wait_for_slack` (or at its timeout), marked as housekeeping
-        for :attr:`LoopTiming.late_behind_housekeeping`.
-
-        A generator function runs one step per idle window: each ``yield`` waits for the next, so
-        work longer than a window (the driver's diagnostics, ~1.3 ms of CPU live) never holds the
-        GIL across a deadline.
-        """
-        steps: Iterator[None] | None = None
-        while True:
-            self.wait_for_slack(timeout, offset_ns)
-            marks = self._housekeeping
-            marks[0] += 1
-            marks[1] = self._clock()
-            try:
-                if steps is None:
-                    steps = callback()
-                    if steps is None:
-                        return
-                next(steps)
-            except StopIteration:
-                return
-            finally:
-                marks[2] = self._clock()
-                marks[0] -= 1
-                self.timing.housekeeping.add(marks[2] - marks[1])
+        for :attr:`LoopTiming.late_behind_housekeeping` and timed in :attr:`LoopTiming.housekeeping`."""
+        self.wait_for_slack(timeout, offset_ns)
+        marks = self._housekeeping
+        marks[0] += 1
+        marks[1] = self._clock()
+        try:
+            callback()
+        finally:
+            marks[2] = self._clock()
+            marks[0] -= 1
+            self.timing.housekeeping.add(marks[2] - marks[1])
 
     def _late_wakeup(self, timing: LoopTiming, deadline: int) -> None:
         """Count a late wake-up, and whether housekeeping held the GIL in it (running, or ended after
@@ -192,3 +179,47 @@ class DeadlineLoop:
                 deadline += missed * period
             else:
                 self._tick_ended(deadline)
+
+
+class SlackQueue:
+    """Housekeeping work for a loop's idle time, run one step per :meth:`step` call.
+
+    An item is a callable (one step) or an iterator whose every ``next()`` is one step (a
+    generator function's body between its ``yield``s). The caller, an executor callback, returns
+    between steps, so the executor serves its services there instead of waiting out a long piece
+    of work (the driver's diagnostics take ~1.3 ms of CPU live, longer than an idle window).
+    """
+
+    def __init__(self) -> None:
+        self._items: list[tuple[str, Iterator[None] | Callable[[], None]]] = []
+
+    @property
+    def pending(self) -> int:
+        """Items queued, the one in progress included."""
+        return len(self._items)
+
+    def add(self, key: str, item: Iterator[None] | Callable[[], None]) -> bool:
+        """Queue ``item`` after the others, unless an item of ``key`` is still queued (False)."""
+        if any(k == key for k, _ in self._items):
+            return False
+        self._items.append((key, item))
+        return True
+
+    def step(self, loop: DeadlineLoop, timeout: float, offset_ns: int) -> None:
+        """Run the oldest item's next step in ``loop``'s idle time (:meth:`DeadlineLoop.in_slack`)."""
+        if self._items:
+            loop.in_slack(self._next_step, timeout, offset_ns)
+
+    def _next_step(self) -> None:
+        item = self._items[0][1]
+        if callable(item):
+            self._items.pop(0)
+            item()
+            return
+        try:
+            next(item)
+        except StopIteration:
+            self._items.pop(0)
+        except BaseException:
+            self._items.pop(0)  # a failed generator is finished: never step it again
+            raise

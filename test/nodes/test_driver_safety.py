@@ -157,7 +157,7 @@ def failing(self):
     # once a command was applied (not at activation: CI s3, loaded)
     if self._active and (self._stats.on_time or self._stats.late):
         raise RuntimeError("injected failure in an executor callback")
-    publish(self)
+    return publish(self)
 driver.SeaDriver._publish_diagnostics = failing
 driver.main()
 """

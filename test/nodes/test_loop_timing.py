@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Iterator
 
 import pytest
 
-from sea_control.nodes.loop_timing import LATE_NS, DeadlineLoop
+from sea_control.nodes.loop_timing import LATE_NS, DeadlineLoop, SlackQueue
 
 MS = 1_000_000
 
@@ -156,27 +157,49 @@ def test_a_slack_waiter_starts_at_its_offset_into_the_period() -> None:
         thread.join(10)
 
 
-def test_a_generator_runs_one_step_per_idle_window() -> None:
+def test_a_slack_queue_runs_one_step_per_call_each_in_its_own_idle_window() -> None:
     clock = SimClock()
     loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
-    seen: list[int] = []
+    seen: list[tuple[str, int]] = []
+    thread, stop, ticks = start_loop(loop, clock, overruns=0)  # ticks[0]: ticks so far
 
-    def steps(counts: list[int]):  # type: ignore[no-untyped-def]
-        for _ in range(3):
-            seen.append(counts[0])
+    def steps() -> Iterator[None]:
+        for _ in range(2):
+            seen.append(("gen", ticks[0]))
             yield
-        seen.append(counts[0])
+        seen.append(("gen", ticks[0]))  # the last step ends the generator
 
-    loop.in_slack(lambda: steps([0]), 10.0, 0)  # not running: every step at once
-    assert seen == [0, 0, 0, 0] and loop.timing.housekeeping.n == 4
-    seen.clear()
-    thread, stop, counts = start_loop(loop, clock, overruns=0)
+    queue = SlackQueue()
+    assert queue.add("gen", steps()) and queue.add("once", lambda: seen.append(("once", ticks[0])))
+    assert not queue.add("gen", steps()), "one item of a key at a time"
     try:
-        loop.in_slack(lambda: steps(counts), 10.0, 0)
+        calls = 0
+        while queue.pending:
+            queue.step(loop, 10.0, 0)
+            calls += 1
     finally:
         stop.set()
         thread.join(10)
-    assert len(seen) == 4 and all(a < b for a, b in zip(seen, seen[1:])), f"ticks before each step: {seen}"
+    assert calls == 4 and [name for name, _ in seen] == ["gen", "gen", "gen", "once"]
+    at = [t for _, t in seen]
+    assert all(a < b for a, b in zip(at, at[1:])), f"ticks before each step: {at}"
+    assert loop.timing.housekeeping.n == 4
+
+
+def test_a_failing_step_leaves_the_queue() -> None:
+    loop = DeadlineLoop(MS)  # not running: a step runs at once
+
+    def failing() -> Iterator[None]:
+        yield
+        raise RuntimeError("a step failed")
+
+    queue = SlackQueue()
+    queue.add("failing", failing())
+    queue.step(loop, 1.0, 0)
+    with pytest.raises(RuntimeError, match="a step failed"):
+        queue.step(loop, 1.0, 0)
+    assert queue.pending == 0
+    assert queue.add("failing", failing())
 
 
 def test_stopping_the_loop_releases_a_slack_waiter() -> None:
