@@ -53,7 +53,7 @@ from .driver_params import WATCHDOG_MAX_S, refusal
 from .process import realtime, run_node
 from .diagnostics import publish_statuses
 from .driver_diagnostics import DriverReport, DriverStats, driver_statuses
-from .loop_timing import DeadlineLoop, SlackQueue
+from .loop_timing import DeadlineLoop, LoopTiming, SlackQueue
 from .params import (
     config_values,
     declare,
@@ -466,6 +466,9 @@ class SeaDriver(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         if self._backend_fault is not None:
             return self._backend_failed("activate", self._backend_fault)
+        # The new window's histograms first: their ~1.6 MB of zeroed bins took 1.6-2.7 ms offline
+        # with the GIL held, and built after the enable they stalled the loop by ~5 ms right then.
+        stats, timing = DriverStats(), LoopTiming()
         # Fewer, shorter collector pauses in the loop. Before the torque goes on: the full collection
         # holds the GIL for tens of ms, which stalled the loop at activation (the watchdog zeroed the
         # first commands; a CiA 402 drive missed the driver's heartbeat and faulted).
@@ -477,8 +480,9 @@ class SeaDriver(LifecycleNode):
         except BackendError as err:
             return self._backend_failed("activate", err)
         self._safety.rearm()
-        self._stats = DriverStats(started_ns=time.monotonic_ns())
-        self._loop.reset()
+        stats.started_ns = time.monotonic_ns()
+        self._stats = stats
+        self._loop.reset(timing)
         self._active = True
         self.get_logger().info("active: applying motor commands")
         return super().on_activate(state)

@@ -78,9 +78,10 @@ class DeadlineLoop:
         self._running = False
         self._housekeeping = [0, 0, 0]  # callbacks running, last start, last end [ns]
 
-    def reset(self) -> None:
-        """Begin a new timing window (one attribute store: safe while the loop runs)."""
-        self.timing = LoopTiming()
+    def reset(self, timing: LoopTiming | None = None) -> None:
+        """Begin a new timing window, ``timing`` or a fresh one (one attribute store: safe while the
+        loop runs; build ``timing`` beforehand where a stall matters, its histograms take ~1 ms)."""
+        self.timing = timing if timing is not None else LoopTiming()
 
     def run(self, tick: Callable[[], None], stop: threading.Event) -> None:
         """Sleep to each deadline, spin the last ``spin_ns``, call ``tick``; return once ``stop`` is set."""

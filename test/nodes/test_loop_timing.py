@@ -8,7 +8,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from sea_control.nodes.loop_timing import LATE_NS, DeadlineLoop, SlackQueue
+from sea_control.nodes.loop_timing import LATE_NS, DeadlineLoop, LoopTiming, SlackQueue
 
 MS = 1_000_000
 
@@ -79,6 +79,9 @@ def test_reset_begins_a_new_window() -> None:
     assert loop.timing.overruns == 1
     loop.reset()
     assert loop.timing.overruns == 0 and loop.timing.lateness.n == 0
+    built = LoopTiming()  # the driver builds the window's histograms before it enables the drive
+    loop.reset(built)
+    assert loop.timing is built
 
 
 def start_loop(
