@@ -466,8 +466,8 @@ class SeaDriver(LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         if self._backend_fault is not None:
             return self._backend_failed("activate", self._backend_fault)
-        # The new window's histograms first: their ~1.6 MB of zeroed bins took 1.6-2.7 ms offline
-        # with the GIL held, and built after the enable they stalled the loop by ~5 ms right then.
+        # The new window's histograms first: their ~1.6 MB of zeroed bins take 1.6-2.7 ms offline
+        # with the GIL held, which built after the enable would stall the loop right then.
         stats, timing = DriverStats(), LoopTiming()
         # Fewer, shorter collector pauses in the loop. Before the torque goes on: the full collection
         # holds the GIL for tens of ms, which stalled the loop at activation (the watchdog zeroed the

@@ -6,9 +6,9 @@ resumes at the current tick and counts the ticks it skipped: it never runs catch
 burst of exchanges after a stall would apply the held torque again (docs/safety.md).
 
 Other threads of the process run their longer Python work in the loop's idle time
-(:meth:`DeadlineLoop.wait_for_slack`): a thread holding the GIL when a deadline comes keeps the
-loop waiting for it up to the interpreter's switch interval (docs/performance.md, "The driver's
-late wake-ups, traced").
+(:meth:`DeadlineLoop.in_slack`, a step at a time from a :class:`SlackQueue`): a thread holding the
+GIL when a deadline comes keeps the loop waiting for it up to the interpreter's switch interval
+(docs/performance.md, "The driver's late wake-ups, traced", "Housekeeping in the loop's idle time").
 """
 
 from __future__ import annotations
