@@ -42,6 +42,8 @@ class LoopTiming:
     """... of them, with a :meth:`DeadlineLoop.in_slack` callback running after the deadline."""
     housekeeping: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
     """Wall time of each :meth:`DeadlineLoop.in_slack` callback [ns]."""
+    since_ns: int = 0
+    """When :meth:`DeadlineLoop.reset` began this window (the loop's clock [ns])."""
 
 
 class DeadlineLoop:
@@ -70,6 +72,7 @@ class DeadlineLoop:
         self.period_ns = period_ns
         self.spin_ns = max(spin_ns, 0)
         self.timing = LoopTiming()
+        self._previous = self.timing  # the window before the last reset
         self._clock = clock
         self._sleep = sleep
         self._slack = threading.Condition(threading.Lock())
@@ -79,9 +82,12 @@ class DeadlineLoop:
         self._housekeeping = [0, 0, 0]  # callbacks running, last start, last end [ns]
 
     def reset(self, timing: LoopTiming | None = None) -> None:
-        """Begin a new timing window, ``timing`` or a fresh one (one attribute store: safe while the
-        loop runs; build ``timing`` beforehand where a stall matters, its histograms take ~1 ms)."""
-        self.timing = timing if timing is not None else LoopTiming()
+        """Begin a new timing window now, ``timing`` or a fresh one (one attribute store: safe while
+        the loop runs; build ``timing`` beforehand where a stall matters, its histograms take ~1 ms).
+        Deadlines the loop missed before this instant stay in the old window."""
+        timing = timing if timing is not None else LoopTiming()
+        timing.since_ns = self._clock()
+        self._previous, self.timing = self.timing, timing
 
     def run(self, tick: Callable[[], None], stop: threading.Event) -> None:
         """Sleep to each deadline, spin the last ``spin_ns``, call ``tick``; return once ``stop`` is set."""
@@ -173,13 +179,25 @@ class DeadlineLoop:
             if now >= deadline:
                 # Late: resume at the current tick, no catch-up (module docstring). The lockstep twin
                 # and the plant backend pause meanwhile (their time falls behind the stamps by the stall).
-                timing = self.timing  # a reset may have begun a new window (and its gc pause) meanwhile
-                timing.overruns += 1
                 missed = (now - deadline) // period + 1
-                timing.skipped_ticks += missed
+                self._count_skipped(deadline, missed)
                 deadline += missed * period
             else:
                 self._tick_ended(deadline)
+
+    def _count_skipped(self, deadline: int, missed: int) -> None:
+        """Count an overrun that skipped ``missed`` deadlines from ``deadline`` on, in the window each
+        deadline fell in (an overrun across a reset counts in both). A window's counts then start
+        at its reset, as the driver's rate does: its activation resets the window right after a
+        collector pause that stalls the loop."""
+        current = self.timing
+        before = min(missed, max(0, -((deadline - current.since_ns) // self.period_ns)))
+        if before:
+            self._previous.overruns += 1
+            self._previous.skipped_ticks += before
+        if before < missed:
+            current.overruns += 1
+            current.skipped_ticks += missed - before
 
 
 class SlackQueue:

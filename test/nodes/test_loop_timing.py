@@ -84,6 +84,30 @@ def test_reset_begins_a_new_window() -> None:
     assert loop.timing is built
 
 
+def test_ticks_skipped_before_a_reset_stay_in_the_old_window() -> None:
+    # The driver's activation resets the window right after its collector pause stalled the loop;
+    # the new window's counts, like its rate, start at the reset.
+    clock = SimClock()
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
+    old, new = loop.timing, LoopTiming()
+    stop = threading.Event()
+    ticks = [0]
+
+    def tick() -> None:
+        ticks[0] += 1
+        if ticks[0] == 6:  # begins at 6 ms, lasts 4.5: deadlines 7..10 pass, the reset at 8.5 ms
+            clock.now += 5 * MS // 2
+            loop.reset(new)
+            clock.now += 2 * MS
+        if ticks[0] == 20:
+            stop.set()
+
+    loop.run(tick, stop)
+    assert (old.overruns, old.skipped_ticks) == (1, 2)  # deadlines 7 and 8
+    assert (new.overruns, new.skipped_ticks) == (1, 2)  # 9 and 10
+    assert new.lateness.n == 14 and new.since_ns == pytest.approx(8.5 * MS, abs=100)
+
+
 def start_loop(
     loop: DeadlineLoop, clock: SimClock, overruns: int
 ) -> tuple[threading.Thread, threading.Event, list[int]]:
