@@ -63,7 +63,7 @@ def publish_suite(duration: float) -> None:
 
     import sea_msgs_py as c
     from sea_control.core.types import SeaState
-    from sea_control.nodes.diagnostics import key_values
+    from sea_control.nodes.diagnostics import publish_statuses, status
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("bench_suite", namespace=c.NAMESPACE)
@@ -131,15 +131,8 @@ def publish_suite(duration: float) -> None:
             counts["ps"] += 1
         if k % 500 == 0:
             for name in ("sea_driver: loop", "sea_torque_controller", "sea_impedance"):
-                st = DiagnosticStatus(
-                    name=name,
-                    level=DiagnosticStatus.OK,
-                    message="ok",
-                    values=key_values(ticks=k, overruns=0, mean_rate_hz=1000.0),
-                )
-                arr = DiagnosticArray(status=[st])
-                arr.header.stamp = js.header.stamp
-                pubs["diag"].publish(arr)
+                st = status(name, DiagnosticStatus.OK, "ok", ticks=k, overruns=0, mean_rate_hz=1000.0)
+                publish_statuses(node, pubs["diag"], st)
                 counts["diag"] += 1
     print(f"done {time.time_ns()}", flush=True)
     print("published " + json.dumps(counts), flush=True)

@@ -33,7 +33,8 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import numpy as np
 
 import sea_msgs_py as contract
-from sea_control.recording import SEA_METADATA, RecordedMessage, Recording, StampGaps, cdr
+from sea_control import cdr
+from sea_control.recording import SEA_METADATA, RecordedMessage, Recording, StampGaps
 
 from .experiments import TABLE2_COLUMNS, model_error_windows
 from .metrics import normalised_error, table2_row

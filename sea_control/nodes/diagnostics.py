@@ -1,19 +1,46 @@
-"""Small helpers to build diagnostic_msgs statuses from plain values."""
+"""Small helpers to build ``/diagnostics`` statuses from plain values and publish them as CDR bytes.
+
+rclpy would build a message object per key/value and serialise the tree in the
+publishing thread: for the driver's report (four statuses, ~110 key/values)
+~1.1 ms of its executor thread live, holding the GIL the 1 kHz loop waits for
+(docs/performance.md, "Diagnostics as bytes"). :class:`Status` and :class:`Pair`
+have the fields of ``DiagnosticStatus`` and ``KeyValue``, and
+:func:`publish_statuses` writes the standard ``DiagnosticArray`` with the
+contract's exact encoder (:func:`sea_control.cdr.encode_diagnostic_array`), also the recorder's.
+"""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 
-__all__ = ["key_values", "prefixed", "status", "publish_statuses"]
+from sea_control.cdr import encode_diagnostic_array
+
+__all__ = ["Pair", "Status", "key_values", "prefixed", "status", "publish_statuses"]
 
 
-def key_values(**values: Any) -> list[KeyValue]:
+class Pair(NamedTuple):
+    """One ``diagnostic_msgs/KeyValue``."""
+
+    key: str
+    value: str
+
+
+class Status(NamedTuple):
+    """One ``diagnostic_msgs/DiagnosticStatus``; ``level`` is its byte (``DiagnosticStatus.OK``, ...)."""
+
+    level: bytes
+    name: str
+    message: str
+    hardware_id: str
+    values: tuple[Pair, ...]
+
+
+def key_values(**values: Any) -> tuple[Pair, ...]:
     """DiagnosticStatus values: floats with 6 significant digits, the rest as ``str()``."""
-    return [KeyValue(key=k, value=f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items()]
+    return tuple(Pair(k, f"{v:.6g}" if isinstance(v, float) else str(v)) for k, v in values.items())
 
 
 def prefixed(prefix: str, values: dict[str, float]) -> dict[str, float]:
@@ -21,13 +48,16 @@ def prefixed(prefix: str, values: dict[str, float]) -> dict[str, float]:
     return {f"{prefix}_{k}": v for k, v in values.items()}
 
 
-def status(name: str, level: bytes, message: str, **values: Any) -> DiagnosticStatus:
-    """One DiagnosticStatus with its key/values."""
-    return DiagnosticStatus(name=name, level=level, message=message, values=key_values(**values))
+def status(name: str, level: bytes, message: str, hardware_id: str = "", /, **values: Any) -> Status:
+    """One DiagnosticStatus with its key/values (any key, even ``name``: the fields are positional)."""
+    return Status(level, name, message, hardware_id, key_values(**values))
 
 
-def publish_statuses(node: Node, publisher: Publisher, *statuses: DiagnosticStatus) -> None:
-    """Publish ``statuses`` as one DiagnosticArray stamped with the node's clock."""
-    arr = DiagnosticArray(status=list(statuses))
-    arr.header.stamp = node.get_clock().now().to_msg()
-    publisher.publish(arr)
+def publish_statuses(node: Node, publisher: Publisher, *statuses: Status) -> None:
+    """Publish ``statuses`` as one DiagnosticArray stamped with the node's clock: CDR bytes, one
+    ``publish_raw``, no message objects."""
+    data = encode_diagnostic_array(
+        node.get_clock().now().nanoseconds,
+        [(s.level[0], s.name, s.message, s.hardware_id, s.values) for s in statuses],
+    )
+    publisher.publish(data)

@@ -17,7 +17,7 @@ from sea_control.hardware.backend import Health
 from sea_control.hardware.errors import BackendError
 from sea_control.hardware.supervisor import SafetySupervisor
 
-from .diagnostics import key_values, prefixed
+from .diagnostics import Status, prefixed, status
 from .loop_timing import LoopTiming
 from .stats import Histogram
 
@@ -90,24 +90,18 @@ class DriverReport:
     graph_announcements: int = 0
 
 
-def driver_statuses(r: DriverReport) -> Iterator[DiagnosticStatus]:
+def driver_statuses(r: DriverReport) -> Iterator[Status]:
     """The driver's ``loop``, ``commands``, ``safety`` and ``backend`` statuses, in that order, each
     built when it is asked for (the driver builds one per idle window of its loop)."""
     for part in (_loop, _commands, _safety, _backend):
         yield part(r)
 
 
-def _status(r: DriverReport, part: str, level: bytes, message: str, **values: object) -> DiagnosticStatus:
-    return DiagnosticStatus(
-        name=f"sea_driver: {part}",
-        hardware_id=r.hardware_id,
-        level=level,
-        message=message,
-        values=key_values(**values),
-    )
+def _status(r: DriverReport, part: str, level: bytes, message: str, **values: object) -> Status:
+    return status(f"sea_driver: {part}", level, message, r.hardware_id, **values)
 
 
-def _loop(r: DriverReport) -> DiagnosticStatus:
+def _loop(r: DriverReport) -> Status:
     st, timing = r.stats, r.timing
     rate = st.mean_rate_hz
     level, message = (
@@ -141,7 +135,7 @@ def _loop(r: DriverReport) -> DiagnosticStatus:
     )
 
 
-def _commands(r: DriverReport) -> DiagnosticStatus:
+def _commands(r: DriverReport) -> Status:
     st = r.stats
     active = r.lifecycle == "active"
     if r.commander_problem:
@@ -187,7 +181,7 @@ def _commands(r: DriverReport) -> DiagnosticStatus:
     )
 
 
-def _safety(r: DriverReport) -> DiagnosticStatus:
+def _safety(r: DriverReport) -> Status:
     s = r.safety
     if s.fault:
         level, message = DiagnosticStatus.ERROR, f"FAULT: {s.fault}: zero torque"
@@ -200,18 +194,18 @@ def _safety(r: DriverReport) -> DiagnosticStatus:
     )
 
 
-def _backend(r: DriverReport) -> DiagnosticStatus:
+def _backend(r: DriverReport) -> Status:
     health = r.health
-    status = str(health.get("status", "ok"))
+    backend_status = str(health.get("status", "ok"))
     load = health.get("budget.load_percent")
     if r.backend_fault is not None:
         err = r.backend_fault
         level = DiagnosticStatus.ERROR
         message = f"FAULT {type(err).__name__}: {err.message}" + (f" ({err.hint})" if err.hint else "")
-    elif status.startswith("fault"):
-        level, message = DiagnosticStatus.ERROR, status
-    elif status.startswith("recovering"):
-        level, message = DiagnosticStatus.WARN, status
+    elif backend_status.startswith("fault"):
+        level, message = DiagnosticStatus.ERROR, backend_status
+    elif backend_status.startswith("recovering"):
+        level, message = DiagnosticStatus.WARN, backend_status
     elif load is not None and float(load) > r.budget_warn_percent:
         level, message = DiagnosticStatus.WARN, f"CAN bus load {load} % per tick"
     elif not health:

@@ -43,7 +43,7 @@ from sea_control.recording import (
 )
 from sea_control.recording.rosbag2 import qos_profile
 
-from .diagnostics import key_values, publish_statuses
+from .diagnostics import publish_statuses, status
 from .params import check_overrides
 from .process import build_node, normal_scheduling, stop_on_signals
 
@@ -398,10 +398,7 @@ class SeaRecorder(Node):
             )
         else:
             level, message = DiagnosticStatus.OK, f"recording {len(self.counts)} topics"
-        st = DiagnosticStatus(
-            name="sea_recorder", level=level, message=message, hardware_id="", values=key_values(**values)
-        )
-        publish_statuses(self, self._diag_pub, st)
+        publish_statuses(self, self._diag_pub, status("sea_recorder", level, message, **values))
 
     def spin(self, stopping: threading.Event) -> None:
         """Serve timers and services, and take queued messages every ``poll_period``, until ``stopping``."""

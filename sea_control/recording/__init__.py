@@ -9,7 +9,6 @@ their topic table from the contract, :mod:`sea_msgs_py`, and so import rclpy's
 QoS types, though they too need no ROS graph.
 """
 
-from . import cdr
 from .gaps import StampGaps, header_stamp_ns
 from .reader import NotMcap, RecordedMessage, Recording, bag_files, read_messages
 from .repair import repair
@@ -25,7 +24,6 @@ __all__ = [
     "RecordingError",
     "RecordingWriter",
     "bag_files",
-    "cdr",
     "StampGaps",
     "header_stamp_ns",
     "message_definition",

@@ -35,8 +35,9 @@ from typing import Callable
 
 import sea_msgs_py as contract
 from sea_control.core.simulator import SimResult
+from sea_control import cdr
 
-from . import cdr, rosbag2
+from . import rosbag2
 from .writer import SEA_METADATA, RecordingWriter
 
 __all__ = ["sim_metadata", "write_sim_recording"]

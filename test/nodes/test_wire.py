@@ -12,7 +12,7 @@ from std_msgs.msg import Float64
 
 import sea_msgs_py as contract
 from sea_control.core.types import SeaState
-from sea_control.recording import cdr
+from sea_control import cdr
 
 NAMES = ("left_actuator", "left_load")
 STAMP = 1_734_600_000_123_456_789

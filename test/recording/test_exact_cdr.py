@@ -3,7 +3,7 @@
 rclpy's ``serialize_message`` left padding uninitialised and appended stray bytes after a JointState
 with empty arrays (``motor_command``, ``controller_state``): two identical runs differed, and rosbags
 refused half the messages ("CDR message size mismatch"). The encoders of
-:mod:`sea_control.recording.cdr` are checked here byte for byte against rosbags' serializer, and a
+:mod:`sea_control.cdr` are checked here byte for byte against rosbags' serializer, and a
 simulated recording is read back with rosbags' reader, mcap-ros2-support and rclpy.
 """
 
@@ -21,7 +21,8 @@ from sea_control.core.scenario import load_scenarios
 from sea_control.core.simulator import simulate
 from sea_control.core.types import SeaState
 from sea_control.paths import scenario_dir
-from sea_control.recording import Recording, cdr
+from sea_control import cdr
+from sea_control.recording import Recording
 from sea_control.recording.simulated import write_sim_recording
 
 

@@ -209,7 +209,7 @@ def test_stamp_gaps_count_missing_samples():
 
 
 def test_fast_decoders_agree_with_the_generic_decoder(fig7_file):
-    from sea_control.recording import cdr
+    from sea_control import cdr
 
     n = 0
     for m in Recording.open(fig7_file).messages():

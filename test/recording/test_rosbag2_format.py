@@ -18,7 +18,8 @@ from mcap.reader import make_reader
 from sea_control.core.scenario import load_scenarios
 from sea_control.core.simulator import simulate
 from sea_control.paths import scenario_dir
-from sea_control.recording import RecordingWriter, cdr, repair, split_path
+from sea_control import cdr
+from sea_control.recording import RecordingWriter, repair, split_path
 from sea_control.recording.rosbag2 import default_qos, parse_qos_yaml, qos_profile
 from sea_control.recording.simulated import write_sim_recording
 

@@ -1,4 +1,4 @@
-"""Fast CDR encoders and decoders of the suite's message types, for writing and reading long recordings.
+"""Exact CDR encoders and fast decoders of the standard types the suite records and reports (no rclpy).
 
 The analysis reads millions of ``sensor_msgs/JointState`` and
 ``std_msgs/Float64`` messages; the generic decoder (mcap-ros2-support, built
@@ -21,6 +21,7 @@ mcap-ros2-support.
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 
 __all__ = [
     "UnsupportedEncoding",
@@ -162,7 +163,9 @@ def encode_float64(value: float) -> bytes:
 
 
 def encode_diagnostic_array(
-    stamp_ns: int, statuses: list[tuple[int, str, str, str, list[tuple[str, str]]]], frame_id: str = ""
+    stamp_ns: int,
+    statuses: Sequence[tuple[int, str, str, str, Sequence[tuple[str, str]]]],
+    frame_id: str = "",
 ) -> bytes:
     """``diagnostic_msgs/msg/DiagnosticArray`` -> exact CDR; a status is
     ``(level, name, message, hardware_id, values)``."""
