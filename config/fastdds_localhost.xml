@@ -7,9 +7,10 @@
   the newer FASTDDS_DEFAULT_PROFILES_FILE name).
 
   The shared-memory reception threads (which hand joint_states and motor_command
-  to the executors) run under SCHED_FIFO 45, between the driver's loop (50) and the
-  controller/impedance executors (40): left at normal priority they waited behind
-  the FIFO node threads on a 2-core machine. Without CAP_SYS_NICE or an rtprio limit,
+  to the executors) run under SCHED_FIFO 45, below the driver's loop (50) and the
+  controller's executor (46: its publish is not preempted by the reader thread it
+  wakes), above the impedance executor (40): left at normal priority they waited
+  behind the FIFO node threads on a 2-core machine. Without CAP_SYS_NICE or an rtprio limit,
   Fast DDS prints "Problem to set scheduler of thread ... Operation not permitted"
   once per reception thread and runs them with normal scheduling; data still flows.
 -->

@@ -12,12 +12,12 @@
     watchdog_timeout: 0.02
     spin_wait_us: 0  # under SCHED_FIFO the sleep alone wakes ~50 us late; a 100 us spin cost 8 % of a core
     realtime:
-      # SCHED_FIFO: the 1 kHz loop thread at 50, the executor thread that takes motor_command
-      # at 45, the controller's executor at 42 (first to answer a state), the impedance
-      # executor at 40, Fast DDS's shared-memory reception threads at 45
-      # (config/fastdds_localhost.xml). With rclpy's EventsExecutor this took the suite to
-      # 98-99.6 % of ticks applying an answer to the previous tick on this 2-core machine
-      # (docs/performance.md, "The live suite").
+      # SCHED_FIFO: the 1 kHz loop thread at 50, the controller's executor at 46 (first to
+      # answer a state; above the reception threads its publish wakes), the executor thread
+      # that takes motor_command at 45, Fast DDS's shared-memory reception threads at 45
+      # (config/fastdds_localhost.xml), the impedance executor at 40. With rclpy's
+      # EventsExecutor this took the suite to 98-99.8 % of ticks applying an answer to the
+      # previous tick on this 2-core machine (docs/performance.md, "The live suite").
       # Refused (no CAP_SYS_NICE / rtprio limit) -> warning, runs on with normal scheduling.
       priority: 50
       executor_priority: 45
@@ -67,7 +67,7 @@
 /**/sea_torque_controller:
   ros__parameters:
     realtime:
-      priority: 42  # SCHED_FIFO of the executor thread, above sea_impedance (see sea_driver's realtime block)
+      priority: 46  # SCHED_FIFO of the executor thread, above the DDS reception threads (see sea_driver's)
       cpu: -1
     controller: pi
     state_timeout: 0.02
