@@ -90,7 +90,8 @@ class Monitor:
     """Bench-side node: diagnostics (low rate) and internals (100 Hz), spun in a thread."""
 
     def __init__(self) -> None:
-        rclpy.init()
+        # Not sys.argv: rcl would read --param's NODE:NAME:=VALUE as a (deprecated) remap rule.
+        rclpy.init(args=[])
         self.node = rclpy.create_node("sea_bench", namespace=contract.NAMESPACE)
         self.diag: dict[str, dict[str, str]] = {}
         self.tracking: list[tuple[float, float, float]] = []  # (arrival, τL,d − τL, τL,d)
