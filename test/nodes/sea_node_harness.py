@@ -354,29 +354,28 @@ class Suite:
         """Discovery-based readiness: the node's name and its own topics/services are visible."""
         name = NODE_NAMES[role]
         proc = self.processes[role]
+        seen = {"in the graph": False, "its service": False, "its publisher": False}  # the last check
 
         def ready() -> bool:
             if not proc.alive():
                 raise AssertionError(f"{role} exited with {proc.popen.returncode}:\n{proc.output()}")
-            if not self._in_graph(role):
+            seen["in the graph"] = self._in_graph(role)
+            if not seen["in the graph"]:
                 return False
-            if role == "driver":
-                services = {
-                    n
-                    for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)
-                }
-                return (
-                    f"{contract.NAMESPACE}/{name}/change_state" in services
-                    and self.probe.publisher_count(contract.JOINT_STATES) > 0
+            service, topic = (
+                ("change_state", contract.JOINT_STATES)
+                if role == "driver"
+                else (
+                    "set_parameters",
+                    contract.MOTOR_COMMAND if role == "controller" else contract.TORQUE_SETPOINT,
                 )
-            topic = contract.MOTOR_COMMAND if role == "controller" else contract.TORQUE_SETPOINT
+            )
             services = {
                 n for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)
             }
-            return (
-                self.probe.publisher_count(topic) > 0
-                and f"{contract.NAMESPACE}/{name}/set_parameters" in services
-            )
+            seen["its service"] = f"{contract.NAMESPACE}/{name}/{service}" in services
+            seen["its publisher"] = self.probe.publisher_count(topic) > 0
+            return seen["its service"] and seen["its publisher"]
 
         try:
             wait_for(ready, SILENT_START_S, f"{role} to appear in the ROS graph", period=0.05)
@@ -392,7 +391,7 @@ class Suite:
                     )
                     return
                 except AssertionError as err:
-                    raise AssertionError(f"{err}; its output:\n{proc.output()}") from None
+                    raise AssertionError(f"{err} (last seen: {seen}); its output:\n{proc.output()}") from None
         # Silent for SILENT_START_S: a start that hangs before its first line (three gate runs, always a
         # driver started again right after one stopped; cause not found). Its stacks say where; then
         # one fresh start, reported.
@@ -447,8 +446,16 @@ class Suite:
         return (NODE_NAMES[role], contract.NAMESPACE) in self.probe.node.get_node_names_and_namespaces()
 
     def stop(self) -> dict[str, int]:
-        """SIGTERM every process (driver first, so it zeroes torque first) and check none is left."""
+        """SIGTERM every process (driver first, so it zeroes torque first), check none is left, and
+        wait until the probe has seen each node leave the graph.
+
+        A node started with the same name at once could reuse the stopped one's participant id and
+        shared-memory port while the probe still holds that port (the restart rule of
+        docs/safety.md): in a CI run under a CPU hog, a driver started right after this stop stayed
+        out of the probe's graph for 60 s.
+        """
         codes = {}
+        running = [role for role, proc in self.processes.items() if proc.alive()]  # not stopped before
         for role in sorted(self.processes, key=lambda r: r != "driver"):
             codes[role] = self.processes[role].stop(signal.SIGTERM, 10.0)
         pids = [p.popen.pid for p in self.processes.values()]
@@ -458,4 +465,11 @@ class Suite:
             if psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
         ]
         assert not left, f"processes left running: {left}"
+        for role in running:
+            wait_for(
+                lambda: not self._in_graph(role),  # noqa: B023 (called before the loop moves on)
+                LEASE_S + 5.0,
+                f"the stopped {NODE_NAMES[role]} to leave the graph",
+                period=0.05,
+            )
         return codes
