@@ -18,35 +18,29 @@ bytes (:func:`sea_control.cdr.encode_diagnostic_array` against rclpy's
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import sys
 import time
+from pathlib import Path
 from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.serialization import serialize_message
 
 from sea_control.cdr import encode_diagnostic_array
-from sea_control.hardware.supervisor import SafetySupervisor
 from sea_control.nodes.diagnostics import Status
-from sea_control.nodes.driver_diagnostics import DriverReport, DriverStats, driver_statuses
-from sea_control.nodes.loop_timing import LoopTiming
+from sea_control.nodes.driver_diagnostics import DriverReport, driver_statuses
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "nodes"))
+from test_driver_diagnostics import report as healthy_report  # noqa: E402 (the tests' report)
 
 
 def report(values: int) -> DriverReport:
-    """An active driver on the twin whose statuses hold ``values`` key/values in all."""
-    base = DriverReport(
-        hardware_id="twin MIT AK80-9 id 1, CiA 406 node 2 (/sea/sea_driver)",
-        node="/sea/sea_driver",
-        lifecycle="active",
-        stats=DriverStats(ticks=1001, started_ns=1, last_tick_ns=1 + 10**9, active_ticks=1000, on_time=990),
-        timing=LoopTiming(),
-        safety=SafetySupervisor(),
-        health={"lifecycle": "enabled", "status": "ok", "budget.load_percent": 41.0},
-        backend_kind="twin",
-        drive_timeout_s=0.03,
-    )
+    """The unit tests' active driver on the twin, its health padded to ``values`` key/values in all."""
+    base = healthy_report()
     have = sum(len(s.values) for s in driver_statuses(base))
     health = {**base.health, **{f"drive.counter_{i}": i * 1.37 for i in range(max(0, values - have))}}
-    return DriverReport(**{**base.__dict__, "health": health})
+    return dataclasses.replace(base, health=health)
 
 
 def as_messages(statuses: list[Status]) -> list[DiagnosticStatus]:

@@ -29,15 +29,22 @@ def test_published_bytes_arrive_as_the_diagnostic_array_rclpy_would_have_built(r
         status("sea_driver: safety", DiagnosticStatus.ERROR, "emergency stop latched: zero torque"),
         status("odd lengths é", DiagnosticStatus.STALE, "", "", k="", kk="v" * 7),
     ]
-    expected = [
+    expected = [  # written out: the encoder's field order, alignment and levels are what is checked
         DiagnosticStatus(
-            level=s.level,
-            name=s.name,
-            message=s.message,
-            hardware_id=s.hardware_id,
-            values=[KeyValue(key=k, value=v) for k, v in s.values],
-        )
-        for s in statuses
+            level=b"\x00",
+            name="sea_driver: loop",
+            message="active, 1000.0 Hz",
+            hardware_id="twin id 1",
+            values=[KeyValue(key="ticks", value="5"), KeyValue(key="p50", value="1.5")],
+        ),
+        DiagnosticStatus(
+            level=b"\x02", name="sea_driver: safety", message="emergency stop latched: zero torque"
+        ),
+        DiagnosticStatus(
+            level=b"\x03",
+            name="odd lengths é",
+            values=[KeyValue(key="k", value=""), KeyValue(key="kk", value="vvvvvvv")],
+        ),
     ]
     got: list[DiagnosticArray] = []
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
