@@ -174,9 +174,13 @@ def run_node(
     spinning (which then propagates: the process exits non-zero). An invalid
     ``$SEA_EXECUTOR`` or invalid parameters at start-up print one line naming
     them and exit with status 2. SIGUSR1 dumps every thread's Python stack to stderr
-    (``faulthandler``): a node that hangs, e.g. in DDS start-up, says where.
+    (``faulthandler``): a node that hangs, e.g. in DDS start-up, says where; so does a fatal signal.
     """
     faulthandler.register(signal.SIGUSR1, all_threads=True)
+    # A crash in C (SIGSEGV, SIGABRT from glibc's heap checks) prints every thread's Python stack
+    # too: one driver aborted at shutdown under a CPU hog ("malloc_consolidate(): unaligned fastbin
+    # chunk detected", CI gate m5, docs/testing.md) and said nothing about where.
+    faulthandler.enable(all_threads=True)
     # Handlers first: a SIGTERM while the node is being built (it is already in the graph) stops it
     # cleanly once built, instead of killing the process with the default action.
     with stop_on_signals() as stopping:

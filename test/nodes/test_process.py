@@ -1,11 +1,13 @@
-"""Process plumbing: the executor choice and its start-up error."""
+"""Process plumbing: the executor choice, its start-up error, and what a crash prints."""
 
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 
+import psutil
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -41,3 +43,14 @@ def test_a_node_with_an_unknown_executor_exits_2_naming_it(ros_env, module: str)
     assert "invalid configuration: SEA_EXECUTOR: 'multi'" in run.stderr and "Traceback" not in run.stderr, (
         run.stderr
     )
+
+
+def test_a_node_that_crashes_in_c_prints_every_threads_python_stack(make_suite) -> None:
+    suite = make_suite(roles=("impedance",))
+    proc = suite.processes["impedance"]
+    psutil.Process(proc.popen.pid).rlimit(psutil.RLIMIT_CORE, (0, 0))  # no core file where cores are on
+    proc.popen.send_signal(signal.SIGABRT)  # as glibc's heap checks abort
+    assert proc.popen.wait(30) == -signal.SIGABRT
+    out = proc.output()
+    assert "Fatal Python error: Aborted" in out and "Current thread 0x" in out, out
+    assert "in spin_until" in out, out  # where its executor thread was
