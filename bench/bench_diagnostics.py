@@ -10,7 +10,7 @@ key/values in all (the CAN twin's report has ~111), and times, best of 5 × 200
 calls each: building the statuses as the nodes do (:func:`driver_statuses`,
 plain tuples), the same statuses as rclpy ``DiagnosticStatus``/``KeyValue``
 objects made from them (the former path plus the tuples), and turning each into
-bytes (:func:`sea_control.cdr.encode_diagnostic_array` against rclpy's
+bytes (:func:`~sea_control.nodes.diagnostics.encode_statuses` against rclpy's
 ``serialize_message``). The live costs are several times these
 (docs/performance.md, "Diagnostics as bytes").
 """
@@ -27,8 +27,7 @@ from typing import Any, Callable
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.serialization import serialize_message
 
-from sea_control.cdr import encode_diagnostic_array
-from sea_control.nodes.diagnostics import Status
+from sea_control.nodes.diagnostics import Status, encode_statuses
 from sea_control.nodes.driver_diagnostics import DriverReport, driver_statuses
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test" / "nodes"))
@@ -76,11 +75,10 @@ def main() -> None:
     statuses = list(driver_statuses(r))
     messages = as_messages(statuses)
     arr = DiagnosticArray(status=messages)
-    plain = [(s.level[0], s.name, s.message, s.hardware_id, s.values) for s in statuses]
     rows = [
         ("statuses as plain tuples (driver_statuses)", best_us(lambda: list(driver_statuses(r)))),
         ("the tuples, then rclpy messages from them", best_us(lambda: as_messages(list(driver_statuses(r))))),
-        ("bytes: encode_diagnostic_array", best_us(lambda: encode_diagnostic_array(1, plain))),
+        ("bytes: encode_statuses (sea_control.cdr)", best_us(lambda: encode_statuses(1, statuses))),
         ("bytes: serialize_message", best_us(lambda: serialize_message(arr))),
     ]
     print(f"driver report: {len(statuses)} statuses, {sum(len(s.values) for s in statuses)} key/values")

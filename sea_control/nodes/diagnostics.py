@@ -5,12 +5,13 @@ publishing thread: for the driver's report (four statuses, ~110 key/values)
 ~1.1 ms of its executor thread live, holding the GIL the 1 kHz loop waits for
 (docs/performance.md, "Diagnostics as bytes"). :class:`Status` and :class:`Pair`
 have the fields of ``DiagnosticStatus`` and ``KeyValue``, and
-:func:`publish_statuses` writes the standard ``DiagnosticArray`` with the
-contract's exact encoder (:func:`sea_control.cdr.encode_diagnostic_array`), also the recorder's.
+:func:`encode_statuses` writes the standard ``DiagnosticArray`` with the exact
+encoder the recorder and ``sea sim`` use (:func:`sea_control.cdr.encode_diagnostic_array`).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 from rclpy.node import Node
@@ -18,7 +19,7 @@ from rclpy.publisher import Publisher
 
 from sea_control.cdr import encode_diagnostic_array
 
-__all__ = ["Pair", "Status", "key_values", "prefixed", "status", "publish_statuses"]
+__all__ = ["Pair", "Status", "encode_statuses", "key_values", "prefixed", "status", "publish_statuses"]
 
 
 class Pair(NamedTuple):
@@ -53,11 +54,14 @@ def status(name: str, level: bytes, message: str, hardware_id: str = "", /, **va
     return Status(level, name, message, hardware_id, key_values(**values))
 
 
+def encode_statuses(stamp_ns: int, statuses: Sequence[Status]) -> bytes:
+    """The CDR of one DiagnosticArray stamped ``stamp_ns`` holding ``statuses``."""
+    return encode_diagnostic_array(
+        stamp_ns, [(s.level[0], s.name, s.message, s.hardware_id, s.values) for s in statuses]
+    )
+
+
 def publish_statuses(node: Node, publisher: Publisher, *statuses: Status) -> None:
     """Publish ``statuses`` as one DiagnosticArray stamped with the node's clock: CDR bytes, one
     ``publish_raw``, no message objects."""
-    data = encode_diagnostic_array(
-        node.get_clock().now().nanoseconds,
-        [(s.level[0], s.name, s.message, s.hardware_id, s.values) for s in statuses],
-    )
-    publisher.publish(data)
+    publisher.publish(encode_statuses(node.get_clock().now().nanoseconds, statuses))
