@@ -540,9 +540,19 @@ class SeaDriver(LifecycleNode):
             self.get_logger().info("backend released after zero torque")
 
     def destroy_node(self) -> None:
-        """Destroy the command helper node with this one."""
-        self._commands.destroy()
+        """Destroy this node with its lifecycle state machine, then the command helper node.
+
+        rclpy 7.1.6's ``LifecycleNode.destroy_node`` leaves the state machine, which holds the node's
+        handle: the rcl node and the process's DDS participant then lived on to the interpreter's
+        exit, where Fast DDS's static destructor tore the participant down under rmw's still running
+        graph listener thread (SIGSEGV or a glibc heap abort at exit; docs/safety.md, "Stopping").
+        The helper goes last: each node destroyed announces the participant's remaining nodes, and a
+        peer that handles that announcement after the participant's removal keeps those names as a
+        ghost (rmw_dds_common's graph cache), so the last announcement names only the hidden helper.
+        """
         super().destroy_node()
+        self._state_machine.destroy_when_not_in_use()
+        self._commands.destroy()
 
     def _refuse_unavailable(self, change_state: Any) -> Any:
         """Wrap rclpy's ``change_state`` service callback: a transition id not available now is refused."""
