@@ -351,8 +351,8 @@ class Suite:
         return proc
 
     def wait_ready(self, role: str) -> None:
-        """Discovery-based readiness: the node's name and its own topics/services are visible."""
-        name = NODE_NAMES[role]
+        """Discovery-based readiness: the node's name, a server of its own service and a publisher of
+        its topic are visible."""
         proc = self.processes[role]
         seen = {"in the graph": False, "its service": False, "its publisher": False}  # the last check
 
@@ -362,18 +362,12 @@ class Suite:
             seen["in the graph"] = self._in_graph(role)
             if not seen["in the graph"]:
                 return False
-            service, topic = (
-                ("change_state", contract.JOINT_STATES)
-                if role == "driver"
-                else (
-                    "set_parameters",
-                    contract.MOTOR_COMMAND if role == "controller" else contract.TORQUE_SETPOINT,
-                )
-            )
-            services = {
-                n for n, _ in self.probe.node.get_service_names_and_types_by_node(name, contract.NAMESPACE)
-            }
-            seen["its service"] = f"{contract.NAMESPACE}/{name}/{service}" in services
+            topic = {
+                "driver": contract.JOINT_STATES,
+                "controller": contract.MOTOR_COMMAND,
+                "impedance": contract.TORQUE_SETPOINT,
+            }[role]
+            seen["its service"] = self._serving(role)
             seen["its publisher"] = self.probe.publisher_count(topic) > 0
             return seen["its service"] and seen["its publisher"]
 
@@ -429,9 +423,9 @@ class Suite:
         if role in self._killed:
             self._killed.discard(role)
             wait_for(
-                lambda: not self._in_graph(role),
+                lambda: not self._serving(role),
                 LEASE_S + 5.0,
-                f"the killed {NODE_NAMES[role]} to leave the graph (its lease)",
+                f"the killed {NODE_NAMES[role]}'s service to leave the graph (its lease)",
                 period=0.05,
             )
         self.start(role)
@@ -445,15 +439,24 @@ class Suite:
         """Whether the probe sees ``role``'s node (its name, in the suite's namespace) on the graph."""
         return (NODE_NAMES[role], contract.NAMESPACE) in self.probe.node.get_node_names_and_namespaces()
 
+    def _serving(self, role: str) -> bool:
+        """Whether the probe sees ``role``'s own service (``change_state`` or ``set_parameters``).
+
+        Counted among the servers DDS endpoint discovery reports (the probe's own clients of it are
+        not servers), never looked up by node name: a stopped node's name can stay in a peer's graph
+        as a ghost (docs/testing.md, "Ghost nodes"), and a query by that name then answers for the
+        ghost, which has no endpoints.
+        """
+        service = "change_state" if role == "driver" else "set_parameters"
+        return self.probe.node.count_services(f"{contract.NAMESPACE}/{NODE_NAMES[role]}/{service}") > 0
+
     def stop(self) -> dict[str, int]:
         """SIGTERM every process (driver first, so it zeroes torque first), check none is left, and
-        wait until the probe has seen each node leave the graph.
+        wait until the probe no longer sees the services of the nodes that were running.
 
-        A node started with the same name at once could reuse the stopped one's participant id and
-        shared-memory port while the probe still holds that port (the restart rule of
-        docs/safety.md): in a CI run under a CPU hog, a driver started right after this stop stayed
-        out of the probe's graph for 60 s. The wait is bounded and only warns: under a hog a stopped
-        node stayed in the probe's graph longer than the lease.
+        Then a node started next under the same name is not taken for the stopped one. Through the
+        node's service, not its name: a stopped driver's name stayed in the probe's graph as a ghost
+        in CI runs under a CPU hog (docs/testing.md, "Ghost nodes"). The wait is bounded and warns.
         """
         codes = {}
         running = [role for role, proc in self.processes.items() if proc.alive()]  # not stopped before
@@ -469,13 +472,12 @@ class Suite:
         for role in running:
             try:
                 wait_for(
-                    lambda: not self._in_graph(role),  # noqa: B023 (called before the loop moves on)
+                    lambda: not self._serving(role),  # noqa: B023 (called before the loop moves on)
                     LEASE_S + 5.0,
-                    f"the stopped {NODE_NAMES[role]} to leave the graph",
+                    f"the stopped {NODE_NAMES[role]}'s service to leave the graph",
                     period=0.05,
                 )
             except AssertionError as err:
-                # Seen under a CPU hog (gate m4: 9 of 783 tests): the process is gone, the probe still
-                # lists it. Not this test's failure; a start after this one says what it sees.
+                # Not this test's failure; a start after this one says what it sees.
                 warnings.warn(str(err), stacklevel=1)
         return codes
