@@ -12,6 +12,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+import sea_msgs_py as contract
 from sea_control.core.errors import ConfigError
 from sea_control.nodes.process import EXECUTOR_ENV, make_executor
 from sea_control.paths import config_dir
@@ -71,9 +72,11 @@ def test_a_node_with_an_unknown_executor_exits_2_naming_it(ros_env, module: str)
     )
 
 
-def test_a_node_that_crashes_in_c_prints_every_threads_python_stack(make_suite) -> None:
+def test_a_node_that_crashes_in_c_prints_every_threads_python_stack(make_suite, probe) -> None:
     suite = make_suite(roles=("impedance",))
     proc = suite.processes["impedance"]
+    # Spinning: a node is in the graph before its constructor returns (one gate run aborted it there).
+    probe.get_params(contract.IMPEDANCE_NODE, ["stiffness"])
     psutil.Process(proc.popen.pid).rlimit(psutil.RLIMIT_CORE, (0, 0))  # no core file where cores are on
     proc.popen.send_signal(signal.SIGABRT)  # as glibc's heap checks abort
     assert proc.popen.wait(30) == -signal.SIGABRT
