@@ -72,7 +72,7 @@ def one_stop(lease: DomainLease, index: int, env: dict[str, str]) -> dict[str, A
         stopped = time.monotonic()
         code = proc.stop(sig, 10.0)
         try:
-            wait_for(lambda: not suite._serving("driver"), GHOST_WAIT_S, "no server", period=0.02)
+            wait_for(lambda: not suite.serving("driver"), GHOST_WAIT_S, "no server", period=0.02)
             unserved_s: float | None = time.monotonic() - stopped
         except AssertionError:
             unserved_s = None
@@ -82,7 +82,7 @@ def one_stop(lease: DomainLease, index: int, env: dict[str, str]) -> dict[str, A
             "signal": signal.Signals(sig).name,
             "exit_code": code,
             "unserved_s": unserved_s,
-            "ghost": suite._in_graph("driver"),
+            "ghost": suite.in_graph("driver"),
         }
         if code != 0:
             result["output_tail"] = proc.output()[-2000:]

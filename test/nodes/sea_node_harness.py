@@ -67,6 +67,11 @@ NODE_NAMES = {
     "controller": contract.TORQUE_CONTROLLER_NODE,
     "impedance": contract.IMPEDANCE_NODE,
 }
+OWN_ENDPOINTS = {  # the service each role serves and the topic it publishes: its readiness, and its stop
+    "driver": ("change_state", contract.JOINT_STATES),
+    "controller": ("set_parameters", contract.MOTOR_COMMAND),
+    "impedance": ("set_parameters", contract.TORQUE_SETPOINT),
+}
 
 
 def nested(flat: dict[str, Any]) -> dict[str, Any]:
@@ -359,16 +364,11 @@ class Suite:
         def ready() -> bool:
             if not proc.alive():
                 raise AssertionError(f"{role} exited with {proc.popen.returncode}:\n{proc.output()}")
-            seen["in the graph"] = self._in_graph(role)
+            seen["in the graph"] = self.in_graph(role)
             if not seen["in the graph"]:
                 return False
-            topic = {
-                "driver": contract.JOINT_STATES,
-                "controller": contract.MOTOR_COMMAND,
-                "impedance": contract.TORQUE_SETPOINT,
-            }[role]
-            seen["its service"] = self._serving(role)
-            seen["its publisher"] = self.probe.publisher_count(topic) > 0
+            seen["its service"] = self.serving(role)
+            seen["its publisher"] = self.probe.publisher_count(OWN_ENDPOINTS[role][1]) > 0
             return seen["its service"] and seen["its publisher"]
 
         try:
@@ -423,7 +423,7 @@ class Suite:
         if role in self._killed:
             self._killed.discard(role)
             wait_for(
-                lambda: not self._serving(role),
+                lambda: not self.serving(role),
                 LEASE_S + 5.0,
                 f"the killed {NODE_NAMES[role]}'s service to leave the graph (its lease)",
                 period=0.05,
@@ -435,20 +435,20 @@ class Suite:
         self.processes[role].stop(signal.SIGKILL)
         self._killed.add(role)
 
-    def _in_graph(self, role: str) -> bool:
+    def in_graph(self, role: str) -> bool:
         """Whether the probe sees ``role``'s node (its name, in the suite's namespace) on the graph."""
         return (NODE_NAMES[role], contract.NAMESPACE) in self.probe.node.get_node_names_and_namespaces()
 
-    def _serving(self, role: str) -> bool:
-        """Whether the probe sees ``role``'s own service (``change_state`` or ``set_parameters``).
+    def serving(self, role: str) -> bool:
+        """Whether the probe sees ``role``'s own service (:data:`OWN_ENDPOINTS`).
 
         Counted among the servers DDS endpoint discovery reports (the probe's own clients of it are
         not servers), never looked up by node name: a stopped node's name can stay in a peer's graph
         as a ghost (docs/testing.md, "Ghost nodes"), and a query by that name then answers for the
         ghost, which has no endpoints.
         """
-        service = "change_state" if role == "driver" else "set_parameters"
-        return self.probe.node.count_services(f"{contract.NAMESPACE}/{NODE_NAMES[role]}/{service}") > 0
+        service = f"{contract.NAMESPACE}/{NODE_NAMES[role]}/{OWN_ENDPOINTS[role][0]}"
+        return self.probe.node.count_services(service) > 0
 
     def stop(self) -> dict[str, int]:
         """SIGTERM every process (driver first, so it zeroes torque first), check none is left, and
@@ -472,7 +472,7 @@ class Suite:
         for role in running:
             try:
                 wait_for(
-                    lambda: not self._serving(role),  # noqa: B023 (called before the loop moves on)
+                    lambda: not self.serving(role),  # noqa: B023 (called before the loop moves on)
                     LEASE_S + 5.0,
                     f"the stopped {NODE_NAMES[role]}'s service to leave the graph",
                     period=0.05,
