@@ -591,6 +591,8 @@ def run(
         "housekeeping_us": {k: _f(loop, f"housekeeping_us_{k}") for k in ("p50", "p99", "max")},
         "overruns": _f(loop, "overruns"),
         "skipped_ticks": _f(loop, "skipped_ticks"),
+        # Overruns whose next tick started at once, late, instead of being skipped (loop_timing.py).
+        "late_starts": _f(loop, "late_starts"),
         "answered_previous_tick_fraction": _f(cmd, "answered_previous_tick_fraction"),
         "machine_limit": limit,
         "hops": hop_breakdown(loop, ctl, cmd),
@@ -652,7 +654,10 @@ def table(r: dict[str, Any]) -> str:
             "{late_wakeups_300us:.0f} / {late_behind_housekeeping:.0f}".format(**r["late_wakeups"]),
         ),
         ("driver housekeeping callbacks p50/p99/max [us]", trio(r["housekeeping_us"])),
-        ("overruns / skipped ticks", f"{r['overruns']:.0f} / {r['skipped_ticks']:.0f}"),
+        (
+            "overruns / skipped ticks / ticks started late instead",
+            f"{r['overruns']:.0f} / {r['skipped_ticks']:.0f} / {r['late_starts']:.0f}",
+        ),
         (
             "ticks applying an answer to the previous tick",
             f"{r['answered_previous_tick_fraction'] * 100:.2f} %",

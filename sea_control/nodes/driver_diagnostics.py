@@ -119,6 +119,7 @@ def _loop(r: DriverReport) -> Status:
         mean_rate_hz=rate,
         overruns=timing.overruns,
         skipped_ticks=timing.skipped_ticks,
+        late_starts=timing.late_starts,
         **prefixed("period_error_us", timing.period_error.summary_us()),
         **prefixed("lateness_us", timing.lateness.summary_us()),
         **prefixed("exchange_us", st.exchange.summary_us()),

@@ -1,9 +1,14 @@
 """The driver's 1 kHz clock, ROS-free: an absolute-deadline loop and its timing trace.
 
 Each tick is due at a fixed multiple of the period from the start, not one period after the last
-wake-up, so lateness never accumulates. A tick that ends past the next deadline (a stall, SIGSTOP)
-resumes at the current tick and counts the ticks it skipped: it never runs catch-up ticks, because a
-burst of exchanges after a stall would apply the held torque again (docs/safety.md).
+wake-up, so lateness never accumulates. A tick that ends past the next deadline (an overrun: a stall,
+SIGSTOP, a publish that waited for the middleware) resumes at the current tick and counts the ticks
+it skipped: it never runs catch-up ticks, because a burst of exchanges after a stall would apply the
+held torque again (docs/safety.md, "Stalls"). The current tick runs at once, late, if its deadline
+passed less than :data:`LATE_START_SHARE` of a period ago and the tick that overran had started on
+its own deadline; otherwise the loop sleeps to the next deadline. So one late tick replaces a
+skipped one (an exchange 1.0-1.5 periods after the last instead of 2), and an overload that makes
+every tick overrun still leaves idle time at least every second tick.
 
 Other threads of the process run their longer Python work in the loop's idle time
 (:meth:`DeadlineLoop.in_slack`, a step at a time from a :class:`SlackQueue`): a thread holding the
@@ -20,10 +25,14 @@ from dataclasses import dataclass, field
 
 from .stats import Histogram
 
-__all__ = ["LATE_NS", "DeadlineLoop", "LoopTiming", "SlackQueue"]
+__all__ = ["LATE_NS", "LATE_START_SHARE", "DeadlineLoop", "LoopTiming", "SlackQueue"]
 
 LATE_NS = 300_000
 """A wake-up later than this is counted and attributed (a GIL wait is 0.35-0.5 ms at the median)."""
+
+LATE_START_SHARE = 0.5
+"""After an overrun, the current tick starts at once if its deadline passed less than this share of a
+period ago (docs/performance.md, "The middleware's announcements, traced")."""
 
 
 @dataclass
@@ -31,13 +40,17 @@ class LoopTiming:
     """Wake-up lateness, period error, overruns and skipped ticks of a :class:`DeadlineLoop`."""
 
     overruns: int = 0
+    """Ticks that ended past the next deadline."""
     skipped_ticks: int = 0
+    """Deadlines passed without a tick."""
+    late_starts: int = 0
+    """Ticks started at once after an overrun, late by less than :data:`LATE_START_SHARE` of a period."""
     lateness: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
     """Wake-up minus deadline [ns]."""
     period_error: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
     """|wake-up minus the previous wake-up minus the period| [ns]."""
     late_wakeups: int = 0
-    """Wake-ups later than :data:`LATE_NS`."""
+    """Wake-ups from the sleep later than :data:`LATE_NS` (late starts not included)."""
     late_behind_housekeeping: int = 0
     """... of them, with a :meth:`DeadlineLoop.in_slack` callback running after the deadline."""
     housekeeping: Histogram = field(default_factory=lambda: Histogram(bin_ns=1_000))
@@ -159,6 +172,8 @@ class DeadlineLoop:
         mono, sleep = self._clock, self._sleep
         deadline = mono() + period
         previous_wake = 0
+        late_start_ns = int(period * LATE_START_SHARE)
+        started_late = False  # this tick was started at once after an overrun
         while not stop.is_set():
             remaining = deadline - mono() - spin
             if remaining > 0:
@@ -168,7 +183,9 @@ class DeadlineLoop:
             wake = mono()
             timing = self.timing
             timing.lateness.add(wake - deadline)
-            if wake - deadline > LATE_NS:
+            if started_late:
+                timing.late_starts += 1
+            elif wake - deadline > LATE_NS:
                 self._late_wakeup(timing, deadline)
             if previous_wake:
                 timing.period_error.add(abs(wake - previous_wake - period))
@@ -179,10 +196,16 @@ class DeadlineLoop:
             if now >= deadline:
                 # Late: resume at the current tick, no catch-up (module docstring). The lockstep twin
                 # and the plant backend pause meanwhile (their time falls behind the stamps by the stall).
-                missed = (now - deadline) // period + 1
-                self._count_skipped(deadline, missed)
-                deadline += missed * period
+                passed = (now - deadline) // period  # deadlines passed before the current tick's
+                current = deadline + passed * period
+                if now - current < late_start_ns and not started_late:
+                    self._count_skipped(deadline, passed)  # start the current tick now, late
+                    deadline, started_late = current, True
+                else:
+                    self._count_skipped(deadline, passed + 1)
+                    deadline, started_late = current + period, False
             else:
+                started_late = False
                 self._tick_ended(deadline)
 
     def _count_skipped(self, deadline: int, missed: int) -> None:
@@ -191,6 +214,9 @@ class DeadlineLoop:
         at its reset, as the driver's rate does: its activation resets the window right after a
         collector pause that stalls the loop."""
         current = self.timing
+        if missed == 0:  # the overrunning tick's successor starts late, none skipped
+            current.overruns += 1
+            return
         before = min(missed, max(0, -((deadline - current.since_ns) // self.period_ns)))
         if before:
             self._previous.overruns += 1

@@ -53,9 +53,9 @@ def test_a_healthy_active_driver_reports_ok_everywhere_with_its_rate_and_answer_
 
 
 def test_overruns_warn_on_the_loop() -> None:
-    got = statuses(report(timing=LoopTiming(overruns=3, skipped_ticks=7)))
+    got = statuses(report(timing=LoopTiming(overruns=3, skipped_ticks=7, late_starts=1)))
     assert got["loop"].level == WARN and got["loop"].message.endswith("3 overruns")
-    assert values(got["loop"])["skipped_ticks"] == "7"
+    assert (values(got["loop"])["skipped_ticks"], values(got["loop"])["late_starts"]) == ("7", "1")
 
 
 def test_the_commands_status_names_the_most_urgent_problem_first() -> None:

@@ -65,6 +65,49 @@ def test_a_stall_skips_the_missed_ticks_instead_of_catching_up() -> None:
     assert starts[6] == pytest.approx(11 * MS, abs=10)
 
 
+def test_a_tick_ending_less_than_half_a_period_late_is_followed_at_once_not_skipped() -> None:
+    # A publish that waits 0.3 ms for the middleware (docs/performance.md): the next tick runs late
+    # instead of 2 ms after the last, and the one after it is back on its deadline.
+    clock = SimClock()
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
+    starts = run_ticks(loop, clock, 20, {5: int(1.3 * MS)})  # tick 5 begins at 6 ms, ends at 7.3
+    assert (loop.timing.overruns, loop.timing.skipped_ticks, loop.timing.late_starts) == (1, 0, 1)
+    assert starts[6] == pytest.approx(7.3 * MS, abs=100)
+    assert starts[7] == pytest.approx(8 * MS, abs=10)
+    assert len(starts) == 20 and starts[-1] == pytest.approx(20 * MS, abs=10)  # no tick lost
+    assert loop.timing.late_wakeups == 0  # a late start is no late wake-up from the sleep
+    assert loop.timing.lateness.max_ns == pytest.approx(0.3 * MS, abs=100)
+
+
+@pytest.mark.parametrize("share", [0.5, 0.7])
+def test_a_tick_ending_half_a_period_late_or_more_skips_to_the_next_deadline(share: float) -> None:
+    clock = SimClock()
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=clock.sleep)
+    starts = run_ticks(loop, clock, 20, {5: int((1 + share) * MS)})
+    assert (loop.timing.overruns, loop.timing.skipped_ticks, loop.timing.late_starts) == (1, 1, 0)
+    assert starts[6] == pytest.approx(8 * MS, abs=10)
+
+
+def test_an_overload_still_leaves_idle_time_at_least_every_second_tick() -> None:
+    # Every tick lasts 1.2 periods: a late start is never followed by another one.
+    clock = SimClock()
+    sleeps = [0]
+
+    def sleep(seconds: float) -> None:
+        sleeps[0] += 1
+        clock.sleep(seconds)
+
+    loop = DeadlineLoop(MS, clock=clock.clock, sleep=sleep)
+    stall = {i: int(1.2 * MS) for i in range(40)}
+    starts = run_ticks(loop, clock, 40, stall)
+    # Pairs: a tick on its deadline, its successor started late, then one deadline skipped.
+    timing = loop.timing
+    assert (timing.overruns, timing.late_starts, timing.skipped_ticks) == (40, 20, 20)
+    assert sleeps[0] >= 20
+    gaps = [b - a for a, b in zip(starts, starts[1:])]
+    assert min(gaps) >= int(1.2 * MS), f"a tick began before the last one ended: {gaps}"
+
+
 def test_spin_wait_wakes_on_the_deadline_though_the_sleep_overshoots() -> None:
     clock = SimClock(late_ns=50_000)
     loop = DeadlineLoop(MS, spin_ns=100_000, clock=clock.clock, sleep=clock.sleep)
