@@ -32,7 +32,7 @@ LATE_NS = 300_000
 
 LATE_START_SHARE = 0.5
 """After an overrun, the current tick starts at once if its deadline passed less than this share of a
-period ago (docs/performance.md, "The middleware's announcements, traced")."""
+period ago (docs/safety.md, "Stalls"; docs/performance.md, "A late tick instead of a skipped one")."""
 
 
 @dataclass
