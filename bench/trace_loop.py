@@ -44,10 +44,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from sea_control.nodes.loop_timing import LATE_NS as LONG_NS  # a wait or late start this long is attributed
+
 REPO = Path(__file__).resolve().parent.parent
 PERIOD_NS = 1_000_000
-LONG_NS = 300_000
-"""A wait or a late start longer than this is attributed (the loop's LATE_NS)."""
 BURST_GAP_NS = 20_000_000
 """``sendto`` calls of one event thread closer than this are one burst (announcements are 1 s apart)."""
 _LINE = re.compile(r"\s*(\d+)\s+\[(\d+)\]\s+(\d+)\.(\d+):\s+(\S+):\s*(.*)")
