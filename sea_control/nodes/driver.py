@@ -521,7 +521,7 @@ class SeaDriver(LifecycleNode):
         self._active = False
         if self._thread is not None:
             if self._thread.is_alive():
-                time.sleep(5 * self._period_ns * 1e-9)
+                self._await_zero_ticks(5)
             self._stop.set()
             self._thread.join(timeout=2.0)
             self._thread = None
@@ -538,6 +538,25 @@ class SeaDriver(LifecycleNode):
             twin.stop()
         if backend is not None:
             self.get_logger().info("backend released after zero torque")
+
+    def _await_zero_ticks(self, n: int, timeout: float = 0.5) -> None:
+        """Wait until the loop has run ``n`` ticks since the torque was zeroed, for at most ``timeout`` s.
+
+        Counted, not timed: a loop stalled across a fixed wait (a CI run under a CPU hog) applied no
+        zero-torque tick at all before the backend was released. The tick in progress when the
+        torque was zeroed may have decided before, so it does not count.
+        """
+        stats, thread = self._stats, self._thread
+        target = stats.ticks + n + 1
+        end = time.monotonic() + timeout
+        while (
+            stats.ticks < target
+            and thread is not None
+            and thread.is_alive()
+            and self._backend_fault is None
+            and time.monotonic() < end
+        ):
+            time.sleep(self._period_ns * 1e-9)
 
     def destroy_node(self) -> None:
         """Destroy this node with its lifecycle state machine, then the command helper node.
