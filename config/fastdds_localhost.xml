@@ -2,8 +2,11 @@
 <!--
   Fast DDS 2.14 profile for sea_control: traffic stays on this machine.
   Shared memory carries same-host data; a UDPv4 transport limited to 127.0.0.1
-  carries discovery. Builtin transports are off, so nothing binds other
-  interfaces. Load it with FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.14 ignores
+  carries discovery. Builtin transports are off, so the listening sockets bind
+  127.0.0.1 only. Under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST rmw_fastrtps adds
+  a UDPv4 transport of its own, whose output sockets bind 0.0.0.0 and each
+  interface's address; they send to 127.0.0.1 only (test/nodes/test_localhost_traffic.py
+  counts every packet). Load it with FASTRTPS_DEFAULT_PROFILES_FILE (Fast DDS 2.14 ignores
   the newer FASTDDS_DEFAULT_PROFILES_FILE name).
 
   The shared-memory reception threads (which hand joint_states and motor_command

@@ -6,7 +6,8 @@ namespaces (nothing routes to or from it, so DDS traffic cannot leave them). Eac
 also gets a ``/dev/shm`` of its own (a bind mount in a private mount namespace per
 process), as separate machines have, so Fast DDS's shared memory cannot carry data
 between hosts. Faults: :meth:`Host.link` (partition), :meth:`Host.drop` (iptables
-``statistic`` random loss to and from another host). Everything is removed on
+``statistic`` random loss to and from another host). Witness: :meth:`Host.sent` (iptables counters
+of the packets a host sent to loopback and elsewhere). Everything is removed on
 :meth:`Network.close`, and namespaces left by a killed run are removed by the next one.
 
 Needs root and ``ip netns``; :func:`unavailable` says why not, for a skip.
@@ -149,6 +150,30 @@ class Host:
         return sum(
             int(line.split()[0]) for line in out.splitlines() if "DROP" in line and "statistic" in line
         )
+
+    def count_sent(self) -> None:
+        """Count the IPv4 packets sent from this host from now on: to loopback, and to any other address
+        (two iptables rules without a target, in the OUTPUT chain, which every locally sent packet
+        passes, whatever its interface: also one to the host's own address)."""
+        _run(self.ns, "iptables", "-F", "OUTPUT")
+        _run(self.ns, "iptables", "-A", "OUTPUT", "-d", "127.0.0.0/8")
+        _run(self.ns, "iptables", "-A", "OUTPUT", "!", "-d", "127.0.0.0/8")
+
+    def sent(self) -> tuple[int, int]:
+        """Packets counted since :meth:`count_sent`: (to 127.0.0.0/8, to any other address)."""
+        rules = _run(self.ns, "iptables", "-S", "OUTPUT", "-v").stdout.splitlines()
+        counts = {}
+        for rule in rules:
+            words = rule.split()
+            if words[:2] == ["-A", "OUTPUT"] and "-c" in words:
+                counts[" ".join(words[2 : words.index("-c")])] = int(words[words.index("-c") + 1])
+        return counts["-d 127.0.0.0/8"], counts["! -d 127.0.0.0/8"]
+
+    def udp_bound(self) -> list[tuple[str, int]]:
+        """(local address, port) of every UDP socket bound in this host's namespace now."""
+        lines = _run(self.ns, "ss", "-u", "-a", "-n", "-H").stdout.splitlines()
+        local = [line.split()[3] for line in lines if line.strip()]
+        return [(a.rsplit(":", 1)[0], int(a.rsplit(":", 1)[1])) for a in local]
 
     def _create(self) -> None:
         _ip("netns", "add", self.ns)
