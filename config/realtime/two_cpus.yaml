@@ -6,10 +6,11 @@
 #
 # The controller's executor alone on CPU 0; the driver's loop and the impedance executor on CPU 1
 # (the impedance node answers a state after the loop has published it and gone to sleep). Measured
-# on a 2-core VM against the unpinned default, alternated: 2-10 points less CPU per node and
-# state->command in the same range, but fewer ticks answered (-0.40 to -0.76 pp against -0.26 to
-# -0.43 pp below cyclictest), hence not the default (docs/performance.md, "Thread placement").
-# On a larger machine, pin to cores you isolated instead.
+# on a 2-core VM against the unpinned default, alternated: 1-7 points less CPU for the controller
+# and the impedance in every quiet pair; answered ticks fewer in 4 of 4 runs on 2026-12-22 but
+# more in 5 of 6 pairs on 2026-12-25, after the priority order changed (docs/performance.md,
+# "Thread placement"). Not the default: it would be wrong on a larger machine. On one, pin to
+# cores you isolated instead.
 /**/sea_driver:
   ros__parameters:
     realtime:
