@@ -13,6 +13,7 @@ it they bind 0.0.0.0, and anything that reaches the machine reaches DDS.
 from __future__ import annotations
 
 import shutil
+import signal
 import sys
 import time
 from pathlib import Path
@@ -60,9 +61,11 @@ def test_the_suite_on_the_localhost_profile_sends_nothing_off_loopback(
         ports = _unicast_ports(int(ros_env["ROS_DOMAIN_ID"]))
         listening = [(a, port) for a, port in box.udp_bound() if port in ports]
     finally:
-        code = proc.stop(timeout=30.0)
+        # SIGTERM: a shell that starts with SIGINT ignored cannot trap it (run_suite.sh's header), and
+        # pytest hands its own SIG_IGN on when a non-interactive shell started it with `&`.
+        code = proc.stop(signal.SIGTERM, timeout=30.0)
     loopback, elsewhere = box.sent()
-    assert code == 130, proc.output()  # run_suite.sh's code for a stop by SIGINT
+    assert code == 143, proc.output()  # run_suite.sh's code for a stop by SIGTERM
     assert loopback > 0, "the counters saw none of the suite's loopback traffic"
     assert elsewhere == 0, f"{elsewhere} packets to a non-loopback address (of {loopback + elsewhere})"
     assert len(listening) >= 8, listening  # driver, controller, impedance, recorder: 2 ports each
