@@ -11,7 +11,7 @@ SCHED_FIFO priorities, in a private ROS domain on localhost, but do nothing else
   as CDR bytes from a subscription no executor spins (as ``sea_driver`` does), and publishes a
   ``joint_states`` stamped with the tick (``sea_msgs_py.wire``); no CAN exchange, no limits;
 - ``controller``: raw subscriptions to ``joint_states`` and ``torque_setpoint`` on the nodes'
-  executor (SCHED_FIFO 42); each state is decoded and answered at once with a command carrying its
+  executor (SCHED_FIFO 46); each state is decoded and answered at once with a command carrying its
   stamp; no law, no checks, no diagnostics;
 - ``impedance``: a raw subscription to ``joint_states`` (SCHED_FIFO 40), answered with a
   ``torque_setpoint``.
@@ -39,7 +39,7 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 ROLES = ("driver", "controller", "impedance")
-PRIORITY = {"driver": 50, "controller": 42, "impedance": 40}  # the nodes' defaults (docs/performance.md)
+PRIORITY = {"driver": 50, "controller": 46, "impedance": 40}  # the shipped configs' realtime.priority
 NAMESPACE = "/bench_floor"
 
 
