@@ -52,7 +52,7 @@ def test_the_suite_on_the_localhost_profile_sends_nothing_off_loopback(
     box: Host, tmp_path: Path, ros_env: dict[str, str]
 ) -> None:
     box.count_sent()
-    env = {**ros_env, "SEA_AUTOSTART": "1", "SEA_RECORD_PATH": str(tmp_path / "run.mcap")}
+    env = {**ros_env, "SEA_AUTOSTART": "1", "SEA_RECORD": "1", "SEA_RECORD_PATH": str(tmp_path / "run.mcap")}
     proc = Proc(box.command(["bash", str(SCRIPT), "sea_linear_mrac_ipc.yaml"]), tmp_path / "suite.log", env)
     try:
         for line in ("activate ok", "publishing motor_command", "publishing torque_setpoint"):
