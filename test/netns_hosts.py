@@ -21,7 +21,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-__all__ = ["Host", "Network", "unavailable", "loss_unavailable"]
+__all__ = ["Host", "Network", "unavailable", "iptables_unavailable"]
 
 _PREFIX = "seanet"
 
@@ -49,9 +49,9 @@ def unavailable() -> str | None:
     return None
 
 
-def loss_unavailable() -> str | None:
-    """Why random packet loss cannot be injected here (needs iptables' statistic match)."""
-    return None if shutil.which("iptables") else "random packet loss needs iptables (Debian package iptables)"
+def iptables_unavailable(what: str) -> str | None:
+    """Why ``what`` (random packet loss, counting packets) cannot be done here: it needs iptables."""
+    return None if shutil.which("iptables") else f"{what} needs iptables (Debian package iptables)"
 
 
 def _stale(name: str) -> bool:

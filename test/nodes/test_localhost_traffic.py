@@ -12,7 +12,6 @@ it they bind 0.0.0.0, and anything that reaches the machine reaches DDS.
 
 from __future__ import annotations
 
-import shutil
 import signal
 import sys
 import time
@@ -21,13 +20,11 @@ from typing import Iterator
 
 import pytest
 
-from netns_hosts import Host, Network, unavailable
-from ros_support import Proc
+from netns_hosts import Host, Network, iptables_unavailable, unavailable
+from ros_support import Proc, domain_ports
 from sea_node_harness import REPO, wait_for
 
-_WHY = unavailable() or (
-    None if shutil.which("iptables") else "counting packets needs iptables (Debian package)"
-)
+_WHY = unavailable() or iptables_unavailable("counting packets")
 pytestmark = pytest.mark.skipif(_WHY is not None, reason=_WHY or "")
 
 SCRIPT = REPO / "scripts" / "run_suite.sh"
@@ -37,9 +34,8 @@ PARTICIPANTS = 32  # participant ids whose ports are checked (rmw_fastrtps's max
 
 def _unicast_ports(domain: int) -> range:
     """The metatraffic and user unicast ports of participants 0..PARTICIPANTS-1 (RTPS 2.x 9.6.1.1:
-    PB 7400, DG 250, PG 2, d1 10, d3 11)."""
-    base = 7400 + 250 * domain
-    return range(base + 10, base + 12 + 2 * PARTICIPANTS)
+    PG 2, d1 10, d3 11 above the domain's base port)."""
+    return domain_ports(domain)[10 : 12 + 2 * PARTICIPANTS]
 
 
 @pytest.fixture

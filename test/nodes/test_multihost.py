@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import sea_msgs_py as contract
-from netns_hosts import Host, Network, loss_unavailable, unavailable
+from netns_hosts import Host, Network, iptables_unavailable, unavailable
 from ros_support import Proc
 from sea_control.recording import read_messages
 from sea_node_harness import REPO, wait_for
@@ -310,7 +310,10 @@ def _first_after(times: np.ndarray, t: int) -> int:
     return int(later[0]) if later.size else -1
 
 
-@pytest.mark.skipif(loss_unavailable() is not None, reason=loss_unavailable() or "")
+_NO_LOSS = iptables_unavailable("random packet loss")
+
+
+@pytest.mark.skipif(_NO_LOSS is not None, reason=_NO_LOSS or "")
 @pytest.mark.parametrize("probability", [0.01, 0.2])
 def test_packet_loss_between_the_hosts_is_counted_and_control_goes_on(
     suite: SplitSuite, probability: float
