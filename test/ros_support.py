@@ -40,6 +40,7 @@ __all__ = [
     "Proc",
     "SpunNode",
     "DomainLease",
+    "domain_ports",
     "become_subreaper",
     "reap_descendants",
     "kill_tree",
@@ -54,7 +55,7 @@ _LOCK_DIR = Path(tempfile.gettempdir()) / "sea_control_ros_domains"
 _PR_SET_CHILD_SUBREAPER = 36
 
 
-def _domain_ports(domain: int) -> range:
+def domain_ports(domain: int) -> range:
     """UDP ports of an RTPS domain (RTPS 2.x port mapping: PB 7400, DG 250; all its participants)."""
     base = 7400 + 250 * domain
     return range(base, base + 250)
@@ -94,7 +95,7 @@ class DomainLease:
             except OSError:
                 os.close(fd)
                 continue
-            if _bound_udp_ports().isdisjoint(_domain_ports(domain)):
+            if _bound_udp_ports().isdisjoint(domain_ports(domain)):
                 self.domain_id, self._fd = domain, fd
                 self.env = ros_environment(domain)
                 return
